@@ -1,0 +1,826 @@
+//! Configuration: the sweep file (TOML), parsed strictly, then validated and converted once to
+//! internal units.
+//!
+//! Two layers, as in ripgrep's flags: [`RawConfig`] is exactly what the file says (serde, unknown
+//! keys rejected, defaults filled in) and is what the manifest records as the resolved
+//! configuration; [`Config`] is the validated form the numerical code consumes (radians, rad/s,
+//! sample counts, orientation matrices). Every validation error names the key, the value and the
+//! reason. The keys and their units are documented in README.md.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::alignment::Alignment;
+use crate::calibration::{self, Solver};
+use crate::coefficients::{GyroErrors, Misalignment};
+use crate::error::ConfigError;
+use crate::site::Site;
+use crate::table::{self, NavAxis, Orientation};
+use crate::units::{arw_to_sigma, deg_per_h_to_rad_per_s, deg_to_rad, sigma_to_arw};
+
+/// The paper's experiment, embedded: what `fogcal verify` uses without a file.
+pub const PAPER_TOML: &str = include_str!("../sweeps/paper.toml");
+/// The default sweep, embedded: what `fogcal run` (and `cargo run --release`) uses without a file.
+pub const DEFAULT_TOML: &str = include_str!("../sweeps/default.toml");
+
+/// The sweep file as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    pub name: String,
+    pub site: RawSite,
+    pub truth: RawTruth,
+    #[serde(default)]
+    pub table: RawTable,
+    pub imu: RawImu,
+    pub run: RawRun,
+    pub identification: RawIdentification,
+    pub noise: RawNoise,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSite {
+    pub latitude_deg: f64,
+    pub earth_rate_deg_per_h: f64,
+    pub gravity_m_s2: f64,
+    pub earth_radius_m: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTruth {
+    pub scale_factor: [f64; 3],
+    pub bias_deg_per_h: [f64; 3],
+    pub misalignment_deg: RawMisalignment,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMisalignment {
+    pub xy: f64,
+    pub yx: f64,
+    pub zx: f64,
+    pub xz: f64,
+    pub yz: f64,
+    pub zy: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTable {
+    /// `"standard"` or an explicit list.
+    #[serde(default)]
+    pub orientations: RawOrientations,
+}
+
+impl Default for RawTable {
+    fn default() -> Self {
+        Self {
+            orientations: RawOrientations::Named(StandardSet::Standard),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RawOrientations {
+    Named(StandardSet),
+    List(Vec<RawOrientation>),
+}
+
+impl Default for RawOrientations {
+    fn default() -> Self {
+        Self::Named(StandardSet::Standard)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StandardSet {
+    Standard,
+}
+
+/// One orientation as a sequence of rotations about navigation axes: `C_b^n = R_1 R_2 ...`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOrientation {
+    pub rotations: Vec<RawRotation>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRotation {
+    pub axis: NavAxis,
+    pub angle_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawImu {
+    pub rate_hz: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRun {
+    #[serde(default = "default_alignment")]
+    pub alignment: Alignment,
+    #[serde(default)]
+    pub alignment_s: f64,
+    pub autonomous_s: f64,
+    #[serde(default = "yes")]
+    pub yaw_reset: bool,
+}
+
+fn default_alignment() -> Alignment {
+    Alignment::Reference
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Identification methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// From the navigation errors, through the inverse problem of the error model.
+    Paper,
+    /// From the time-averaged gyro outputs minus the known Earth rate.
+    Traditional,
+}
+
+impl Method {
+    pub const ALL: [Method; 2] = [Method::Paper, Method::Traditional];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Traditional => "traditional",
+        }
+    }
+}
+
+/// Which estimate is fed back into the computer between passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Feedback {
+    /// All twelve coefficients of the vector solver (reaches round-off).
+    Vector,
+    /// The nine scalar quantities of the configured solver with a symmetric `N_d` (stalls where
+    /// the truth has an antisymmetric part; kept to show it).
+    Scalar,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawIdentification {
+    #[serde(default = "all_methods")]
+    pub methods: Vec<Method>,
+    #[serde(default = "default_solver")]
+    pub solver: Solver,
+    pub polynomial_degree: usize,
+    pub iterations: u32,
+    #[serde(default = "default_feedback")]
+    pub feedback: Feedback,
+}
+
+fn all_methods() -> Vec<Method> {
+    Method::ALL.to_vec()
+}
+
+fn default_solver() -> Solver {
+    Solver::ClosedForm
+}
+
+fn default_feedback() -> Feedback {
+    Feedback::Vector
+}
+
+/// A noise grid: a log-spaced range or an explicit list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RawGrid {
+    Log { from: f64, to: f64, points: u32 },
+    List(Vec<f64>),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawNoise {
+    /// Per-sample standard deviation at `imu.rate_hz`, rad/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_rad_s: Option<RawGrid>,
+    /// Angle random walk, rad/sqrt(s) (IEEE Std 952); `sigma = arw sqrt(rate_hz)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arw_rad_sqrt_s: Option<RawGrid>,
+    pub seeds: u32,
+    pub master_seed: u64,
+    #[serde(default = "yes")]
+    pub common_random_numbers: bool,
+}
+
+/// One point of the noise grid, in both units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseLevel {
+    pub sigma_rad_s: f64,
+    pub arw_rad_sqrt_s: f64,
+}
+
+/// The validated configuration, internal units.
+#[derive(Debug, Clone)]
+pub struct Config {
+    pub raw: RawConfig,
+    pub name: String,
+    pub site: Site,
+    pub truth: GyroErrors,
+    pub orientations: Vec<Orientation>,
+    pub rate_hz: f64,
+    pub alignment: Alignment,
+    /// Gyro samples of the alignment interval.
+    pub alignment_samples: usize,
+    /// Gyro samples (= integration steps) of the autonomous interval.
+    pub autonomous_samples: usize,
+    pub autonomous_s: f64,
+    pub yaw_reset: bool,
+    pub methods: Vec<Method>,
+    pub solver: Solver,
+    pub polynomial_degree: usize,
+    /// Feedback passes after the first: passes are numbered `0..=iterations`.
+    pub iterations: u32,
+    pub feedback: Feedback,
+    pub noise: Vec<NoiseLevel>,
+    pub seeds: u32,
+    pub master_seed: u64,
+    pub common_random_numbers: bool,
+}
+
+/// Largest accepted gyro sample rate, Hz.
+pub const MAX_RATE_HZ: f64 = 1e5;
+/// Largest accepted polynomial degree.
+pub const MAX_DEGREE: usize = 40;
+/// Largest accepted number of feedback iterations.
+pub const MAX_ITERATIONS: u32 = 50;
+/// Largest accepted number of samples in one interval (1e9 steps is hours of one core).
+pub const MAX_SAMPLES: f64 = 1e9;
+
+fn err(key: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        key: key.to_string(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+fn finite(key: &str, x: f64) -> Result<f64, ConfigError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(err(key, x, "must be a finite number"))
+    }
+}
+
+fn positive(key: &str, x: f64) -> Result<f64, ConfigError> {
+    if finite(key, x)? > 0.0 {
+        Ok(x)
+    } else {
+        Err(err(key, x, "must be positive"))
+    }
+}
+
+impl Config {
+    /// Parse and validate TOML text; `origin` names the source in messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        Self::validate(raw)
+    }
+
+    /// Read, parse and validate a file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The embedded paper experiment.
+    pub fn paper() -> Self {
+        Self::from_toml(PAPER_TOML, "sweeps/paper.toml (embedded)")
+            .expect("embedded paper.toml is valid")
+    }
+
+    /// Validate a raw configuration and convert it to internal units.
+    pub fn validate(raw: RawConfig) -> Result<Self, ConfigError> {
+        let name = raw.name.clone();
+        if name.trim().is_empty() {
+            return Err(err("name", "\"\"", "must not be empty"));
+        }
+        let s = &raw.site;
+        let lat = finite("site.latitude_deg", s.latitude_deg)?;
+        if !(-90.0..=90.0).contains(&lat) {
+            return Err(err(
+                "site.latitude_deg",
+                lat,
+                "must be within [-90, 90] deg",
+            ));
+        }
+        let site = Site {
+            latitude_rad: deg_to_rad(lat),
+            earth_rate_rad_s: deg_per_h_to_rad_per_s(positive(
+                "site.earth_rate_deg_per_h",
+                s.earth_rate_deg_per_h,
+            )?),
+            gravity_m_s2: positive("site.gravity_m_s2", s.gravity_m_s2)?,
+            earth_radius_m: positive("site.earth_radius_m", s.earth_radius_m)?,
+        };
+        if lat.abs() > 90.0 - 1e-6 && !raw.run.yaw_reset {
+            return Err(err(
+                "site.latitude_deg",
+                lat,
+                "the full model (run.yaw_reset = false) divides by cos(latitude); use a latitude inside (-90, 90)",
+            ));
+        }
+
+        let t = &raw.truth;
+        for (i, &k) in t.scale_factor.iter().enumerate() {
+            if finite("truth.scale_factor", k)?.abs() >= 0.5 {
+                return Err(err(
+                    &format!("truth.scale_factor[{i}]"),
+                    k,
+                    "scale-factor errors must be below 0.5 in magnitude",
+                ));
+            }
+        }
+        for &b in &t.bias_deg_per_h {
+            finite("truth.bias_deg_per_h", b)?;
+        }
+        let m = &t.misalignment_deg;
+        for (k, v) in [
+            ("xy", m.xy),
+            ("yx", m.yx),
+            ("zx", m.zx),
+            ("xz", m.xz),
+            ("yz", m.yz),
+            ("zy", m.zy),
+        ] {
+            let key = format!("truth.misalignment_deg.{k}");
+            if finite(&key, v)?.abs() > 5.0 {
+                return Err(err(
+                    &key,
+                    v,
+                    "misalignment angles must be small (at most 5 deg)",
+                ));
+            }
+        }
+        let truth = GyroErrors {
+            scale_factor: t.scale_factor,
+            bias_rad_s: t.bias_deg_per_h.map(deg_per_h_to_rad_per_s),
+            misalignment_rad: Misalignment {
+                xy: deg_to_rad(m.xy),
+                yx: deg_to_rad(m.yx),
+                zx: deg_to_rad(m.zx),
+                xz: deg_to_rad(m.xz),
+                yz: deg_to_rad(m.yz),
+                zy: deg_to_rad(m.zy),
+            },
+        };
+
+        let orientations = match &raw.table.orientations {
+            RawOrientations::Named(StandardSet::Standard) => table::standard_orientations(),
+            RawOrientations::List(list) => {
+                let mut out = Vec::with_capacity(list.len());
+                for (i, o) in list.iter().enumerate() {
+                    let mut seq = Vec::new();
+                    for (j, r) in o.rotations.iter().enumerate() {
+                        let key = format!("table.orientations[{i}].rotations[{j}].angle_deg");
+                        seq.push((r.axis, deg_to_rad(finite(&key, r.angle_deg)?)));
+                    }
+                    out.push(Orientation::from_rotations(&seq));
+                }
+                for i in 0..out.len() {
+                    for j in 0..i {
+                        if (out[i].c_b_n - out[j].c_b_n).abs().max() < 1e-9 {
+                            return Err(err(
+                                &format!("table.orientations[{i}]"),
+                                format!("the same as table.orientations[{j}]"),
+                                "orientations must be distinct",
+                            ));
+                        }
+                    }
+                }
+                out
+            }
+        };
+
+        let rate_hz = positive("imu.rate_hz", raw.imu.rate_hz)?;
+        if rate_hz > MAX_RATE_HZ {
+            return Err(err(
+                "imu.rate_hz",
+                rate_hz,
+                format!("must be at most {MAX_RATE_HZ} Hz"),
+            ));
+        }
+        let samples = |key: &str, seconds: f64| -> Result<usize, ConfigError> {
+            let n = seconds * rate_hz;
+            if n > MAX_SAMPLES {
+                return Err(err(
+                    key,
+                    seconds,
+                    format!("{n:.3e} samples at {rate_hz} Hz is more than {MAX_SAMPLES:e}"),
+                ));
+            }
+            let rounded = n.round();
+            if (n - rounded).abs() > 1e-6 * n.max(1.0) {
+                return Err(err(
+                    key,
+                    seconds,
+                    format!(
+                        "must be a whole number of samples at imu.rate_hz = {rate_hz} (it is {n} samples)"
+                    ),
+                ));
+            }
+            Ok(rounded as usize)
+        };
+        let r = &raw.run;
+        let autonomous_s = positive("run.autonomous_s", r.autonomous_s)?;
+        let autonomous_samples = samples("run.autonomous_s", autonomous_s)?;
+        let alignment_s = finite("run.alignment_s", r.alignment_s)?;
+        if alignment_s < 0.0 {
+            return Err(err("run.alignment_s", alignment_s, "must not be negative"));
+        }
+        let alignment_samples = samples("run.alignment_s", alignment_s)?;
+        if r.alignment == Alignment::Sensors && alignment_samples == 0 {
+            return Err(err(
+                "run.alignment_s",
+                alignment_s,
+                "alignment = \"sensors\" needs a positive alignment time",
+            ));
+        }
+
+        let id = &raw.identification;
+        if id.methods.is_empty() {
+            return Err(err(
+                "identification.methods",
+                "[]",
+                "name at least one of \"paper\", \"traditional\"",
+            ));
+        }
+        let mut methods = id.methods.clone();
+        methods.sort();
+        methods.dedup();
+        if methods.len() != id.methods.len() {
+            return Err(err(
+                "identification.methods",
+                format!("{:?}", id.methods),
+                "lists a method twice",
+            ));
+        }
+        methods = id.methods.clone();
+        let degree = id.polynomial_degree;
+        if degree == 0 || degree > MAX_DEGREE {
+            return Err(err(
+                "identification.polynomial_degree",
+                degree,
+                format!("must be within 1..={MAX_DEGREE}"),
+            ));
+        }
+        if degree + 1 > autonomous_samples + 1 {
+            return Err(err(
+                "identification.polynomial_degree",
+                degree,
+                format!(
+                    "a degree-{degree} fit needs at least {} samples, the autonomous interval has {}",
+                    degree + 1,
+                    autonomous_samples + 1
+                ),
+            ));
+        }
+        if id.iterations > MAX_ITERATIONS {
+            return Err(err(
+                "identification.iterations",
+                id.iterations,
+                format!("must be at most {MAX_ITERATIONS}"),
+            ));
+        }
+        calibration::check_solver(id.solver, &site, &orientations)
+            .map_err(|e| err("identification.solver", id.solver, e.to_string()))?;
+        calibration::check_solver(Solver::Vector, &site, &orientations).map_err(|e| {
+            err(
+                "table.orientations",
+                "the configured set",
+                format!("the feedback needs the vector solver: {e}"),
+            )
+        })?;
+
+        let n = &raw.noise;
+        let noise = match (&n.sigma_rad_s, &n.arw_rad_sqrt_s) {
+            (Some(_), Some(_)) => {
+                return Err(err(
+                    "noise.arw_rad_sqrt_s",
+                    "given",
+                    "give either noise.sigma_rad_s or noise.arw_rad_sqrt_s, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(err(
+                    "noise.sigma_rad_s",
+                    "missing",
+                    "give noise.sigma_rad_s or noise.arw_rad_sqrt_s",
+                ));
+            }
+            (Some(g), None) => grid("noise.sigma_rad_s", g)?
+                .into_iter()
+                .map(|s| NoiseLevel {
+                    sigma_rad_s: s,
+                    arw_rad_sqrt_s: sigma_to_arw(s, rate_hz),
+                })
+                .collect(),
+            (None, Some(g)) => grid("noise.arw_rad_sqrt_s", g)?
+                .into_iter()
+                .map(|a| NoiseLevel {
+                    sigma_rad_s: arw_to_sigma(a, rate_hz),
+                    arw_rad_sqrt_s: a,
+                })
+                .collect(),
+        };
+        if n.seeds == 0 {
+            return Err(err("noise.seeds", 0, "must be at least 1"));
+        }
+
+        Ok(Self {
+            name,
+            site,
+            truth,
+            orientations,
+            rate_hz,
+            alignment: r.alignment,
+            alignment_samples,
+            autonomous_samples,
+            autonomous_s,
+            yaw_reset: r.yaw_reset,
+            methods,
+            solver: id.solver,
+            polynomial_degree: degree,
+            iterations: id.iterations,
+            feedback: id.feedback,
+            noise,
+            seeds: n.seeds,
+            master_seed: n.master_seed,
+            common_random_numbers: n.common_random_numbers,
+            raw,
+        })
+    }
+
+    /// The same configuration with another solver (the `--solver` override).
+    pub fn with_solver(&self, solver: Solver) -> Result<Self, ConfigError> {
+        let mut raw = self.raw.clone();
+        raw.identification.solver = solver;
+        Self::validate(raw)
+    }
+
+    /// The same configuration with another noise grid (sigma in rad/s).
+    pub fn with_sigmas(&self, sigmas: Vec<f64>) -> Result<Self, ConfigError> {
+        let mut raw = self.raw.clone();
+        raw.noise.sigma_rad_s = Some(RawGrid::List(sigmas));
+        raw.noise.arw_rad_sqrt_s = None;
+        Self::validate(raw)
+    }
+
+    /// Integration step = gyro sample interval, s.
+    pub fn dt(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// Feedback passes: `0..=iterations`.
+    pub fn passes(&self) -> u32 {
+        self.iterations + 1
+    }
+}
+
+/// Expand a grid, validating it.
+fn grid(key: &str, g: &RawGrid) -> Result<Vec<f64>, ConfigError> {
+    match *g {
+        RawGrid::Log { from, to, points } => {
+            let from = positive(&format!("{key}.from"), from).map_err(|_| {
+                err(
+                    &format!("{key}.from"),
+                    from,
+                    "a log grid needs positive, finite bounds",
+                )
+            })?;
+            let to = positive(&format!("{key}.to"), to).map_err(|_| {
+                err(
+                    &format!("{key}.to"),
+                    to,
+                    "a log grid needs positive, finite bounds",
+                )
+            })?;
+            if from > to {
+                return Err(err(
+                    &format!("{key}.from"),
+                    from,
+                    format!("must not exceed {key}.to = {to}"),
+                ));
+            }
+            match points {
+                0 => Err(err(&format!("{key}.points"), 0, "must be at least 1")),
+                1 if from != to => Err(err(
+                    &format!("{key}.points"),
+                    1,
+                    "a one-point grid needs from = to",
+                )),
+                1 => Ok(vec![from]),
+                p => {
+                    let (a, b) = (from.ln(), to.ln());
+                    Ok((0..p)
+                        .map(|i| match i {
+                            0 => from,
+                            i if i == p - 1 => to,
+                            i => (a + (b - a) * f64::from(i) / f64::from(p - 1)).exp(),
+                        })
+                        .collect())
+                }
+            }
+        }
+        RawGrid::List(ref values) => {
+            if values.is_empty() {
+                return Err(err(key, "[]", "the list must not be empty"));
+            }
+            for (i, &v) in values.iter().enumerate() {
+                let k = format!("{key}[{i}]");
+                if finite(&k, v)? < 0.0 {
+                    return Err(err(&k, v, "noise must not be negative"));
+                }
+            }
+            Ok(values.clone())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type Edit = dyn FnOnce(&mut RawConfig);
+
+    fn paper_with(edit: impl FnOnce(&mut RawConfig)) -> Result<Config, ConfigError> {
+        let mut raw: RawConfig = toml::from_str(PAPER_TOML).unwrap();
+        edit(&mut raw);
+        Config::validate(raw)
+    }
+
+    #[test]
+    fn embedded_sweeps_are_valid() {
+        let c = Config::paper();
+        assert_eq!(c.autonomous_samples, 60_000);
+        assert_eq!(c.noise.len(), 9);
+        assert_eq!(c.noise[0].sigma_rad_s, 1e-8);
+        assert_eq!(c.noise[8].sigma_rad_s, 1e-6);
+        assert!((c.noise[4].sigma_rad_s - 1e-7).abs() < 1e-21);
+        Config::from_toml(DEFAULT_TOML, "default").unwrap();
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let text = PAPER_TOML.replace("latitude_deg", "latitud_deg");
+        let e = Config::from_toml(&text, "x.toml").unwrap_err().to_string();
+        assert!(e.contains("latitud_deg") && e.contains("x.toml"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_key_value_and_reason() {
+        let cases: Vec<(Box<Edit>, &str)> = vec![
+            (
+                Box::new(|r| r.site.latitude_deg = 95.0),
+                "site.latitude_deg",
+            ),
+            (
+                Box::new(|r| r.site.gravity_m_s2 = -1.0),
+                "site.gravity_m_s2",
+            ),
+            (Box::new(|r| r.imu.rate_hz = 0.0), "imu.rate_hz"),
+            (Box::new(|r| r.run.autonomous_s = -5.0), "run.autonomous_s"),
+            (Box::new(|r| r.run.autonomous_s = 0.005), "run.autonomous_s"),
+            (
+                Box::new(|r| r.identification.polynomial_degree = 0),
+                "identification.polynomial_degree",
+            ),
+            (Box::new(|r| r.noise.seeds = 0), "noise.seeds"),
+            (
+                Box::new(|r| {
+                    r.noise.sigma_rad_s = Some(RawGrid::Log {
+                        from: 1e-6,
+                        to: 1e-8,
+                        points: 3,
+                    })
+                }),
+                "noise.sigma_rad_s.from",
+            ),
+            (
+                Box::new(|r| {
+                    r.noise.sigma_rad_s = Some(RawGrid::Log {
+                        from: 1e-8,
+                        to: 1e-6,
+                        points: 0,
+                    })
+                }),
+                "noise.sigma_rad_s.points",
+            ),
+            (
+                Box::new(|r| {
+                    r.noise.sigma_rad_s = Some(RawGrid::Log {
+                        from: 0.0,
+                        to: 1e-6,
+                        points: 3,
+                    })
+                }),
+                "noise.sigma_rad_s.from",
+            ),
+            (
+                Box::new(|r| r.noise.sigma_rad_s = Some(RawGrid::List(vec![1e-8, -1e-7]))),
+                "noise.sigma_rad_s[1]",
+            ),
+            (
+                Box::new(|r| r.noise.sigma_rad_s = Some(RawGrid::List(vec![f64::NAN]))),
+                "noise.sigma_rad_s[0]",
+            ),
+            (
+                Box::new(|r| r.truth.scale_factor[1] = f64::INFINITY),
+                "truth.scale_factor",
+            ),
+        ];
+        for (edit, key) in cases {
+            let e = paper_with(edit).unwrap_err().to_string();
+            assert!(e.contains(key), "expected {key} in: {e}");
+        }
+    }
+
+    #[test]
+    fn singular_latitudes_are_refused_for_the_solvers_that_cannot_work_there() {
+        let e = paper_with(|r| r.site.latitude_deg = 45.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("identification.solver") && e.contains("45"),
+            "{e}"
+        );
+        let e = paper_with(|r| r.site.latitude_deg = 0.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("least-squares"), "{e}");
+        paper_with(|r| {
+            r.site.latitude_deg = 45.0;
+            r.identification.solver = Solver::Vector;
+        })
+        .unwrap();
+        paper_with(|r| {
+            r.site.latitude_deg = 0.0;
+            r.identification.solver = Solver::LeastSquares;
+        })
+        .unwrap();
+    }
+
+    #[test]
+    fn arw_is_converted_exactly() {
+        let c = paper_with(|r| {
+            r.noise.sigma_rad_s = None;
+            r.noise.arw_rad_sqrt_s = Some(RawGrid::List(vec![1e-8]));
+        })
+        .unwrap();
+        assert!((c.noise[0].sigma_rad_s - 1e-7).abs() < 1e-22);
+        assert_eq!(c.noise[0].arw_rad_sqrt_s, 1e-8);
+    }
+
+    #[test]
+    fn explicit_orientations_are_accepted_and_checked() {
+        let text = format!(
+            "{PAPER_TOML}\n[table]\norientations = [{}]\n",
+            (0..12)
+                .map(|k| {
+                    let theta = 45.0 + 90.0 * (k % 4) as f64;
+                    let then = [
+                        "",
+                        ", { axis = \"up\", angle_deg = 90.0 }",
+                        ", { axis = \"north\", angle_deg = 90.0 }",
+                    ][k / 4];
+                    format!(
+                        "{{ rotations = [{{ axis = \"east\", angle_deg = {theta:.1} }}{then}] }}"
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let c = Config::from_toml(&text, "explicit").unwrap();
+        assert!(table::is_standard_set(&c.orientations));
+        // A repeated orientation is refused.
+        let dup = text.replacen("angle_deg = 135.0", "angle_deg = 45.0", 1);
+        let e = Config::from_toml(&dup, "dup").unwrap_err().to_string();
+        assert!(e.contains("distinct"), "{e}");
+    }
+}

@@ -1,0 +1,532 @@
+//! One calibration experiment: the whole chain of fig. 1 for one noise level and one seed (a
+//! *unit*), pass by pass.
+//!
+//! A pass runs every orientation ([`Experiment::run_orientation`], the unit of parallel work) with
+//! the current coefficient estimates fed back into the computer, then reduces the orientations to
+//! new estimates ([`Experiment::reduce`]). Per orientation and pass:
+//!
+//! 1. the gyro record is regenerated from its key ([`crate::imu`], [`crate::streams`]): the same
+//!    data in every pass;
+//! 2. the computer navigates the autonomous interval on the compensated outputs
+//!    ([`crate::navigator`]), recording the output errors `X(t)` ([`crate::output_errors`]);
+//! 3. `F = dX/dt - A X` is fitted ([`crate::identification`]); the residual drift in navigation
+//!    axes is `(F_1, dw_up, F_3)` with `dw_up` from the gyros (reduced model) or `F_6` (full model);
+//! 4. back in body axes, the total drift is rebuilt from the residual with the estimate in use,
+//!    exactly: `d_omega = (I + N^) d_res + N^ omega_k + C^`;
+//! 5. the traditional method, on the same record, takes the time-averaged compensated gyro output
+//!    minus the known Earth rate over the same autonomous interval, rebuilt the same way.
+//!
+//! The reduction computes `S_d(k)` and every applicable solver for both methods
+//! ([`crate::calibration`]) and picks the estimate fed back next: the vector estimate (default)
+//! or the configured scalar solver's. Each method feeds back its own estimate. Pure numerics: no
+//! files, threads or progress here.
+
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
+
+use crate::alignment::{self, Alignment};
+use crate::calibration::{self, CalibrationError, Estimate, Solver};
+use crate::coefficients::GyroErrors;
+use crate::config::{Config, Feedback, Method};
+use crate::error_model;
+use crate::identification;
+use crate::imu::GyroRecord;
+use crate::navigator::{self, Compensation, NavParams, NavState, SingularCompensation};
+use crate::output_errors::{self, FULL, REDUCED};
+use crate::polyfit::{ChebyshevFit, FitError};
+use crate::site::{Site, UP};
+use crate::streams::{Phase, StreamKey};
+use crate::table::Orientation;
+
+/// Why a unit could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    #[error("orientation {orientation}, pass {pass}: the navigation errors became non-finite")]
+    NonFinite { orientation: u32, pass: u32 },
+    #[error("orientation {orientation}, pass {pass}, method {method}: {source}")]
+    Compensation {
+        orientation: u32,
+        pass: u32,
+        method: &'static str,
+        source: SingularCompensation,
+    },
+    #[error("pass {pass}, method {method}: {source}")]
+    Calibration {
+        pass: u32,
+        method: &'static str,
+        source: CalibrationError,
+    },
+    #[error("polynomial fit: {0}")]
+    Fit(#[from] FitError),
+}
+
+/// The coefficient estimates the computer uses in a pass, one per method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimates {
+    pub paper: GyroErrors,
+    pub traditional: GyroErrors,
+}
+
+impl Estimates {
+    /// Before the first pass: no compensation.
+    pub fn initial() -> Self {
+        Self {
+            paper: GyroErrors::zero(),
+            traditional: GyroErrors::zero(),
+        }
+    }
+
+    pub fn get(&self, m: Method) -> &GyroErrors {
+        match m {
+            Method::Paper => &self.paper,
+            Method::Traditional => &self.traditional,
+        }
+    }
+}
+
+/// Which record of the sweep a unit reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitNoise {
+    /// Index of the noise level in the grid.
+    pub sigma_index: u32,
+    /// Per-sample gyro noise, rad/s.
+    pub sigma_rad_s: f64,
+    /// Seed index.
+    pub seed: u32,
+}
+
+/// A method's drift in one orientation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MethodDrift {
+    /// The identified residual drift (compensated output minus truth), navigation axes, rad/s.
+    pub residual_nav: Vector3<f64>,
+    /// The total gyro drift rebuilt with the estimate in use, body axes, rad/s.
+    pub total_body: Vector3<f64>,
+}
+
+/// The result of one orientation run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrientationOutcome {
+    /// 1-based.
+    pub orientation: u32,
+    pub paper: MethodDrift,
+    pub traditional: MethodDrift,
+    /// Polynomial-fit residual RMS per state of `X` (the seventh is 0 under yaw reset).
+    pub fit_residual_rms: [f64; FULL],
+    /// `F` components that a consistent model gives as zero: rows dV_e, dV_n, dr_n, dr_e.
+    pub model_consistency: [f64; 4],
+}
+
+impl OrientationOutcome {
+    pub fn drift(&self, m: Method) -> &MethodDrift {
+        match m {
+            Method::Paper => &self.paper,
+            Method::Traditional => &self.traditional,
+        }
+    }
+}
+
+/// A method's calibration in one pass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodPass {
+    pub method: Method,
+    /// `S_d(k)`, eq. (9), per orientation.
+    pub s_d: Vec<f64>,
+    /// One estimate per evaluated solver, in [`Experiment::solvers`] order.
+    pub estimates: Vec<Estimate>,
+}
+
+impl MethodPass {
+    pub fn estimate(&self, solver: Solver) -> Option<&Estimate> {
+        self.estimates.iter().find(|e| e.solver == solver)
+    }
+}
+
+/// One pass of a unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PassOutcome {
+    pub pass: u32,
+    /// The estimates the computer used in this pass.
+    pub used: Estimates,
+    pub orientations: Vec<OrientationOutcome>,
+    /// Both methods, in [`Method::ALL`] order.
+    pub methods: Vec<MethodPass>,
+    /// The estimates for the next pass.
+    pub next: Estimates,
+}
+
+impl PassOutcome {
+    pub fn method(&self, m: Method) -> &MethodPass {
+        self.methods
+            .iter()
+            .find(|p| p.method == m)
+            .expect("both methods are computed")
+    }
+}
+
+/// Per-thread buffers of the output-error record, reused across runs.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    reduced: Vec<[f64; REDUCED]>,
+    full: Vec<[f64; FULL]>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Setup {
+    orientation: Orientation,
+    omega_k: Vector3<f64>,
+}
+
+/// Everything fixed across the units of a sweep.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    site: Site,
+    truth: GyroErrors,
+    setups: Vec<Setup>,
+    orientations: Vec<Orientation>,
+    nav: NavParams,
+    fit: ChebyshevFit,
+    a_reduced: Matrix6<f64>,
+    a_full: SMatrix<f64, 7, 7>,
+    steps: usize,
+    alignment: Alignment,
+    alignment_steps: usize,
+    master_seed: u64,
+    common_random_numbers: bool,
+    solver: Solver,
+    solvers: Vec<Solver>,
+    feedback: Feedback,
+    passes: u32,
+}
+
+impl Experiment {
+    pub fn new(cfg: &Config) -> Result<Self, RunError> {
+        let steps = cfg.autonomous_samples;
+        let fit = ChebyshevFit::new(steps + 1, cfg.polynomial_degree, cfg.autonomous_s)?;
+        let setups = cfg
+            .orientations
+            .iter()
+            .map(|o| Setup {
+                orientation: *o,
+                omega_k: o.earth_rate_body(&cfg.site),
+            })
+            .collect();
+        let solvers = Solver::ALL
+            .into_iter()
+            .filter(|&s| calibration::check_solver(s, &cfg.site, &cfg.orientations).is_ok())
+            .collect();
+        Ok(Self {
+            site: cfg.site,
+            truth: cfg.truth,
+            setups,
+            orientations: cfg.orientations.clone(),
+            nav: NavParams::new(&cfg.site, cfg.dt(), cfg.yaw_reset),
+            fit,
+            a_reduced: error_model::reduced(&cfg.site),
+            a_full: error_model::full(&cfg.site),
+            steps,
+            alignment: cfg.alignment,
+            alignment_steps: cfg.alignment_samples,
+            master_seed: cfg.master_seed,
+            common_random_numbers: cfg.common_random_numbers,
+            solver: cfg.solver,
+            solvers,
+            feedback: cfg.feedback,
+            passes: cfg.passes(),
+        })
+    }
+
+    /// The solvers evaluated in every pass: each of closed-form, least-squares and vector that
+    /// the site and orientations allow (the configured one always is).
+    pub fn solvers(&self) -> &[Solver] {
+        &self.solvers
+    }
+
+    /// The number of orientations.
+    pub fn orientation_count(&self) -> usize {
+        self.setups.len()
+    }
+
+    /// Passes per unit.
+    pub fn passes(&self) -> u32 {
+        self.passes
+    }
+
+    /// IMU steps simulated by one orientation run (alignment included when simulated).
+    pub fn steps_per_run(&self) -> usize {
+        self.steps
+            + if self.alignment == Alignment::Sensors {
+                self.alignment_steps
+            } else {
+                0
+            }
+    }
+
+    /// The true coefficients.
+    pub fn truth(&self) -> &GyroErrors {
+        &self.truth
+    }
+
+    fn key(&self, noise: &UnitNoise, orientation: u32, phase: Phase) -> StreamKey {
+        StreamKey {
+            master_seed: self.master_seed,
+            seed: noise.seed,
+            orientation,
+            phase,
+            sigma_index: if self.common_random_numbers {
+                None
+            } else {
+                Some(noise.sigma_index)
+            },
+        }
+    }
+
+    /// Run orientation `k` (0-based) of a pass with the estimates `used`.
+    pub fn run_orientation(
+        &self,
+        k: usize,
+        pass: u32,
+        noise: &UnitNoise,
+        used: &Estimates,
+        scratch: &mut Scratch,
+    ) -> Result<OrientationOutcome, RunError> {
+        let setup = &self.setups[k];
+        let number = k as u32 + 1;
+        let comp_err = |method: Method| {
+            move |source| RunError::Compensation {
+                orientation: number,
+                pass,
+                method: method.name(),
+                source,
+            }
+        };
+        let paper_comp =
+            Compensation::new(&used.paper, &setup.omega_k).map_err(comp_err(Method::Paper))?;
+        let trad_comp = Compensation::new(&used.traditional, &setup.omega_k)
+            .map_err(comp_err(Method::Traditional))?;
+        let c_t = setup.orientation.c_b_n;
+
+        let d0 = match self.alignment {
+            Alignment::Reference => Matrix3::zeros(),
+            Alignment::Sensors => {
+                let mut rec = self.record(setup, noise, number, Phase::Alignment);
+                let mut sum = KahanSum3::default();
+                for _ in 0..self.alignment_steps {
+                    sum.add(&rec.next_error());
+                }
+                let mean = sum.value() / self.alignment_steps as f64;
+                alignment::coarse_alignment_error(&self.site, &(c_t * paper_comp.residual(&mean)))
+            }
+        };
+
+        let mut rec = self.record(setup, noise, number, Phase::Autonomous);
+        let (mean_error, input) = if self.nav.yaw_reset {
+            let mean = self.simulate(
+                &mut rec,
+                &paper_comp,
+                &c_t,
+                d0,
+                &mut scratch.reduced,
+                output_errors::reduced_output_errors,
+            );
+            let input = identification::model_input(&self.fit, &self.a_reduced, &scratch.reduced);
+            let mut rms = [0.0; FULL];
+            rms[..REDUCED].copy_from_slice(&input.fit_residual_rms);
+            let up = (c_t * paper_comp.residual(&mean))[UP];
+            (
+                mean,
+                (
+                    input.drift_nav(up),
+                    rms,
+                    [input.f[0], input.f[2], input.f[4], input.f[5]],
+                ),
+            )
+        } else {
+            let mean = self.simulate(
+                &mut rec,
+                &paper_comp,
+                &c_t,
+                d0,
+                &mut scratch.full,
+                output_errors::output_errors,
+            );
+            let input = identification::model_input(&self.fit, &self.a_full, &scratch.full);
+            (
+                mean,
+                (
+                    input.drift_nav(f64::NAN),
+                    input.fit_residual_rms,
+                    [input.f[0], input.f[2], input.f[4], input.f[5]],
+                ),
+            )
+        };
+        let (paper_nav, fit_residual_rms, model_consistency) = input;
+        if !(paper_nav.iter().chain(&mean_error).all(|x| x.is_finite())) {
+            return Err(RunError::NonFinite {
+                orientation: number,
+                pass,
+            });
+        }
+        let paper_body = c_t.transpose() * paper_nav;
+        let trad_residual = trad_comp.residual(&mean_error);
+        Ok(OrientationOutcome {
+            orientation: number,
+            paper: MethodDrift {
+                residual_nav: paper_nav,
+                total_body: Compensation::reconstruct(&used.paper, &paper_body, &setup.omega_k),
+            },
+            traditional: MethodDrift {
+                residual_nav: c_t * trad_residual,
+                total_body: Compensation::reconstruct(
+                    &used.traditional,
+                    &trad_residual,
+                    &setup.omega_k,
+                ),
+            },
+            fit_residual_rms,
+            model_consistency,
+        })
+    }
+
+    fn record(&self, setup: &Setup, noise: &UnitNoise, number: u32, phase: Phase) -> GyroRecord {
+        GyroRecord::new(
+            &self.truth,
+            &setup.orientation,
+            &self.site,
+            noise.sigma_rad_s,
+            self.key(noise, number, phase),
+        )
+    }
+
+    /// Navigate the autonomous interval, recording `X(t)` into `buf` at every sample (t = 0
+    /// included); returns the mean raw gyro error over the interval.
+    #[inline(never)]
+    fn simulate<const C: usize>(
+        &self,
+        rec: &mut GyroRecord,
+        comp: &Compensation,
+        c_t: &Matrix3<f64>,
+        d0: Matrix3<f64>,
+        buf: &mut Vec<[f64; C]>,
+        extract: impl Fn(&NavState) -> [f64; C],
+    ) -> Vector3<f64> {
+        buf.clear();
+        buf.reserve(self.steps + 1);
+        let mut x = NavState::at_rest(d0);
+        buf.push(extract(&x));
+        let mut sum = KahanSum3::default();
+        for _ in 0..self.steps {
+            let e = rec.next_error();
+            sum.add(&e);
+            let dn = c_t * comp.residual(&e);
+            navigator::step(&self.nav, &mut x, &dn);
+            buf.push(extract(&x));
+        }
+        sum.value() / self.steps as f64
+    }
+
+    /// Reduce the orientations of a pass to estimates and the feedback for the next pass.
+    pub fn reduce(
+        &self,
+        pass: u32,
+        used: Estimates,
+        orientations: Vec<OrientationOutcome>,
+    ) -> Result<PassOutcome, RunError> {
+        let n_d: Vec<_> = self
+            .orientations
+            .iter()
+            .map(|o| o.n_d(&self.site))
+            .collect();
+        let mut methods = Vec::with_capacity(2);
+        let mut next = used;
+        for method in Method::ALL {
+            let drifts: Vec<_> = orientations
+                .iter()
+                .map(|o| o.drift(method).total_body)
+                .collect();
+            let estimates = self
+                .solvers
+                .iter()
+                .map(|&s| calibration::estimate(s, &self.site, &self.orientations, &drifts))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|source| RunError::Calibration {
+                    pass,
+                    method: method.name(),
+                    source,
+                })?;
+            let pick = match self.feedback {
+                Feedback::Vector => Solver::Vector,
+                Feedback::Scalar => self.solver,
+            };
+            let fb = estimates
+                .iter()
+                .find(|e| e.solver == pick)
+                .expect("feedback solver is evaluated")
+                .feedback();
+            match method {
+                Method::Paper => next.paper = fb,
+                Method::Traditional => next.traditional = fb,
+            }
+            methods.push(MethodPass {
+                method,
+                s_d: calibration::scalar_products(&self.site, &n_d, &drifts),
+                estimates,
+            });
+        }
+        Ok(PassOutcome {
+            pass,
+            used,
+            orientations,
+            methods,
+            next,
+        })
+    }
+
+    /// Every pass of one unit, sequentially (what `verify` and the tests use; the sweep engine
+    /// schedules the same calls in parallel).
+    pub fn run_unit(&self, noise: &UnitNoise) -> Result<Vec<PassOutcome>, RunError> {
+        let mut scratch = Scratch::default();
+        let mut used = Estimates::initial();
+        let mut passes = Vec::with_capacity(self.passes as usize);
+        for pass in 0..self.passes {
+            let outcomes = (0..self.setups.len())
+                .map(|k| self.run_orientation(k, pass, noise, &used, &mut scratch))
+                .collect::<Result<Vec<_>, _>>()?;
+            let outcome = self.reduce(pass, used, outcomes)?;
+            used = outcome.next;
+            passes.push(outcome);
+        }
+        Ok(passes)
+    }
+}
+
+/// Kahan-Babuska-Neumaier summation of 3-vectors: the mean of 60 000 equal samples stays exact
+/// to round-off instead of drifting by N * eps.
+#[derive(Debug, Default, Clone, Copy)]
+struct KahanSum3 {
+    sum: [f64; 3],
+    comp: [f64; 3],
+}
+
+impl KahanSum3 {
+    #[inline(always)]
+    fn add(&mut self, v: &Vector3<f64>) {
+        for i in 0..3 {
+            let (s, x) = (self.sum[i], v[i]);
+            let t = s + x;
+            self.comp[i] += if s.abs() >= x.abs() {
+                (s - t) + x
+            } else {
+                (x - t) + s
+            };
+            self.sum[i] = t;
+        }
+    }
+
+    fn value(&self) -> Vector3<f64> {
+        Vector3::new(
+            self.sum[0] + self.comp[0],
+            self.sum[1] + self.comp[1],
+            self.sum[2] + self.comp[2],
+        )
+    }
+}

@@ -1,0 +1,452 @@
+//! The onboard computer (module BV of fig. 1, eq. 2) for a stationary base, nonlinear.
+//!
+//! # Conventions
+//! Navigation axes north, up, east ([`crate::site`]). The computer integrates the attitude matrix
+//! `C_b^n` by the Poisson equation `dC/dt = C [omega_b x] - [omega_in x] C` with
+//! `omega_in = u + omega_en`, the Earth rate plus the transport rate
+//! `omega_en = (V_e/a, V_e tan(phi)/a, -V_n/a)` computed from its own velocity, and the horizontal
+//! velocity by `dV/dt = C f^b + g^n - (2u + omega_en) x V` (Coriolis and transport terms); the
+//! vertical channel is held at zero (the base is known to be still) and latitude is fixed, as in
+//! eq. (2). Positions are the integrals of the horizontal velocities. The true velocity and
+//! position are zero, so the computed ones *are* the errors.
+//!
+//! # Delta form
+//! The attitude is carried as `D = E - I` with `E = C_computed C_true^T`, the attitude error in
+//! navigation axes, instead of `C_computed` itself. With a constant rate over a step the exact
+//! update is `C' = exp(-h[omega_in x]) C exp(h[omega_b x])`, which in delta form reads
+//! `E' = exp(-h[(u + omega_en) x]) E exp(h[(u + d^n) x])`, where `d^n = C_true (omega_c - omega_k)`
+//! is the compensated gyro output minus the true rate, in navigation axes. Both exponentials are
+//! formed as `exp(..) - I` by Rodrigues' formula with series for small angles, and products are
+//! taken on the small parts, so round-off is relative to the errors, not to 1: this is the same
+//! computation as integrating `C_b^n`, with a round-off floor orders of magnitude lower.
+//! The specific-force term `C f^b + g^n = D f^n` uses the mean of `D` before and after the step.
+//!
+//! # Yaw reset
+//! With `yaw_reset` (the reduced model of eq. 6, default) the computed attitude is turned about Up
+//! after every step by the angle that zeroes the Up component of the attitude-error rotation
+//! vector, so `dpsi = 0` and the error model loses its azimuth state.
+//!
+//! # Compensation
+//! The computer corrects the gyro outputs with an estimate `(N^, C^)` of the coefficients by the
+//! exact inverse of eq. (1): `omega_c = (I + N^)^-1 (omega - C^)` ([`Compensation`]).
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::coefficients::GyroErrors;
+use crate::site::Site;
+
+/// The constant parameters of the computer.
+#[derive(Debug, Clone, Copy)]
+pub struct NavParams {
+    /// Earth rate in navigation axes, rad/s.
+    pub u: Vector3<f64>,
+    /// g, m/s^2.
+    pub gravity: f64,
+    /// Earth radius, m.
+    pub radius: f64,
+    /// tan(latitude).
+    pub tan_lat: f64,
+    /// Integration step = gyro sample interval, s.
+    pub dt: f64,
+    /// Reset yaw to the table about Up after every step.
+    pub yaw_reset: bool,
+}
+
+impl NavParams {
+    pub fn new(site: &Site, dt: f64, yaw_reset: bool) -> Self {
+        Self {
+            u: site.earth_rate_nav(),
+            gravity: site.gravity_m_s2,
+            radius: site.earth_radius_m,
+            tan_lat: site.latitude_rad.tan(),
+            dt,
+            yaw_reset,
+        }
+    }
+
+    /// The transport rate `omega_en` for horizontal velocities (north, east), rad/s.
+    #[inline(always)]
+    fn transport_rate(&self, v_n: f64, v_e: f64) -> Vector3<f64> {
+        Vector3::new(
+            v_e / self.radius,
+            v_e * self.tan_lat / self.radius,
+            -v_n / self.radius,
+        )
+    }
+}
+
+/// The computer's state, as errors with respect to the (resting) truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavState {
+    /// `E - I`, `E = C_computed C_true^T`.
+    pub d: Matrix3<f64>,
+    /// North velocity, m/s.
+    pub v_n: f64,
+    /// East velocity, m/s.
+    pub v_e: f64,
+    /// North position error, m.
+    pub r_n: f64,
+    /// East position error, m.
+    pub r_e: f64,
+}
+
+impl NavState {
+    /// Exact initial conditions (reference alignment), or an initial attitude error `d`.
+    pub fn at_rest(d: Matrix3<f64>) -> Self {
+        Self {
+            d,
+            v_n: 0.0,
+            v_e: 0.0,
+            r_n: 0.0,
+            r_e: 0.0,
+        }
+    }
+}
+
+/// `exp([theta x]) - I`, accurate for small angles.
+#[inline(always)]
+pub fn rotation_minus_identity(theta: &Vector3<f64>) -> Matrix3<f64> {
+    let t2 = theta.norm_squared();
+    // sin(t)/t and (1 - cos t)/t^2; the series are exact to double precision below 1e-3 rad.
+    let (a, b) = if t2 < 1e-6 {
+        (
+            1.0 - t2 / 6.0 * (1.0 - t2 / 20.0),
+            0.5 - t2 / 24.0 * (1.0 - t2 / 30.0),
+        )
+    } else {
+        let t = t2.sqrt();
+        (t.sin() / t, (1.0 - t.cos()) / t2)
+    };
+    let (x, y, z) = (theta.x, theta.y, theta.z);
+    // a [theta x] + b (theta theta^T - t2 I)
+    Matrix3::new(
+        b * (x * x - t2),
+        b * x * y - a * z,
+        b * x * z + a * y,
+        b * x * y + a * z,
+        b * (y * y - t2),
+        b * y * z - a * x,
+        b * x * z - a * y,
+        b * y * z + a * x,
+        b * (z * z - t2),
+    )
+}
+
+/// `(I + a)(I + b) - I` without forming the identity.
+#[inline(always)]
+fn compose_small(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    a + b + a * b
+}
+
+/// Turn the computed attitude about Up so that the Up component of the attitude-error rotation
+/// vector is zero: `E <- R_up(alpha) E` with `tan(alpha) = (E_20 - E_02) / (E_00 + E_22)`.
+#[inline(always)]
+fn reset_yaw(d: &mut Matrix3<f64>) {
+    let t = (d[(2, 0)] - d[(0, 2)]) / (2.0 + d[(0, 0)] + d[(2, 2)]);
+    let q = (1.0 + t * t).sqrt();
+    let c = 1.0 / q;
+    let s = t * c;
+    let cm1 = -t * t * c / (1.0 + q); // cos(alpha) - 1, without cancellation
+    // (I + P)(I + D) - I with P = R_up(alpha) - I = [[cm1, 0, s], [0, 0, 0], [-s, 0, cm1]].
+    for j in 0..3 {
+        let (d0, d2) = (d[(0, j)], d[(2, j)]);
+        let p0 = if j == 0 {
+            cm1
+        } else if j == 2 {
+            s
+        } else {
+            0.0
+        };
+        let p2 = if j == 0 {
+            -s
+        } else if j == 2 {
+            cm1
+        } else {
+            0.0
+        };
+        d[(0, j)] = d0 + p0 + cm1 * d0 + s * d2;
+        d[(2, j)] = d2 + p2 - s * d0 + cm1 * d2;
+    }
+}
+
+/// One integration step of length `dt` with the compensated residual drift `dn` (navigation axes,
+/// rad/s) held over the step.
+#[inline(always)]
+pub fn step(p: &NavParams, x: &mut NavState, dn: &Vector3<f64>) {
+    let h = p.dt;
+    let w_en = p.transport_rate(x.v_n, x.v_e);
+    let nav_turn = rotation_minus_identity(&(-(p.u + w_en) * h));
+    let body_turn = rotation_minus_identity(&((p.u + dn) * h));
+    let d_old = x.d;
+    let mut d = compose_small(&compose_small(&nav_turn, &d_old), &body_turn);
+    if p.yaw_reset {
+        reset_yaw(&mut d);
+    }
+    x.d = d;
+    // Specific force D f^n = g D[:, up], horizontal components, averaged over the step.
+    let g2 = 0.5 * p.gravity;
+    let f_n = g2 * (d_old[(0, 1)] + d[(0, 1)]);
+    let f_e = g2 * (d_old[(2, 1)] + d[(2, 1)]);
+    // (2u + w_en) x V with V = (v_n, 0, v_e): horizontally only its Up component acts.
+    let w_up = 2.0 * p.u.y + w_en.y;
+    let v_n = x.v_n + h * (f_n - w_up * x.v_e);
+    let v_e = x.v_e + h * (f_e + w_up * x.v_n);
+    x.r_n += 0.5 * h * (x.v_n + v_n);
+    x.r_e += 0.5 * h * (x.v_e + v_e);
+    x.v_n = v_n;
+    x.v_e = v_e;
+}
+
+/// The continuous-time error dynamics of the computer without yaw reset, in the state of the
+/// 7-state model `X = (dV_e, eps_n, dV_n, eps_e, dr_n, dr_e, eps_up)` ([`crate::output_errors`]),
+/// for a constant residual drift `dn` in navigation axes. [`step`] discretises exactly these
+/// equations; the tests check that [`crate::error_model`] is their Jacobian at rest.
+pub fn error_rates(p: &NavParams, x: &[f64; 7], dn: &Vector3<f64>) -> [f64; 7] {
+    let [v_e, eps_n, v_n, eps_e, _, _, eps_up] = *x;
+    let eps = Vector3::new(eps_n, eps_up, eps_e);
+    let d = rotation_minus_identity(&eps);
+    let e = Matrix3::identity() + d;
+    let w_en = p.transport_rate(v_n, v_e);
+    let w_up = 2.0 * p.u.y + w_en.y;
+    let dv_n = p.gravity * d[(0, 1)] - w_up * v_e;
+    let dv_e = p.gravity * d[(2, 1)] + w_up * v_n;
+    // vee(dE/dt E^T) = E u - u - w_en + E dn, and deps/dt = J_l(eps)^-1 vee(dE/dt E^T).
+    let w = d * p.u - w_en + e * dn;
+    let k = eps.cross_matrix();
+    let t2 = eps.norm_squared();
+    let coef = if t2 < 1e-8 {
+        1.0 / 12.0 + t2 / 720.0
+    } else {
+        let t = t2.sqrt();
+        1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
+    };
+    let j_inv = Matrix3::identity() - k * 0.5 + k * k * coef;
+    let deps = j_inv * w;
+    [dv_e, deps.x, dv_n, deps.z, v_n, v_e, deps.y]
+}
+
+/// The computer's gyro compensation with an estimate of the coefficients.
+#[derive(Debug, Clone, Copy)]
+pub struct Compensation {
+    inverse: Matrix3<f64>,
+    offset: Vector3<f64>,
+}
+
+/// `(I + N^)` is singular: the estimate cannot be used to compensate the gyros.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("the coefficient estimate gives a singular compensation matrix I + N")]
+pub struct SingularCompensation;
+
+impl Compensation {
+    /// For the estimate `est` and the true rate `omega_k` (body axes) of the orientation.
+    pub fn new(est: &GyroErrors, omega_k: &Vector3<f64>) -> Result<Self, SingularCompensation> {
+        let n = est.n_matrix();
+        let inverse = (Matrix3::identity() + n)
+            .try_inverse()
+            .filter(|m| m.iter().all(|x| x.is_finite()))
+            .ok_or(SingularCompensation)?;
+        Ok(Self {
+            inverse,
+            offset: inverse * (est.bias() + n * omega_k),
+        })
+    }
+
+    /// `omega_c - omega_k = (I + N^)^-1 (omega_k + d_omega - C^) - omega_k`, rearranged so that the
+    /// large `omega_k` cancels exactly: `(I + N^)^-1 d_omega - (I + N^)^-1 (C^ + N^ omega_k)`.
+    #[inline(always)]
+    pub fn residual(&self, d_omega: &Vector3<f64>) -> Vector3<f64> {
+        self.inverse * d_omega - self.offset
+    }
+
+    /// The total gyro error behind a residual drift identified on compensated outputs:
+    /// `d_omega = (I + N^) d_res + N^ omega_k + C^` (the exact inverse of [`Self::residual`]).
+    pub fn reconstruct(
+        est: &GyroErrors,
+        residual: &Vector3<f64>,
+        omega_k: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let n = est.n_matrix();
+        residual + n * residual + n * omega_k + est.bias()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coefficients::Misalignment;
+    use crate::error_model;
+    use crate::output_errors::{attitude_error, output_errors};
+    use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
+
+    fn site() -> Site {
+        Site {
+            latitude_rad: deg_to_rad(58.0),
+            earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
+            gravity_m_s2: 9.8211972983,
+            earth_radius_m: 6378137.0,
+        }
+    }
+
+    #[test]
+    fn rodrigues_matches_the_matrix_exponential() {
+        for theta in [
+            Vector3::new(1e-7, -2e-7, 3e-7),
+            Vector3::new(2e-4, 1e-4, -3e-4),
+            Vector3::new(0.3, -0.2, 0.5),
+        ] {
+            // exp(K) - I = sum_{n>=1} K^n / n!, summed directly (exp() - I would lose the digits).
+            let k = theta.cross_matrix();
+            let mut term = Matrix3::identity();
+            let mut exact = Matrix3::zeros();
+            for n in 1..30 {
+                term = term * k / n as f64;
+                exact += term;
+            }
+            let got = rotation_minus_identity(&theta);
+            let scale = theta.norm();
+            assert!((got - exact).abs().max() <= 1e-15 * scale, "{theta}");
+        }
+    }
+
+    #[test]
+    fn linear_model_is_the_jacobian_of_the_computer() {
+        // Central differences of the nonlinear error dynamics at rest equal A entry by entry.
+        let st = site();
+        let p = NavParams::new(&st, 0.01, false);
+        let a = error_model::full(&st);
+        let steps = [1e-3, 1e-6, 1e-3, 1e-6, 1.0, 1.0, 1e-6]; // m/s, rad, m/s, rad, m, m, rad
+        let zero = Vector3::zeros();
+        for (j, &hj) in steps.iter().enumerate() {
+            let mut xp = [0.0; 7];
+            let mut xm = [0.0; 7];
+            xp[j] = hj;
+            xm[j] = -hj;
+            let fp = error_rates(&p, &xp, &zero);
+            let fm = error_rates(&p, &xm, &zero);
+            for i in 0..7 {
+                let fd = (fp[i] - fm[i]) / (2.0 * hj);
+                let exact = a[(i, j)];
+                if exact == 0.0 {
+                    assert!(fd.abs() < 1e-20, "A[{i},{j}] = 0 but FD gives {fd:e}");
+                } else {
+                    let rel = ((fd - exact) / exact).abs();
+                    assert!(rel < 1e-8, "A[{i},{j}] = {exact:e}, FD {fd:e}, rel {rel:e}");
+                }
+            }
+        }
+        // The drift enters as F = (0, dw_n, 0, dw_e, 0, 0, dw_up).
+        let x0 = [0.0; 7];
+        let f = error_rates(&p, &x0, &Vector3::new(1e-7, 2e-7, 3e-7));
+        assert_eq!(f, [0.0, 1e-7, 0.0, 3e-7, 0.0, 0.0, 2e-7]);
+    }
+
+    #[test]
+    fn step_is_consistent_with_the_error_dynamics() {
+        // (x(h) - x(0))/h - rates(x(0)) shrinks like h: the step integrates error_rates.
+        let st = site();
+        let dn = Vector3::new(3e-7, -2e-7, 5e-7);
+        let x0 = NavState {
+            d: rotation_minus_identity(&Vector3::new(2e-4, -1e-4, 3e-4)),
+            v_n: 0.02,
+            v_e: -0.03,
+            r_n: 5.0,
+            r_e: -7.0,
+        };
+        let rates = error_rates(&NavParams::new(&st, 1.0, false), &output_errors(&x0), &dn);
+        let defect = |h: f64| {
+            let p = NavParams::new(&st, h, false);
+            let mut x = x0;
+            step(&p, &mut x, &dn);
+            let (a, b) = (output_errors(&x), output_errors(&x0));
+            (0..7)
+                .map(|i| ((a[i] - b[i]) / h - rates[i]).abs() / rates[i].abs().max(1e-12))
+                .fold(0.0, f64::max)
+        };
+        let (d1, d2) = (defect(1e-2), defect(1e-3));
+        assert!(d2 < 2e-3, "defect {d2:e}");
+        assert!(d1 / d2 > 8.0, "first order at least: {d1:e} -> {d2:e}");
+    }
+
+    #[test]
+    fn yaw_reset_zeroes_the_up_error_and_keeps_the_tilt() {
+        let mut d = rotation_minus_identity(&Vector3::new(1e-3, 4e-4, -2e-3));
+        let before = attitude_error(&d);
+        reset_yaw(&mut d);
+        let after = attitude_error(&d);
+        assert!(after.y.abs() < 1e-19, "{after}");
+        // E stays a rotation.
+        let e = Matrix3::identity() + d;
+        assert!((e * e.transpose() - Matrix3::identity()).abs().max() < 1e-15);
+        // The tilt changes only at second order.
+        assert!((after.x - before.x).abs() < 1e-6 && (after.z - before.z).abs() < 1e-6);
+    }
+
+    #[test]
+    fn tilt_grows_by_the_drift_and_oscillates_at_the_schuler_rate() {
+        // Linear theory: a constant north drift b gives eps_n ~ b t for t << Schuler period, and
+        // the east velocity error then grows as g b t^2 / 2.
+        let st = site();
+        let p = NavParams::new(&st, 0.01, true);
+        let b = 1e-7;
+        let mut x = NavState::at_rest(Matrix3::zeros());
+        let n = 1000; // 10 s
+        for _ in 0..n {
+            step(&p, &mut x, &Vector3::new(b, 0.0, 0.0));
+        }
+        let t = n as f64 * p.dt;
+        let eps = attitude_error(&x.d);
+        assert!(((eps.x - b * t) / (b * t)).abs() < 1e-3, "{eps}");
+        let expected_ve = st.gravity_m_s2 * b * t * t / 2.0;
+        assert!(
+            ((x.v_e - expected_ve) / expected_ve).abs() < 1e-3,
+            "{}",
+            x.v_e
+        );
+    }
+
+    #[test]
+    fn compensation_and_reconstruction_are_exact_inverses() {
+        let est = GyroErrors {
+            scale_factor: [0.02, -0.01, 0.03],
+            bias_rad_s: [1e-7, 2e-7, -3e-7],
+            misalignment_rad: Misalignment {
+                xy: 1e-4,
+                yx: -2e-4,
+                zx: 3e-4,
+                xz: 4e-5,
+                yz: 5e-5,
+                zy: 6e-4,
+            },
+        };
+        let truth = GyroErrors {
+            scale_factor: [0.021, -0.011, 0.031],
+            ..est
+        };
+        let wk = Vector3::new(3e-5, -5e-5, 2e-5);
+        let comp = Compensation::new(&est, &wk).unwrap();
+        let d_omega = truth.systematic_error(&wk);
+        // Direct: compensate the full output, subtract the true rate.
+        let n = est.n_matrix();
+        let direct =
+            (Matrix3::identity() + n).try_inverse().unwrap() * (wk + d_omega - est.bias()) - wk;
+        let res = comp.residual(&d_omega);
+        assert!((res - direct).norm() < 1e-20, "{res} {direct}");
+        let back = Compensation::reconstruct(&est, &res, &wk);
+        assert!((back - d_omega).norm() <= 1e-21, "{back} vs {d_omega}");
+        // Exact compensation leaves no residual.
+        let exact = Compensation::new(&truth, &wk).unwrap();
+        assert!(exact.residual(&d_omega).norm() < 1e-21);
+    }
+
+    #[test]
+    fn singular_estimate_is_an_error() {
+        let est = GyroErrors {
+            scale_factor: [-1.0, 0.0, 0.0],
+            ..GyroErrors::zero()
+        };
+        assert_eq!(
+            Compensation::new(&est, &Vector3::zeros()).unwrap_err(),
+            SingularCompensation
+        );
+    }
+}

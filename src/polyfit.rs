@@ -1,0 +1,359 @@
+//! Polynomial approximation of a record and its analytic derivative (module A of fig. 1).
+//!
+//! Method: least squares in the Chebyshev basis `T_0..T_p` on normalised time
+//! `tau = 2 t / T - 1` in `[-1, 1]`, over the samples `t_i = i T / N`, `i = 0..N`. The Householder
+//! QR factorisation `Phi = Q R` of the design matrix is computed once per time grid; each fit
+//! then solves the seminormal equations `R^T R c = Phi^T y`. Because the discrete Chebyshev basis
+//! is nearly orthogonal on a uniform grid (`cond(Phi)` is about 2 at degree 12), this reaches
+//! the accuracy of a full QR solve (checked by a test) while needing only `Phi^T y`, which is
+//! accumulated by the three-term recurrence without storing `Phi` or `Q`. Raw powers of `t` and
+//! their normal equations would be hopelessly ill-conditioned at degree 12.
+//!
+//! Derivative: `d/dt T_m(tau) = (2/T) T_m'(tau)`; the model-fit step only needs the *mean* of the
+//! polynomial and of its derivative over the sample points, which are linear in the coefficients
+//! and precomputed here ([`ChebyshevFit::mean_value_weights`], [`ChebyshevFit::mean_derivative_weights`]).
+
+use nalgebra::{DMatrix, DVector};
+
+/// Why a polynomial fit cannot be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    #[error("polynomial degree {degree} needs at least {} samples, the record has {samples}", degree + 1)]
+    TooFewSamples { degree: usize, samples: usize },
+    #[error("the design matrix of degree {degree} is numerically singular")]
+    Singular { degree: usize },
+}
+
+/// A least-squares Chebyshev fit on a fixed uniform time grid.
+#[derive(Debug, Clone)]
+pub struct ChebyshevFit {
+    samples: usize,
+    degree: usize,
+    /// Upper-triangular factor of the design matrix, `(p+1) x (p+1)`.
+    r: DMatrix<f64>,
+    mean_value: Vec<f64>,
+    mean_derivative: Vec<f64>,
+}
+
+/// The fitted polynomials of a record with `C` channels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fitted<const C: usize> {
+    /// `coefficients[m][j]`: coefficient of `T_m` for channel `j`.
+    pub coefficients: Vec<[f64; C]>,
+    /// Root mean square of the residual of each channel, in the channel's unit.
+    pub residual_rms: [f64; C],
+}
+
+/// `T_0(tau) .. T_p(tau)` into `out`.
+#[inline(always)]
+fn chebyshev(tau: f64, out: &mut [f64]) {
+    out[0] = 1.0;
+    if out.len() > 1 {
+        out[1] = tau;
+    }
+    for m in 2..out.len() {
+        out[m] = 2.0 * tau * out[m - 1] - out[m - 2];
+    }
+}
+
+impl ChebyshevFit {
+    /// The fit of degree `degree` over `samples` equally spaced samples spanning `duration_s`.
+    pub fn new(samples: usize, degree: usize, duration_s: f64) -> Result<Self, FitError> {
+        if samples < degree + 1 || samples < 2 {
+            return Err(FitError::TooFewSamples { degree, samples });
+        }
+        let cols = degree + 1;
+        let mut phi = DMatrix::zeros(samples, cols);
+        let mut row = vec![0.0; cols];
+        for i in 0..samples {
+            chebyshev(Self::tau(i, samples), &mut row);
+            for m in 0..cols {
+                phi[(i, m)] = row[m];
+            }
+        }
+        let r = phi.clone().qr().r();
+        let diag_min = r
+            .diagonal()
+            .iter()
+            .fold(f64::INFINITY, |a, &b| a.min(b.abs()));
+        let diag_max = r.diagonal().iter().fold(0.0f64, |a, &b| a.max(b.abs()));
+        if diag_min.is_nan() || diag_min <= 1e-10 * diag_max {
+            return Err(FitError::Singular { degree });
+        }
+        let n = samples as f64;
+        let mean_value = (0..cols).map(|m| phi.column(m).sum() / n).collect();
+        // T_m' by the recurrence T_m' = 2 T_{m-1} + (m/(m-2)) T_{m-2}', in tau; then d tau/dt = 2/T.
+        let mut mean_derivative = vec![0.0; cols];
+        let mut dt = vec![0.0; cols];
+        for i in 0..samples {
+            let tau = Self::tau(i, samples);
+            chebyshev(tau, &mut row);
+            for m in 1..cols {
+                dt[m] = if m == 1 {
+                    1.0
+                } else if m == 2 {
+                    4.0 * tau
+                } else {
+                    2.0 * m as f64 * row[m - 1] + (m as f64 / (m as f64 - 2.0)) * dt[m - 2]
+                };
+            }
+            for m in 1..cols {
+                mean_derivative[m] += dt[m];
+            }
+        }
+        for x in &mut mean_derivative {
+            *x *= 2.0 / duration_s / n;
+        }
+        Ok(Self {
+            samples,
+            degree,
+            r,
+            mean_value,
+            mean_derivative,
+        })
+    }
+
+    #[inline(always)]
+    fn tau(i: usize, samples: usize) -> f64 {
+        2.0 * i as f64 / (samples - 1) as f64 - 1.0
+    }
+
+    /// Number of samples of the grid.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Polynomial degree.
+    pub fn degree(&self) -> usize {
+        self.degree
+    }
+
+    /// `mean_i T_m(tau_i)`: the mean of the polynomial over the samples is `sum_m c_m w_m`.
+    pub fn mean_value_weights(&self) -> &[f64] {
+        &self.mean_value
+    }
+
+    /// `mean_i d/dt T_m(tau(t_i))`, 1/s: the mean of the derivative is `sum_m c_m w_m`.
+    pub fn mean_derivative_weights(&self) -> &[f64] {
+        &self.mean_derivative
+    }
+
+    /// Fit every channel of `record` (one row per sample) and measure the residuals.
+    ///
+    /// # Panics
+    /// If `record.len()` differs from the grid's number of samples (a programming error).
+    pub fn fit<const C: usize>(&self, record: &[[f64; C]]) -> Fitted<C> {
+        assert_eq!(
+            record.len(),
+            self.samples,
+            "record length differs from the fit grid"
+        );
+        let cols = self.degree + 1;
+        let mut t = vec![0.0; cols];
+        // Phi^T y, accumulated by rows.
+        let mut b = vec![[0.0; C]; cols];
+        for (i, y) in record.iter().enumerate() {
+            chebyshev(Self::tau(i, self.samples), &mut t);
+            for (bm, &tm) in b.iter_mut().zip(&t) {
+                for j in 0..C {
+                    bm[j] += tm * y[j];
+                }
+            }
+        }
+        // R^T R c = b: forward then back substitution, all channels at once.
+        let r = &self.r;
+        let mut z = b;
+        for m in 0..cols {
+            for k in 0..m {
+                let rkm = r[(k, m)];
+                let zk = z[k];
+                for j in 0..C {
+                    z[m][j] -= rkm * zk[j];
+                }
+            }
+            let rmm = r[(m, m)];
+            for v in &mut z[m] {
+                *v /= rmm;
+            }
+        }
+        let mut c = z;
+        for m in (0..cols).rev() {
+            for k in m + 1..cols {
+                let rmk = r[(m, k)];
+                let ck = c[k];
+                for j in 0..C {
+                    c[m][j] -= rmk * ck[j];
+                }
+            }
+            let rmm = r[(m, m)];
+            for v in &mut c[m] {
+                *v /= rmm;
+            }
+        }
+        // Residuals, second pass.
+        let mut sq = [0.0; C];
+        for (i, y) in record.iter().enumerate() {
+            chebyshev(Self::tau(i, self.samples), &mut t);
+            let mut fit = [0.0; C];
+            for (cm, &tm) in c.iter().zip(&t) {
+                for j in 0..C {
+                    fit[j] += tm * cm[j];
+                }
+            }
+            for j in 0..C {
+                let e = y[j] - fit[j];
+                sq[j] += e * e;
+            }
+        }
+        let n = self.samples as f64;
+        Fitted {
+            coefficients: c,
+            residual_rms: sq.map(|s| (s / n).sqrt()),
+        }
+    }
+
+    /// Evaluate channel `j` of a fit at sample `i` (for tests and reports).
+    pub fn evaluate<const C: usize>(&self, fitted: &Fitted<C>, i: usize, j: usize) -> f64 {
+        let mut t = vec![0.0; self.degree + 1];
+        chebyshev(Self::tau(i, self.samples), &mut t);
+        fitted
+            .coefficients
+            .iter()
+            .zip(&t)
+            .map(|(c, tm)| c[j] * tm)
+            .sum()
+    }
+
+    /// The design matrix, for tests.
+    #[cfg(test)]
+    fn design(&self) -> DMatrix<f64> {
+        let mut phi = DMatrix::zeros(self.samples, self.degree + 1);
+        let mut row = vec![0.0; self.degree + 1];
+        for i in 0..self.samples {
+            chebyshev(Self::tau(i, self.samples), &mut row);
+            for m in 0..=self.degree {
+                phi[(i, m)] = row[m];
+            }
+        }
+        phi
+    }
+}
+
+/// Solve a small dense least-squares problem by Householder QR (used by tests as the reference).
+pub fn least_squares_qr(a: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f64>> {
+    let qr = a.clone().qr();
+    let qty = qr.q().transpose() * y;
+    qr.r().solve_upper_triangular(&qty)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recovers_a_polynomial_exactly() {
+        // A degree-5 polynomial in t is fitted at degree 12 with ~0 residual.
+        let n = 6001;
+        let duration = 600.0;
+        let fit = ChebyshevFit::new(n, 12, duration).unwrap();
+        let p = |t: f64| 1e-3 + 2e-4 * t - 3e-7 * t * t + 1e-9 * t.powi(3) - 2e-12 * t.powi(5);
+        let dp = |t: f64| 2e-4 - 6e-7 * t + 3e-9 * t * t - 1e-11 * t.powi(4);
+        let record: Vec<[f64; 1]> = (0..n)
+            .map(|i| [p(i as f64 * duration / (n - 1) as f64)])
+            .collect();
+        let f = fit.fit(&record);
+        let scale = record.iter().map(|r| r[0].abs()).fold(0.0, f64::max);
+        assert!(f.residual_rms[0] < 1e-14 * scale, "{:e}", f.residual_rms[0]);
+        // Means of value and derivative from the weights match the analytic ones.
+        let mean_v: f64 = f
+            .coefficients
+            .iter()
+            .zip(fit.mean_value_weights())
+            .map(|(c, w)| c[0] * w)
+            .sum();
+        let mean_d: f64 = f
+            .coefficients
+            .iter()
+            .zip(fit.mean_derivative_weights())
+            .map(|(c, w)| c[0] * w)
+            .sum();
+        let ts: Vec<f64> = (0..n)
+            .map(|i| i as f64 * duration / (n - 1) as f64)
+            .collect();
+        let exact_v = ts.iter().map(|&t| p(t)).sum::<f64>() / n as f64;
+        let exact_d = ts.iter().map(|&t| dp(t)).sum::<f64>() / n as f64;
+        assert!(
+            ((mean_v - exact_v) / exact_v).abs() < 1e-12,
+            "{mean_v} {exact_v}"
+        );
+        assert!(
+            ((mean_d - exact_d) / exact_d).abs() < 1e-11,
+            "{mean_d} {exact_d}"
+        );
+    }
+
+    #[test]
+    fn seminormal_solution_equals_full_qr() {
+        // On noisy, non-polynomial data the coefficients equal those of a full QR solve.
+        let n = 2001;
+        let fit = ChebyshevFit::new(n, 12, 100.0).unwrap();
+        let mut state = 12345u64;
+        let mut noise = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let record: Vec<[f64; 2]> = (0..n)
+            .map(|i| {
+                let t = i as f64 / (n - 1) as f64;
+                [(7.0 * t).sin() + 1e-3 * noise(), (3.0 * t).exp() * 1e-3]
+            })
+            .collect();
+        let f = fit.fit(&record);
+        let phi = fit.design();
+        for j in 0..2 {
+            let y = DVector::from_iterator(n, record.iter().map(|r| r[j]));
+            let c = least_squares_qr(&phi, &y).unwrap();
+            let scale = c.amax();
+            for m in 0..=12 {
+                assert!(
+                    (f.coefficients[m][j] - c[m]).abs() < 1e-13 * scale,
+                    "m={m} j={j}"
+                );
+            }
+            let resid = (&y - &phi * &c).norm() / (n as f64).sqrt();
+            let y_scale = y.amax();
+            assert!(
+                (f.residual_rms[j] - resid).abs() < 1e-10 * resid + 1e-14 * y_scale,
+                "j={j}"
+            );
+        }
+        // The basis is well conditioned on the grid (the premise of the seminormal equations).
+        let sv = phi.singular_values();
+        let cond = sv.max() / sv.min();
+        assert!(cond < 10.0, "cond {cond}");
+    }
+
+    #[test]
+    fn derivative_weights_match_finite_differences_of_value_weights() {
+        // d/dt of T_m averaged over the grid equals (T_m(1) - T_m(-1)) / T up to the
+        // trapezoid-vs-mean difference, which vanishes as N grows.
+        let fit = ChebyshevFit::new(100_001, 6, 50.0).unwrap();
+        for (m, w) in fit.mean_derivative_weights().iter().enumerate() {
+            let exact = (1.0 - if m % 2 == 0 { 1.0 } else { -1.0 }) / 50.0;
+            assert!((w - exact).abs() < 1e-3, "m={m}: {w} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn too_few_samples_is_an_error() {
+        assert_eq!(
+            ChebyshevFit::new(10, 12, 1.0).unwrap_err(),
+            FitError::TooFewSamples {
+                degree: 12,
+                samples: 10
+            }
+        );
+    }
+}
