@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::calibration::Solver;
-use crate::config::{Config, PAPER_TOML};
+use crate::config::{Config, PAPER_TOML, RawConfig};
 use crate::error::Error;
 use crate::verify::{self, PAPER_TOLERANCE_PCT};
 
@@ -48,10 +48,14 @@ fn parse_solver(s: &str) -> Result<Solver, String> {
         .ok_or_else(|| format!("unknown solver {s:?}: use closed-form, least-squares or vector"))
 }
 
-fn load(path: Option<&PathBuf>, embedded: &str, embedded_name: &str) -> Result<Config, Error> {
+fn load_raw(
+    path: Option<&PathBuf>,
+    embedded: &str,
+    embedded_name: &str,
+) -> Result<RawConfig, Error> {
     Ok(match path {
-        Some(p) => Config::from_file(p)?,
-        None => Config::from_toml(embedded, embedded_name)?,
+        Some(p) => RawConfig::from_file(p)?,
+        None => RawConfig::from_toml(embedded, embedded_name)?,
     })
 }
 
@@ -75,10 +79,11 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             json,
             tolerance_pct,
         }) => {
-            let mut cfg = load(config.as_ref(), PAPER_TOML, "sweeps/paper.toml (embedded)")?;
+            let mut raw = load_raw(config.as_ref(), PAPER_TOML, "sweeps/paper.toml (embedded)")?;
             if let Some(s) = solver {
-                cfg = cfg.with_solver(s)?;
+                raw.identification.solver = s;
             }
+            let cfg = Config::validate(raw)?;
             let report = verify::verify(&cfg)?;
             if json {
                 println!(

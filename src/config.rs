@@ -290,23 +290,34 @@ fn positive(key: &str, x: f64) -> Result<f64, ConfigError> {
     }
 }
 
-impl Config {
-    /// Parse and validate TOML text; `origin` names the source in messages.
+impl RawConfig {
+    /// Parse TOML text strictly (no validation of values); `origin` names the source in messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        toml::from_str(text).map_err(|e| ConfigError::Parse {
             origin: origin.to_string(),
             message: e.to_string(),
-        })?;
-        Self::validate(raw)
+        })
     }
 
-    /// Read, parse and validate a file.
+    /// Read and parse a file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
             path: path.to_path_buf(),
             source: e,
         })?;
         Self::from_toml(&text, &path.display().to_string())
+    }
+}
+
+impl Config {
+    /// Parse and validate TOML text; `origin` names the source in messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        Self::validate(RawConfig::from_toml(text, origin)?)
+    }
+
+    /// Read, parse and validate a file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        Self::validate(RawConfig::from_file(path)?)
     }
 
     /// The embedded paper experiment.
@@ -575,13 +586,6 @@ impl Config {
             common_random_numbers: n.common_random_numbers,
             raw,
         })
-    }
-
-    /// The same configuration with another solver (the `--solver` override).
-    pub fn with_solver(&self, solver: Solver) -> Result<Self, ConfigError> {
-        let mut raw = self.raw.clone();
-        raw.identification.solver = solver;
-        Self::validate(raw)
     }
 
     /// The same configuration with another noise grid (sigma in rad/s).

@@ -134,11 +134,13 @@ impl VerifyReport {
                     }
                 };
                 if bad {
+                    let rel = q.rel_error_pct.map_or("truth 0".to_string(), |r| {
+                        format!("relative error {r:+.3e} %")
+                    });
                     out.push(format!(
-                        "{} {}: rel {:?} %, abs {:e} {}",
+                        "{} {}: {rel}, absolute error {:+.3e} {}",
                         m.method.name(),
                         q.name,
-                        q.rel_error_pct,
                         q.abs_error,
                         q.unit
                     ));

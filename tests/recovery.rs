@@ -1,0 +1,208 @@
+//! Issue 2: noiseless recovery does not depend on the paper's values, and the mechanisms the
+//! method rests on (exact vector feedback, the blind spot of the scalar method).
+
+use fogcal::calibration::Solver;
+use fogcal::coefficients::Quantity;
+use fogcal::config::Method;
+use fogcal::config::{Config, Feedback, PAPER_TOML, RawConfig, RawMisalignment};
+use fogcal::experiment::{Experiment, PassOutcome, UnitNoise};
+
+fn paper_raw() -> RawConfig {
+    toml::from_str(PAPER_TOML).unwrap()
+}
+
+fn noiseless(cfg: &Config) -> Vec<PassOutcome> {
+    Experiment::new(cfg)
+        .unwrap()
+        .run_unit(&UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: 0.0,
+            seed: 0,
+        })
+        .unwrap()
+}
+
+/// Largest relative error of the last pass over `quantities` (absolute error over the group's
+/// largest truth where the truth is 0).
+fn worst_relative(cfg: &Config, passes: &[PassOutcome], method: Method, solver: Solver) -> f64 {
+    let last = passes.last().unwrap();
+    let est = last.method(method).estimate(solver).unwrap();
+    solver
+        .quantities()
+        .iter()
+        .map(|&q| {
+            let t = cfg.truth.value(q);
+            let e = est.value(q).unwrap();
+            let scale = if t != 0.0 {
+                t.abs()
+            } else {
+                Quantity::ALL
+                    .iter()
+                    .filter(|g| g.unit() == q.unit())
+                    .map(|&g| cfg.truth.value(g).abs())
+                    .fold(0.0, f64::max)
+            };
+            (e - t).abs() / scale
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The paper's bound, 4.8e-10 %, as a fraction.
+const BOUND: f64 = 4.8e-12;
+
+fn coefficient_sets() -> Vec<(f64, [f64; 3], [f64; 3], RawMisalignment)> {
+    vec![
+        (
+            20.0,
+            [1e-3, -2e-3, 5e-4],
+            [0.5, -0.2, 0.1],
+            RawMisalignment {
+                xy: 0.01,
+                yx: -0.02,
+                zx: 0.005,
+                xz: 0.03,
+                yz: -0.01,
+                zy: 0.02,
+            },
+        ),
+        (
+            43.0,
+            [-0.015, 0.03, 0.008],
+            [-0.02, 0.04, -0.01],
+            RawMisalignment {
+                xy: -0.05,
+                yx: 0.0,
+                zx: 0.02,
+                xz: -0.01,
+                yz: 0.03,
+                zy: 0.04,
+            },
+        ),
+        (
+            70.0,
+            [0.004, 0.004, -0.006],
+            [0.003, 0.002, 0.05],
+            RawMisalignment {
+                xy: 0.002,
+                yx: 0.01,
+                zx: -0.03,
+                xz: 0.0,
+                yz: 0.015,
+                zy: -0.005,
+            },
+        ),
+        (
+            -35.0,
+            [0.05, -0.04, 0.02],
+            [-0.1, 0.07, 0.0124],
+            RawMisalignment {
+                xy: 0.08,
+                yx: -0.06,
+                zx: 0.01,
+                xz: -0.04,
+                yz: 0.02,
+                zy: 0.03,
+            },
+        ),
+    ]
+}
+
+#[test]
+fn issue_2_noiseless_recovery_on_other_coefficients_and_latitudes() {
+    for (lat, dk, bias, mis) in coefficient_sets() {
+        let mut raw = paper_raw();
+        raw.site.latitude_deg = lat;
+        raw.truth.scale_factor = dk;
+        raw.truth.bias_deg_per_h = bias;
+        raw.truth.misalignment_deg = mis;
+        let cfg = Config::validate(raw).unwrap();
+        let passes = noiseless(&cfg);
+        for solver in [Solver::ClosedForm, Solver::LeastSquares] {
+            for method in [Method::Paper, Method::Traditional] {
+                let w = worst_relative(&cfg, &passes, method, solver);
+                assert!(w <= BOUND, "lat {lat}, {} {solver}: {w:e}", method.name());
+            }
+        }
+        // All twelve coefficients individually, from the vector solver.
+        let w = worst_relative(&cfg, &passes, Method::Paper, Solver::Vector);
+        assert!(w <= 1e-10, "lat {lat} vector: {w:e}");
+    }
+}
+
+#[test]
+fn issue_2_paper_errors_fall_pass_by_pass_to_round_off() {
+    let cfg = Config::paper();
+    let passes = noiseless(&cfg);
+    let per_pass: Vec<f64> = (0..passes.len())
+        .map(|p| worst_relative(&cfg, &passes[..=p], Method::Paper, Solver::ClosedForm))
+        .collect();
+    // First pass: second-order errors of the 2.3 % scale factors; then quadratic convergence.
+    assert!(per_pass[0] > 1e-4 && per_pass[0] < 1e-2, "{per_pass:?}");
+    assert!(per_pass[1] < 1e-6, "{per_pass:?}");
+    assert!(per_pass[2] < BOUND && per_pass[3] < BOUND, "{per_pass:?}");
+}
+
+#[test]
+fn issue_2_scalar_feedback_stalls_where_vector_feedback_converges() {
+    // The scalar method cannot see the antisymmetric part of N_d: fed back alone, it stalls.
+    let mut raw = paper_raw();
+    raw.identification.feedback = Feedback::Scalar;
+    let cfg = Config::validate(raw.clone()).unwrap();
+    let stalled = worst_relative(&cfg, &noiseless(&cfg), Method::Paper, Solver::ClosedForm);
+    assert!(stalled > 1e-7, "scalar feedback reached {stalled:e}");
+    // With a symmetric N_d there is nothing it cannot see, and it converges as well.
+    raw.truth.misalignment_deg = RawMisalignment {
+        xy: 0.01,
+        yx: -0.01,
+        zx: -0.02,
+        xz: 0.02,
+        yz: 0.03,
+        zy: -0.03,
+    };
+    let cfg = Config::validate(raw).unwrap();
+    assert!(cfg.truth.n_matrix() == cfg.truth.n_matrix().transpose());
+    let converged = worst_relative(&cfg, &noiseless(&cfg), Method::Paper, Solver::ClosedForm);
+    assert!(
+        converged <= BOUND,
+        "symmetric N with scalar feedback: {converged:e}"
+    );
+}
+
+#[test]
+fn issue_2_sensor_alignment_and_full_model_also_recover() {
+    for (alignment, yaw_reset) in [("sensors", true), ("reference", false), ("sensors", false)] {
+        let mut raw = paper_raw();
+        raw.run.alignment = toml::Value::String(alignment.into()).try_into().unwrap();
+        raw.run.yaw_reset = yaw_reset;
+        let cfg = Config::validate(raw).unwrap();
+        let w = worst_relative(&cfg, &noiseless(&cfg), Method::Paper, Solver::ClosedForm);
+        assert!(w <= BOUND, "{alignment}, yaw_reset {yaw_reset}: {w:e}");
+    }
+}
+
+#[test]
+fn issue_2_first_pass_error_is_second_order_in_the_coefficients() {
+    // Halving all twelve coefficients quarters the first-pass error of the paper method: the first pass
+    // is exact to first order, its error is the nonlinearity that feedback removes.
+    let first = |scale: f64| {
+        let mut raw = paper_raw();
+        let t = &mut raw.truth;
+        t.scale_factor = t.scale_factor.map(|x| x * scale);
+        t.bias_deg_per_h = t.bias_deg_per_h.map(|x| x * scale);
+        let m = &mut t.misalignment_deg;
+        for v in [
+            &mut m.xy, &mut m.yx, &mut m.zx, &mut m.xz, &mut m.yz, &mut m.zy,
+        ] {
+            *v *= scale;
+        }
+        let cfg = Config::validate(raw).unwrap();
+        let passes = noiseless(&cfg);
+        let est = passes[0]
+            .method(Method::Paper)
+            .estimate(Solver::ClosedForm)
+            .unwrap();
+        (est.value(Quantity::DkX).unwrap() - cfg.truth.value(Quantity::DkX)).abs()
+    };
+    let ratio = first(1.0) / first(0.5);
+    assert!((3.0..5.0).contains(&ratio), "ratio {ratio}");
+}
