@@ -1,1 +1,94 @@
-fn main() {}
+//! Benchmarks of the calibration chain (issue 3): one navigator step, one polynomial fit, one
+//! orientation run (600 s at 100 Hz, simulation + identification), and a small whole sweep on
+//! 1 and 2 threads. Throughput is reported in IMU steps per second.
+
+use std::hint::black_box;
+use std::sync::atomic::AtomicBool;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use fogcal::config::{Config, PAPER_TOML, RawConfig, RawGrid};
+use fogcal::experiment::{Estimates, Experiment, Scratch, UnitNoise};
+use fogcal::navigator::{self, NavParams, NavState};
+use fogcal::polyfit::ChebyshevFit;
+use fogcal::sweep::{self, Progress, SweepOptions};
+use nalgebra::{Matrix3, Vector3};
+
+fn navigator_step(c: &mut Criterion) {
+    let cfg = Config::paper();
+    let p = NavParams::new(&cfg.site, cfg.dt(), true);
+    let mut g = c.benchmark_group("navigator");
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("step", |b| {
+        let mut x = NavState::at_rest(Matrix3::zeros());
+        let dn = Vector3::new(1e-6, 2e-7, -3e-6);
+        b.iter(|| navigator::step(&p, black_box(&mut x), black_box(&dn)))
+    });
+    g.finish();
+}
+
+fn fit(c: &mut Criterion) {
+    let n = 60_001;
+    let f = ChebyshevFit::new(n, 12, 600.0).unwrap();
+    let record: Vec<[f64; 6]> = (0..n).map(|i| [i as f64 * 1e-6; 6]).collect();
+    let mut g = c.benchmark_group("polyfit");
+    g.throughput(Throughput::Elements(n as u64));
+    g.bench_function("degree12_6x60001", |b| b.iter(|| f.fit(black_box(&record))));
+    g.finish();
+}
+
+fn orientation_run(c: &mut Criterion) {
+    let cfg = Config::paper();
+    let exp = Experiment::new(&cfg).unwrap();
+    let mut scratch = Scratch::default();
+    let used = Estimates::initial();
+    let mut g = c.benchmark_group("orientation_run");
+    g.throughput(Throughput::Elements(exp.steps_per_run() as u64));
+    g.sample_size(20);
+    for sigma in [0.0, 1e-7] {
+        let noise = UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: sigma,
+            seed: 0,
+        };
+        g.bench_function(format!("600s_100Hz_sigma{sigma:e}"), |b| {
+            b.iter(|| {
+                exp.run_orientation(0, 0, &noise, &used, &mut scratch)
+                    .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+fn small_sweep(c: &mut Criterion) {
+    let mut raw: RawConfig = toml::from_str(PAPER_TOML).unwrap();
+    raw.noise.sigma_rad_s = Some(RawGrid::List(vec![1e-8, 1e-7]));
+    raw.noise.seeds = 4;
+    let cfg = Config::validate(raw).unwrap();
+    let exp = Experiment::new(&cfg).unwrap();
+    let units = sweep::plan(&cfg);
+    let steps = units.len() as u64
+        * u64::from(exp.passes())
+        * (exp.orientation_count() * exp.steps_per_run()) as u64;
+    let mut g = c.benchmark_group("sweep");
+    g.throughput(Throughput::Elements(steps));
+    g.sample_size(10);
+    for threads in [1, 2] {
+        g.bench_function(format!("8units_threads{threads}"), |b| {
+            b.iter(|| {
+                let (tx, rx) = std::sync::mpsc::channel();
+                let cancel = AtomicBool::new(false);
+                let opts = SweepOptions {
+                    threads,
+                    max_units_in_flight: 0,
+                };
+                sweep::run(&exp, units.clone(), opts, &cancel, &Progress::default(), tx).unwrap();
+                rx.iter().count()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, navigator_step, fit, orientation_run, small_sweep);
+criterion_main!(benches);

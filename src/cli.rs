@@ -3,13 +3,16 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, Subcommand};
 
 use crate::calibration::Solver;
-use crate::config::{Config, PAPER_TOML, RawConfig};
+use crate::config::{Config, DEFAULT_TOML, PAPER_TOML, RawConfig};
 use crate::error::Error;
+use crate::run::{RunOptions, run_sweep};
 use crate::verify::{self, PAPER_TOLERANCE_PCT};
+use crate::{summary, tables};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -39,6 +42,44 @@ enum Command {
         #[arg(long, default_value_t = PAPER_TOLERANCE_PCT)]
         tolerance_pct: f64,
     },
+    /// Run a Monte Carlo noise sweep into Parquet tables (the default command, on the embedded
+    /// sweeps/default.toml).
+    Run(RunArgs),
+    /// Print a readable table of a finished run.
+    Summary {
+        /// The run's output folder.
+        dir: PathBuf,
+        /// Only this method (paper, traditional).
+        #[arg(long)]
+        method: Option<String>,
+        /// Only this solver (closed-form, least-squares, vector).
+        #[arg(long)]
+        solver: Option<String>,
+        /// This feedback pass (default: the last).
+        #[arg(long)]
+        pass: Option<u32>,
+    },
+}
+
+#[derive(Debug, clap::Args, Default)]
+struct RunArgs {
+    /// Sweep file (default: the embedded sweeps/default.toml).
+    sweep: Option<PathBuf>,
+    /// Output folder (default: results/<sweep name>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Finish an interrupted run in the output folder.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
+    /// Overwrite an existing run in the output folder.
+    #[arg(long)]
+    force: bool,
+    /// No progress and no summary on the terminal.
+    #[arg(long)]
+    quiet: bool,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
@@ -107,6 +148,101 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
                 Ok(ExitCode::from(1))
             }
         }
-        None => Err(Error::Other("fogcal run is not built yet".into())),
+        Some(Command::Run(args)) => run_command(args),
+        None => run_command(RunArgs::default()),
+        Some(Command::Summary {
+            dir,
+            method,
+            solver,
+            pass,
+        }) => {
+            let path = dir.join("summary.parquet");
+            let rows = tables::read_summary(&path).map_err(|e| Error::Other(e.to_string()))?;
+            let text = summary::render(
+                &rows,
+                &summary::Filter {
+                    method,
+                    solver,
+                    pass,
+                },
+            )
+            .map_err(|e| Error::Other(format!("{}: {e}", path.display())))?;
+            print!("{text}");
+            Ok(ExitCode::SUCCESS)
+        }
     }
+}
+
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
+    let raw = load_raw(
+        args.sweep.as_ref(),
+        DEFAULT_TOML,
+        "sweeps/default.toml (embedded)",
+    )?;
+    let cfg = Config::validate(raw)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
+    let sweep_arg = args
+        .sweep
+        .as_ref()
+        .map_or(String::new(), |p| format!(" {}", p.display()));
+    let command = format!("fogcal run{sweep_arg} --out {}", out.display());
+    let opts = RunOptions {
+        out,
+        threads: args.threads,
+        resume: args.resume,
+        force: args.force,
+        quiet: args.quiet,
+        command: command.clone(),
+    };
+    // First Ctrl-C (or SIGTERM): stop cleanly and keep the checkpoints; a second one: now.
+    let _ = ctrlc::set_handler(|| {
+        if CANCEL.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    let report = run_sweep(&cfg, &opts, &CANCEL)?;
+    if report.interrupted {
+        eprintln!(
+            "fogcal: interrupted; finished units are checkpointed in {}. Resume with:\n  {command} --resume",
+            report.out.display()
+        );
+        return Ok(ExitCode::from(130));
+    }
+    if !args.quiet {
+        let rows = tables::read_summary(&report.out.join("summary.parquet"))
+            .map_err(|e| Error::Other(e.to_string()))?;
+        let filter = summary::Filter {
+            solver: Some(cfg.solver.name().to_string()),
+            ..Default::default()
+        };
+        if let Ok(text) = summary::render(&rows, &filter) {
+            print!("{text}");
+        }
+        if let Some(m) = &report.manifest {
+            eprintln!(
+                "fogcal: {} units, {:.3e} IMU steps in {:.1} s on {} threads; tables in {}",
+                m.units_total,
+                m.steps_simulated as f64,
+                m.wall_time_s,
+                m.threads,
+                report.out.display()
+            );
+        }
+    }
+    if !report.failed_units.is_empty() {
+        eprintln!(
+            "fogcal: {} units failed (see manifest.json):",
+            report.failed_units.len()
+        );
+        for f in &report.failed_units {
+            eprintln!("  sigma={:e},seed={}: {}", f.sigma_rad_s, f.seed, f.error);
+        }
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -241,6 +241,11 @@ impl Experiment {
         &self.solvers
     }
 
+    /// The table orientations, in order.
+    pub fn orientations(&self) -> &[Orientation] {
+        &self.orientations
+    }
+
     /// The number of orientations.
     pub fn orientation_count(&self) -> usize {
         self.setups.len()

@@ -1,1 +1,79 @@
-//! Parquet tables (being written).
+//! Parquet tables of a sweep: `runs`, `estimates`, `summary`, and their checkpoint files.
+//!
+//! This module owns the on-disk format: the Parquet schema of each table (column names, types,
+//! units), atomic writing (a reader never sees a half-written file), reading back with schema
+//! validation, the merge of per-unit checkpoint files into one sorted table, and the summary
+//! statistics over seeds. It knows nothing of the numerics, threads or progress bars: callers
+//! hand it rows and paths.
+//!
+//! Column names are the field names of the row structs. Types: `u32` = UInt32, `f64` = Float64,
+//! `String` = String (UTF-8), `Option<f64>` = nullable Float64. Files are zstd-compressed.
+//! Floats are always finite: writers reject NaN and infinities, readers reject them too.
+//! Readers ignore extra columns.
+//!
+//! # `runs` ([`RunRow`]): one row per (sigma, seed, pass, orientation, method)
+//!
+//! | column | type | unit |
+//! |---|---|---|
+//! | `sigma_index` | UInt32 | index into the sweep's noise grid |
+//! | `sigma_rad_s` | Float64 | rad/s (per-sample gyro noise std) |
+//! | `arw_rad_sqrt_s` | Float64 | rad/sqrt(s) (the same noise as angle random walk) |
+//! | `seed` | UInt32 | |
+//! | `pass` | UInt32 | feedback pass, 0 = first identification |
+//! | `orientation` | UInt32 | 1..=K |
+//! | `method` | String | `"paper"` or `"traditional"` |
+//! | `drift_n_rad_s`, `drift_up_rad_s`, `drift_e_rad_s` | Float64 | rad/s, navigation axes |
+//! | `s_d` | Float64 | dimensionless, scalar product S_d(k) |
+//! | `fit_residual_rms` | Float64 | polynomial-fit residual RMS (0 for `"traditional"`) |
+//!
+//! Keys: [`RUNS_KEY`].
+//!
+//! # `estimates` ([`EstimateRow`]): one row per (sigma, seed, pass, method, solver, quantity)
+//!
+//! | column | type | unit |
+//! |---|---|---|
+//! | `sigma_index`, `sigma_rad_s`, `arw_rad_sqrt_s`, `seed`, `pass`, `method` | as in `runs` | |
+//! | `solver`, `quantity` | String | |
+//! | `truth`, `estimate`, `abs_error` | Float64 | unit of the quantity |
+//! | `rel_error` | nullable Float64 | dimensionless; null where `truth` == 0 |
+//!
+//! Keys: [`ESTIMATES_KEY`].
+//!
+//! # `summary` ([`SummaryRow`]): one row per (sigma, pass, method, solver, quantity)
+//!
+//! | column | type | meaning |
+//! |---|---|---|
+//! | [`SUMMARY_KEY`] columns | as in `estimates` | group keys; rows sorted by them |
+//! | `truth` | Float64 | first truth of the group |
+//! | `n` | UInt32 | non-null `rel_error` values |
+//! | `n_total` | UInt32 | rows (seeds) in the group |
+//! | `<c>_mean`, `<c>_std`, `<c>_sem`, `<c>_rms`, `<c>_min`, `<c>_p05`, `<c>_median`, `<c>_p95`, `<c>_max` for `c` in `rel_error`, `abs_error` | nullable Float64 | sample std (ddof 1); sem = std/sqrt(count); rms = sqrt(mean(x²)); quantiles by linear interpolation (numpy's default) |
+//!
+//! Nulls of `rel_error` are skipped; a statistic that is undefined (no values; std and sem of a
+//! single value) is null, never NaN.
+//!
+//! # Checkpoints
+//!
+//! A sweep writes one `runs` and one `estimates` partial file per finished unit (paths chosen by
+//! the caller, e.g. `checkpoints/u-00003-00012.runs.parquet`) with [`write_runs`] and
+//! [`write_estimates`]; each is atomic, so a file that exists is complete. At the end
+//! [`merge_parquet`] concatenates the partial files of each table into one file sorted by its keys,
+//! and [`write_summary`] computes the summary from the merged estimates.
+
+mod atomic;
+mod error;
+mod estimates;
+mod frame;
+mod merge;
+mod runs;
+mod summary;
+
+pub use atomic::{write_atomic, write_bytes_atomic};
+pub use error::TableError;
+pub use estimates::{ESTIMATES_KEY, EstimateRow, read_estimates, write_estimates};
+pub use merge::merge_parquet;
+pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};
+pub use summary::{SUMMARY_KEY, SummaryRow, read_summary, write_summary, write_summary_rows};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,397 @@
+//! `fogcal run`: a sweep from configuration to tables, with checkpoints.
+//!
+//! Output folder layout (default `results/<sweep name>/`):
+//!
+//! ```text
+//! sweep.json                   the resolved configuration and its hash, written first
+//! checkpoints/u-SSSS-EEEEEE.runs.parquet       one pair per finished (sigma, seed) unit
+//! checkpoints/u-SSSS-EEEEEE.estimates.parquet  (SSSS = sigma index, EEEEEE = seed)
+//! runs.parquet, estimates.parquet, summary.parquet, manifest.json   when the sweep is complete
+//! ```
+//!
+//! Every file is written to a temporary name and renamed, so a reader never sees half a file.
+//! A unit counts as done when both of its checkpoint files exist; after a crash, a kill or
+//! Ctrl-C, `--resume` validates the checkpoints (a file that does not read back is recomputed,
+//! with a message) and runs only the missing units. The final tables are merged from the
+//! checkpoints sorted by their keys, so they equal those of an uninterrupted run.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant, SystemTime};
+
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::error::Error;
+use crate::experiment::{Experiment, UnitNoise};
+use crate::progress::Reporter;
+use crate::sweep::{self, Progress, SweepOptions, UnitResult, UnitStatus, records};
+use crate::tables;
+
+/// How `fogcal run` was asked to behave.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// Worker threads, 0 = all cores.
+    pub threads: usize,
+    pub resume: bool,
+    pub force: bool,
+    pub quiet: bool,
+    /// The command line that reproduces this run, for messages.
+    pub command: String,
+}
+
+/// What a finished (or interrupted) run did.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub out: PathBuf,
+    pub interrupted: bool,
+    pub failed_units: Vec<FailedUnit>,
+    pub manifest: Option<Manifest>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FailedUnit {
+    pub sigma_index: u32,
+    pub sigma_rad_s: f64,
+    pub seed: u32,
+    pub error: String,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Manifest {
+    pub fogcal_version: &'static str,
+    pub git_commit: &'static str,
+    pub sweep: String,
+    pub config_hash: String,
+    pub config: serde_json::Value,
+    pub config_toml: String,
+    pub master_seed: u64,
+    pub threads: usize,
+    pub units_total: usize,
+    pub units_resumed: usize,
+    pub units_run: usize,
+    pub units_failed: usize,
+    pub failed_units: Vec<FailedUnit>,
+    pub tasks_total: u64,
+    pub tasks_run: u64,
+    pub orientations: usize,
+    pub passes: u32,
+    pub steps_per_orientation_run: usize,
+    pub steps_simulated: u64,
+    pub start_time: String,
+    pub end_time: String,
+    pub wall_time_s: f64,
+    pub tables: Vec<String>,
+}
+
+/// The hash and canonical text of a resolved configuration.
+pub fn config_identity(cfg: &Config) -> (String, String) {
+    let text = toml::to_string(&cfg.raw).expect("configuration serialises");
+    (blake3::hash(text.as_bytes()).to_hex().to_string(), text)
+}
+
+#[derive(Debug, Serialize, serde::Deserialize)]
+struct SweepStamp {
+    config_hash: String,
+    config_toml: String,
+}
+
+fn checkpoint_paths(dir: &Path, u: &UnitNoise) -> (PathBuf, PathBuf) {
+    let stem = format!("u-{:04}-{:06}", u.sigma_index, u.seed);
+    (
+        dir.join(format!("{stem}.runs.parquet")),
+        dir.join(format!("{stem}.estimates.parquet")),
+    )
+}
+
+/// Files a run writes into its folder; `--force` removes exactly these.
+const OUTPUTS: [&str; 6] = [
+    "sweep.json",
+    "runs.parquet",
+    "estimates.parquet",
+    "summary.parquet",
+    "manifest.json",
+    "checkpoints",
+];
+
+fn io_err(what: &str, path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Other(format!("{what} {}: {e}", path.display()))
+}
+
+/// Prepare the output folder: refuse an existing run unless resuming or forced.
+fn prepare(
+    out: &Path,
+    cfg: &Config,
+    opts: &RunOptions,
+    hash: &str,
+    text: &str,
+) -> Result<(), Error> {
+    let stamp_path = out.join("sweep.json");
+    let exists = out.exists()
+        && std::fs::read_dir(out)
+            .map_err(|e| io_err("cannot read", out, e))?
+            .next()
+            .is_some();
+    if exists {
+        if opts.resume {
+            let stamp: SweepStamp = std::fs::read(&stamp_path)
+                .ok()
+                .and_then(|b| serde_json::from_slice(&b).ok())
+                .ok_or_else(|| {
+                    Error::Other(format!(
+                        "{} holds no sweep.json of a fogcal run: cannot resume there",
+                        out.display()
+                    ))
+                })?;
+            if stamp.config_hash != hash {
+                return Err(Error::Other(format!(
+                    "{} holds a run of another configuration (hash {} vs {hash} for sweep {:?}): resume it with its own sweep file, or use --force to overwrite",
+                    out.display(),
+                    stamp.config_hash,
+                    cfg.name
+                )));
+            }
+        } else if opts.force {
+            for name in OUTPUTS {
+                let p = out.join(name);
+                if p.is_dir() {
+                    std::fs::remove_dir_all(&p).map_err(|e| io_err("cannot remove", &p, e))?;
+                } else if p.exists() {
+                    std::fs::remove_file(&p).map_err(|e| io_err("cannot remove", &p, e))?;
+                }
+            }
+        } else {
+            return Err(Error::Other(format!(
+                "output folder {} already exists: use --resume to finish that run, --force to overwrite it, or --out to choose another folder",
+                out.display()
+            )));
+        }
+    }
+    let ckpt = out.join("checkpoints");
+    std::fs::create_dir_all(&ckpt).map_err(|e| io_err("cannot create", &ckpt, e))?;
+    if !stamp_path.exists() {
+        let stamp = SweepStamp {
+            config_hash: hash.to_string(),
+            config_toml: text.to_string(),
+        };
+        tables::write_bytes_atomic(
+            &stamp_path,
+            &serde_json::to_vec_pretty(&stamp).expect("serialises"),
+        )
+        .map_err(|e| Error::Other(e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// Run (or resume) a sweep into `opts.out`. `cancel` is set by the Ctrl-C handler.
+pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result<RunReport, Error> {
+    let start_time = SystemTime::now();
+    let start = Instant::now();
+    let (hash, text) = config_identity(cfg);
+    let out = opts.out.clone();
+    prepare(&out, cfg, opts, &hash, &text)?;
+    let ckpt = out.join("checkpoints");
+    let exp = Experiment::new(cfg)?;
+
+    let units = sweep::plan(cfg);
+    let mut pending = Vec::new();
+    let mut resumed = 0;
+    for u in &units {
+        let (runs, est) = checkpoint_paths(&ckpt, u);
+        if runs.exists() && est.exists() {
+            match (tables::read_runs(&runs), tables::read_estimates(&est)) {
+                (Ok(_), Ok(_)) => {
+                    resumed += 1;
+                    continue;
+                }
+                (r, e) => {
+                    let why = r
+                        .err()
+                        .map(|e| e.to_string())
+                        .or(e.err().map(|e| e.to_string()))
+                        .unwrap_or_default();
+                    eprintln!(
+                        "fogcal: checkpoint of unit sigma={:e},seed={} is unreadable ({why}); recomputing it",
+                        u.sigma_rad_s, u.seed
+                    );
+                    let _ = std::fs::remove_file(&runs);
+                    let _ = std::fs::remove_file(&est);
+                }
+            }
+        }
+        pending.push(*u);
+    }
+
+    let per_unit = u64::from(exp.passes()) * exp.orientation_count() as u64;
+    let tasks_total = per_unit * units.len() as u64;
+    let threads = if opts.threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        opts.threads
+    };
+    if !opts.quiet {
+        eprintln!(
+            "fogcal: sweep {:?}: {} units ({} noise levels x {} seeds), {} tasks, {:.3e} IMU steps, {} threads{}",
+            cfg.name,
+            units.len(),
+            cfg.noise.len(),
+            cfg.seeds,
+            tasks_total,
+            (tasks_total as f64) * exp.steps_per_run() as f64,
+            threads,
+            if resumed > 0 {
+                format!("; {resumed} units resumed from checkpoints")
+            } else {
+                String::new()
+            }
+        );
+    }
+
+    let progress = Progress::default();
+    let mut reporter = Reporter::new(tasks_total, per_unit * resumed as u64, opts.quiet);
+    let (tx, rx) = mpsc::channel::<UnitResult>();
+    let mut failed = Vec::new();
+    let mut write_error: Option<Error> = None;
+    let run_units = pending.len();
+    std::thread::scope(|s| -> Result<(), Error> {
+        let worker = s.spawn(|| {
+            sweep::run(
+                &exp,
+                pending,
+                SweepOptions {
+                    threads,
+                    max_units_in_flight: 0,
+                },
+                cancel,
+                &progress,
+                tx,
+            )
+        });
+        loop {
+            match rx.recv_timeout(Duration::from_millis(200)) {
+                Ok(result) => {
+                    if let Err(e) = checkpoint(&exp, cfg, &ckpt, &result, &mut failed) {
+                        // Stop the sweep: nothing more can be saved.
+                        cancel.store(true, Ordering::SeqCst);
+                        write_error.get_or_insert(e);
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            reporter
+                .update(per_unit * resumed as u64 + progress.tasks_done.load(Ordering::Relaxed));
+        }
+        worker
+            .join()
+            .expect("scheduler thread")
+            .map_err(|e| Error::Other(format!("cannot start the thread pool: {e}")))
+    })?;
+    reporter.finish();
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    if cancel.load(Ordering::SeqCst) {
+        return Ok(RunReport {
+            out,
+            interrupted: true,
+            failed_units: failed,
+            manifest: None,
+        });
+    }
+
+    // Merge the checkpoints of the units that succeeded into the final tables.
+    let done: Vec<&UnitNoise> = units
+        .iter()
+        .filter(|u| {
+            !failed
+                .iter()
+                .any(|f: &FailedUnit| f.sigma_index == u.sigma_index && f.seed == u.seed)
+        })
+        .collect();
+    let (runs_in, est_in): (Vec<PathBuf>, Vec<PathBuf>) =
+        done.iter().map(|u| checkpoint_paths(&ckpt, u)).unzip();
+    let tables_err = |e: tables::TableError| Error::Other(e.to_string());
+    tables::merge_parquet(&runs_in, &out.join("runs.parquet"), records::RUN_KEYS)
+        .map_err(tables_err)?;
+    tables::merge_parquet(
+        &est_in,
+        &out.join("estimates.parquet"),
+        records::ESTIMATE_KEYS,
+    )
+    .map_err(tables_err)?;
+    tables::write_summary(&out.join("estimates.parquet"), &out.join("summary.parquet"))
+        .map_err(tables_err)?;
+
+    let end_time = SystemTime::now();
+    let manifest = Manifest {
+        fogcal_version: env!("CARGO_PKG_VERSION"),
+        git_commit: env!("FOGCAL_GIT_COMMIT"),
+        sweep: cfg.name.clone(),
+        config_hash: hash,
+        config: serde_json::to_value(&cfg.raw).expect("serialises"),
+        config_toml: text,
+        master_seed: cfg.master_seed,
+        threads,
+        units_total: units.len(),
+        units_resumed: resumed,
+        units_run: run_units,
+        units_failed: failed.len(),
+        failed_units: failed.clone(),
+        tasks_total,
+        tasks_run: progress.tasks_done.load(Ordering::Relaxed),
+        orientations: exp.orientation_count(),
+        passes: exp.passes(),
+        steps_per_orientation_run: exp.steps_per_run(),
+        steps_simulated: progress.steps.load(Ordering::Relaxed),
+        start_time: humantime::format_rfc3339_millis(start_time).to_string(),
+        end_time: humantime::format_rfc3339_millis(end_time).to_string(),
+        wall_time_s: start.elapsed().as_secs_f64(),
+        tables: vec![
+            "runs.parquet".into(),
+            "estimates.parquet".into(),
+            "summary.parquet".into(),
+        ],
+    };
+    tables::write_bytes_atomic(
+        &out.join("manifest.json"),
+        &serde_json::to_vec_pretty(&manifest).expect("serialises"),
+    )
+    .map_err(tables_err)?;
+    Ok(RunReport {
+        out,
+        interrupted: false,
+        failed_units: failed,
+        manifest: Some(manifest),
+    })
+}
+
+fn checkpoint(
+    exp: &Experiment,
+    cfg: &Config,
+    dir: &Path,
+    result: &UnitResult,
+    failed: &mut Vec<FailedUnit>,
+) -> Result<(), Error> {
+    match &result.status {
+        UnitStatus::Done(passes) => {
+            let (runs, est) = checkpoint_paths(dir, &result.noise);
+            let (run_rows, est_rows) = records::rows(exp, cfg, &result.noise, passes);
+            let err =
+                |e: tables::TableError| Error::Other(format!("cannot write a checkpoint: {e}"));
+            // Estimates last: a unit is done only when both files exist.
+            tables::write_runs(&runs, &run_rows).map_err(err)?;
+            tables::write_estimates(&est, &est_rows).map_err(err)?;
+        }
+        UnitStatus::Failed(msg) => failed.push(FailedUnit {
+            sigma_index: result.noise.sigma_index,
+            sigma_rad_s: result.noise.sigma_rad_s,
+            seed: result.noise.seed,
+            error: msg.clone(),
+        }),
+    }
+    Ok(())
+}

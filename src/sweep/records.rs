@@ -1,0 +1,85 @@
+//! Per-unit results as table rows: the step "per-task results -> aggregation" of the data flow.
+//! The schema itself belongs to [`crate::tables`].
+//!
+//! Units in the rows: drifts rad/s in navigation axes (north, up, east) -- the *total* identified
+//! gyro drift, the compensation of the pass undone; `truth`, `estimate` and `abs_error` in the
+//! units of `fogcal verify` (scale factors dimensionless, biases deg/h, angles deg);
+//! `rel_error = (estimate - truth) / truth` as a fraction (null where the truth is 0).
+
+use crate::config::{Config, Method};
+use crate::experiment::{Experiment, PassOutcome, UnitNoise};
+use crate::tables::{EstimateRow, RunRow};
+
+/// Sort keys of `runs.parquet`.
+pub const RUN_KEYS: &[&str] = &["sigma_index", "seed", "pass", "orientation", "method"];
+/// Sort keys of `estimates.parquet`.
+pub const ESTIMATE_KEYS: &[&str] = &[
+    "sigma_index",
+    "seed",
+    "pass",
+    "method",
+    "solver",
+    "quantity",
+];
+
+/// The rows of one finished unit, for the configured methods and every evaluated solver.
+pub fn rows(
+    exp: &Experiment,
+    cfg: &Config,
+    u: &UnitNoise,
+    passes: &[PassOutcome],
+) -> (Vec<RunRow>, Vec<EstimateRow>) {
+    let level = cfg.noise[u.sigma_index as usize];
+    let mut runs = Vec::new();
+    let mut estimates = Vec::new();
+    let truth = exp.truth();
+    for p in passes {
+        for &method in &cfg.methods {
+            let mp = p.method(method);
+            for (k, o) in p.orientations.iter().enumerate() {
+                let drift = exp.orientations()[k].c_b_n * o.drift(method).total_body;
+                let fit = match method {
+                    Method::Paper => Some(o.fit_residual_rms),
+                    Method::Traditional => None,
+                };
+                runs.push(RunRow {
+                    sigma_index: u.sigma_index,
+                    sigma_rad_s: level.sigma_rad_s,
+                    arw_rad_sqrt_s: level.arw_rad_sqrt_s,
+                    seed: u.seed,
+                    pass: p.pass,
+                    orientation: o.orientation,
+                    method: method.name().to_string(),
+                    drift_n_rad_s: drift[0],
+                    drift_up_rad_s: drift[1],
+                    drift_e_rad_s: drift[2],
+                    s_d: mp.s_d[k],
+                    fit_residual_rms: fit.map_or(0.0, |f| f[1]),
+                });
+            }
+            for est in &mp.estimates {
+                for &q in est.solver.quantities() {
+                    let unit = q.unit();
+                    let t = unit.from_internal(truth.value(q));
+                    let e =
+                        unit.from_internal(est.value(q).expect("solver determines its quantities"));
+                    estimates.push(EstimateRow {
+                        sigma_index: u.sigma_index,
+                        sigma_rad_s: level.sigma_rad_s,
+                        arw_rad_sqrt_s: level.arw_rad_sqrt_s,
+                        seed: u.seed,
+                        pass: p.pass,
+                        method: method.name().to_string(),
+                        solver: est.solver.name().to_string(),
+                        quantity: q.name().to_string(),
+                        truth: t,
+                        estimate: e,
+                        abs_error: e - t,
+                        rel_error: (t != 0.0).then(|| (e - t) / t),
+                    });
+                }
+            }
+        }
+    }
+    (runs, estimates)
+}

@@ -1,0 +1,129 @@
+//! The error type of the table layer.
+
+use std::path::{Path, PathBuf};
+
+use polars::prelude::PolarsError;
+
+/// Everything that can go wrong while writing, reading, merging or summarising a table.
+///
+/// Every variant names the file involved, and its message says what to do about it.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    /// A file-system operation failed (create, write, fsync, rename, open, ...).
+    #[error("cannot {action} `{}`: {source}; check that the directory exists, is writable and the disk is not full", path.display())]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// polars could not write a Parquet file.
+    #[error("cannot write Parquet file `{}`: {source}", path.display())]
+    ParquetWrite {
+        path: PathBuf,
+        #[source]
+        source: PolarsError,
+    },
+
+    /// polars could not read a Parquet file: it is truncated, corrupt or not Parquet at all.
+    #[error("cannot read Parquet file `{}`: {source}; the file is truncated, corrupt or not a Parquet file: delete it and rerun the step that produced it", path.display())]
+    ParquetRead {
+        path: PathBuf,
+        #[source]
+        source: PolarsError,
+    },
+
+    /// polars panicked while reading a file (a corrupt file it did not check for).
+    #[error("polars failed on `{}` ({message}); the file is probably corrupt: delete it and rerun the step that produced it", path.display())]
+    ReaderPanic { path: PathBuf, message: String },
+
+    /// A query over Parquet files (merge, summary) failed.
+    #[error("{what} into `{}` failed: {source}", output.display())]
+    Query {
+        what: &'static str,
+        output: PathBuf,
+        #[source]
+        source: PolarsError,
+    },
+
+    /// A column the table requires is not in the file.
+    #[error("`{}` has no column `{column}` (expected {expected}); it was not written by this version of fogcal's `{table}` writer: regenerate it", path.display())]
+    MissingColumn {
+        path: PathBuf,
+        table: &'static str,
+        column: String,
+        expected: String,
+    },
+
+    /// A column has another type than the table's schema says.
+    #[error("column `{column}` of `{}` has type {found}, expected {expected}; the file was not written by this version of fogcal's `{table}` writer: regenerate it", path.display())]
+    WrongType {
+        path: PathBuf,
+        table: &'static str,
+        column: String,
+        expected: String,
+        found: String,
+    },
+
+    /// The decoded content of a file does not match the checksum its writer stored.
+    #[error("`{}` is corrupt: {detail}; delete it and rerun the step that produced it", path.display())]
+    ChecksumMismatch { path: PathBuf, detail: String },
+
+    /// A non-nullable column holds a null.
+    #[error("column `{column}` of `{}` has a null at row {row} but may not hold nulls; the file is damaged or foreign: regenerate it", path.display())]
+    UnexpectedNull {
+        path: PathBuf,
+        column: String,
+        row: usize,
+    },
+
+    /// A float column holds NaN or an infinity (tables only hold finite numbers or nulls).
+    #[error("column `{column}` of `{}` is {value} at row {row}; tables hold only finite numbers (or null where allowed): fix the computation that produced it", path.display())]
+    NonFinite {
+        path: PathBuf,
+        column: String,
+        row: usize,
+        value: f64,
+    },
+
+    /// A summary statistic came out NaN or infinite (from NaN or infinite inputs).
+    #[error("summary of `{}`: {statistic} is {value} for group {group}; the estimates hold NaN, infinite or null-truth values: regenerate them with fogcal's writer, which rejects those", path.display())]
+    NonFiniteStatistic {
+        path: PathBuf,
+        statistic: &'static str,
+        group: String,
+        value: f64,
+    },
+
+    /// Two Parquet files given to the same merge have different schemas.
+    #[error("cannot merge `{}` with `{}`: {detail}; partial files of one table must share the schema: delete stale partial files and rerun their units", path.display(), first.display())]
+    SchemaMismatch {
+        path: PathBuf,
+        first: PathBuf,
+        detail: String,
+    },
+
+    /// A merge was asked for with an empty list of inputs.
+    #[error("no input files to merge into `{}`; run the sweep first (or check the checkpoint directory)", output.display())]
+    NoInputs { output: PathBuf },
+
+    /// A merge sort key is not a column of the inputs.
+    #[error("cannot sort `{}` by `{column}`: no such column in `{}`; pass key columns of the table being merged", output.display(), input.display())]
+    UnknownSortKey {
+        output: PathBuf,
+        input: PathBuf,
+        column: String,
+    },
+}
+
+impl TableError {
+    pub(crate) fn io(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> Self {
+        let path = path.to_path_buf();
+        move |source| TableError::Io {
+            path,
+            action,
+            source,
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! The `estimates` table: one row per (sigma, seed, pass, method, solver, quantity).
+
+use std::path::Path;
+
+use polars::prelude::*;
+
+use super::TableError;
+use super::frame::{ColumnSpec, Columns, Kind, frame, read_frame, write_frame};
+
+/// One estimated calibration quantity compared with its truth.
+///
+/// Row of the `estimates` table: one row per (sigma, seed, pass, method, solver, quantity).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimateRow {
+    /// Index into the sweep's noise grid.
+    pub sigma_index: u32,
+    /// Per-sample gyro noise standard deviation, rad/s.
+    pub sigma_rad_s: f64,
+    /// The same noise as angle random walk, rad/sqrt(s).
+    pub arw_rad_sqrt_s: f64,
+    /// Monte Carlo seed.
+    pub seed: u32,
+    /// Feedback pass, 0 = first identification.
+    pub pass: u32,
+    /// Identification method: `"paper"` or `"traditional"`.
+    pub method: String,
+    /// Solver that turned the identified drifts into calibration parameters.
+    pub solver: String,
+    /// Name of the estimated quantity (its unit is the quantity's own).
+    pub quantity: String,
+    /// True value of the quantity, in the quantity's unit.
+    pub truth: f64,
+    /// Estimated value, in the quantity's unit.
+    pub estimate: f64,
+    /// |estimate - truth|, in the quantity's unit.
+    pub abs_error: f64,
+    /// |estimate - truth| / |truth|, dimensionless; `None` where truth == 0.
+    pub rel_error: Option<f64>,
+}
+
+/// Key columns of the `estimates` table (unique per row), the natural sort order of merged
+/// files.
+pub const ESTIMATES_KEY: &[&str] = &[
+    "sigma_index",
+    "seed",
+    "pass",
+    "method",
+    "solver",
+    "quantity",
+];
+
+pub(crate) const SPEC: &[ColumnSpec] = &[
+    ("sigma_index", Kind::U32),
+    ("sigma_rad_s", Kind::F64),
+    ("arw_rad_sqrt_s", Kind::F64),
+    ("seed", Kind::U32),
+    ("pass", Kind::U32),
+    ("method", Kind::Str),
+    ("solver", Kind::Str),
+    ("quantity", Kind::Str),
+    ("truth", Kind::F64),
+    ("estimate", Kind::F64),
+    ("abs_error", Kind::F64),
+    ("rel_error", Kind::OptF64),
+];
+
+fn col<'a, T, F>(rows: &'a [EstimateRow], f: F) -> Vec<T>
+where
+    F: Fn(&'a EstimateRow) -> T,
+{
+    rows.iter().map(f).collect()
+}
+
+/// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite
+/// (`rel_error` may be `None`, stored as null).
+pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableError> {
+    let columns = vec![
+        Column::new("sigma_index".into(), col(rows, |r| r.sigma_index)),
+        Column::new("sigma_rad_s".into(), col(rows, |r| r.sigma_rad_s)),
+        Column::new("arw_rad_sqrt_s".into(), col(rows, |r| r.arw_rad_sqrt_s)),
+        Column::new("seed".into(), col(rows, |r| r.seed)),
+        Column::new("pass".into(), col(rows, |r| r.pass)),
+        Column::new("method".into(), col(rows, |r| r.method.as_str())),
+        Column::new("solver".into(), col(rows, |r| r.solver.as_str())),
+        Column::new("quantity".into(), col(rows, |r| r.quantity.as_str())),
+        Column::new("truth".into(), col(rows, |r| r.truth)),
+        Column::new("estimate".into(), col(rows, |r| r.estimate)),
+        Column::new("abs_error".into(), col(rows, |r| r.abs_error)),
+        Column::new("rel_error".into(), col(rows, |r| r.rel_error)),
+    ];
+    let mut df = frame(path, rows.len(), columns)?;
+    write_frame(path, &mut df)
+}
+
+/// Reads an `estimates` file, checking its schema (missing column, wrong type, nulls outside
+/// `rel_error`, NaN = error).
+pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>, TableError> {
+    let df = read_frame(path, "estimates", SPEC)?;
+    let c = Columns { path, df: &df };
+    let sigma_index = c.u32("sigma_index")?;
+    let sigma_rad_s = c.f64("sigma_rad_s")?;
+    let arw_rad_sqrt_s = c.f64("arw_rad_sqrt_s")?;
+    let seed = c.u32("seed")?;
+    let pass = c.u32("pass")?;
+    let method = c.str("method")?;
+    let solver = c.str("solver")?;
+    let quantity = c.str("quantity")?;
+    let truth = c.f64("truth")?;
+    let estimate = c.f64("estimate")?;
+    let abs_error = c.f64("abs_error")?;
+    let rel_error = c.opt_f64("rel_error")?;
+    Ok(method
+        .into_iter()
+        .zip(solver)
+        .zip(quantity)
+        .enumerate()
+        .map(|(i, ((method, solver), quantity))| EstimateRow {
+            sigma_index: sigma_index[i],
+            sigma_rad_s: sigma_rad_s[i],
+            arw_rad_sqrt_s: arw_rad_sqrt_s[i],
+            seed: seed[i],
+            pass: pass[i],
+            method,
+            solver,
+            quantity,
+            truth: truth[i],
+            estimate: estimate[i],
+            abs_error: abs_error[i],
+            rel_error: rel_error[i],
+        })
+        .collect())
+}

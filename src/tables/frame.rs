@@ -1,0 +1,441 @@
+//! Shared plumbing: column specifications, schema validation, typed column extraction, and the
+//! one Parquet writer and reader every table goes through.
+
+use std::fs::File;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering as AtomicOrdering};
+
+use polars::io::HiveOptions;
+use polars::prelude::*;
+
+use super::{TableError, write_atomic};
+
+/// The logical type of a table column, as stored in Parquet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Kind {
+    /// UInt32, no nulls.
+    U32,
+    /// Float64, finite, no nulls.
+    F64,
+    /// Float64, finite or null.
+    OptF64,
+    /// String (UTF-8), no nulls.
+    Str,
+}
+
+impl Kind {
+    pub(crate) fn dtype(self) -> DataType {
+        match self {
+            Kind::U32 => DataType::UInt32,
+            Kind::F64 | Kind::OptF64 => DataType::Float64,
+            Kind::Str => DataType::String,
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            Kind::U32 => "UInt32",
+            Kind::F64 => "Float64",
+            Kind::OptF64 => "nullable Float64",
+            Kind::Str => "String",
+        }
+    }
+}
+
+/// One column of a table: name, type.
+pub(crate) type ColumnSpec = (&'static str, Kind);
+
+/// Checks that `schema` has every column of `spec` with the right type (extra columns are
+/// ignored).
+pub(crate) fn validate_schema(
+    path: &Path,
+    table: &'static str,
+    schema: &Schema,
+    spec: &[ColumnSpec],
+) -> Result<(), TableError> {
+    for &(name, kind) in spec {
+        match schema.get(name) {
+            None => {
+                return Err(TableError::MissingColumn {
+                    path: path.to_path_buf(),
+                    table,
+                    column: name.to_string(),
+                    expected: kind.describe().to_string(),
+                });
+            }
+            Some(dt) if *dt != kind.dtype() => {
+                return Err(TableError::WrongType {
+                    path: path.to_path_buf(),
+                    table,
+                    column: name.to_string(),
+                    expected: kind.describe().to_string(),
+                    found: format!("{dt:?}"),
+                });
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(())
+}
+
+/// Runs a polars call on a file, turning an error or a panic (polars does not check every
+/// corruption) into a [`TableError`] naming the file.
+pub(crate) fn guarded<T>(
+    path: &Path,
+    f: impl FnOnce() -> PolarsResult<T>,
+) -> Result<T, TableError> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(source)) => Err(TableError::ParquetRead {
+            path: path.to_path_buf(),
+            source,
+        }),
+        Err(payload) => Err(TableError::ReaderPanic {
+            path: path.to_path_buf(),
+            message: panic_message(payload.as_ref()),
+        }),
+    }
+}
+
+pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "panic".to_string()
+    }
+}
+
+/// What the footer of a Parquet file says, read without decoding the data.
+pub(crate) struct Footer {
+    pub schema: Schema,
+    pub rows: usize,
+    /// The content checksum written by this module (see [`content_checksum`]), if any.
+    pub checksum: Option<u64>,
+}
+
+/// File-level key-value metadata entry holding the content checksum (16 hex digits).
+pub(crate) const CHECKSUM_KEY: &str = "fogcal.content_checksum";
+
+fn open_footer(path: &Path) -> Result<(Footer, ParquetReader<File>), TableError> {
+    let file = File::open(path).map_err(TableError::io(path, "open"))?;
+    let (footer, reader, raw) = guarded(path, || {
+        let mut reader = ParquetReader::new(file);
+        let arrow = reader.schema()?;
+        let rows = reader.num_rows()?;
+        let raw = reader
+            .get_metadata()?
+            .key_value_metadata
+            .as_ref()
+            .and_then(|kv| kv.iter().find(|e| e.key == CHECKSUM_KEY))
+            .map(|e| e.value.clone().unwrap_or_default());
+        let footer = Footer {
+            schema: Schema::from_arrow_schema(arrow.as_ref()),
+            rows,
+            checksum: None,
+        };
+        Ok((footer, reader, raw))
+    })?;
+    let checksum = match raw {
+        None => None,
+        Some(hex) => {
+            Some(
+                u64::from_str_radix(&hex, 16).map_err(|_| TableError::ChecksumMismatch {
+                    path: path.to_path_buf(),
+                    detail: format!("the stored checksum `{hex}` is not 16 hex digits"),
+                })?,
+            )
+        }
+    };
+    Ok((Footer { checksum, ..footer }, reader))
+}
+
+/// Reads the footer of a Parquet file: schema, number of rows, content checksum.
+pub(crate) fn read_footer(path: &Path) -> Result<Footer, TableError> {
+    open_footer(path).map(|(footer, _)| footer)
+}
+
+/// Reads a whole Parquet file, validates its schema against `spec` and, if the file carries a
+/// content checksum, verifies it (Parquet pages have no checksum: a flipped bit in a data page
+/// can decode to a wrong value without any error).
+pub(crate) fn read_frame(
+    path: &Path,
+    table: &'static str,
+    spec: &[ColumnSpec],
+) -> Result<DataFrame, TableError> {
+    let (footer, reader) = open_footer(path)?;
+    // Check the schema before decoding, so that a foreign file gets a schema error.
+    validate_schema(path, table, &footer.schema, spec)?;
+    let columns: Vec<String> = spec.iter().map(|(n, _)| n.to_string()).collect();
+    let df = guarded(path, || reader.with_columns(Some(columns)).finish())?;
+    validate_schema(path, table, df.schema(), spec)?;
+    if df.height() != footer.rows {
+        return Err(TableError::ChecksumMismatch {
+            path: path.to_path_buf(),
+            detail: format!(
+                "{} rows decoded, the footer says {}",
+                df.height(),
+                footer.rows
+            ),
+        });
+    }
+    if let Some(stored) = footer.checksum {
+        let actual = guarded(path, || content_checksum(&df))?;
+        if actual != stored {
+            return Err(TableError::ChecksumMismatch {
+                path: path.to_path_buf(),
+                detail: format!("content hashes to {actual:016x}, the footer says {stored:016x}"),
+            });
+        }
+    }
+    Ok(df)
+}
+
+/// Verifies the content checksum of a Parquet file (if it has one) by streaming it through
+/// polars in batches, so with bounded memory. `columns` are the columns the checksum covers
+/// (the table's schema columns).
+pub(crate) fn verify_streaming(path: &Path, columns: &[&str]) -> Result<(), TableError> {
+    let Some(stored) = read_footer(path)?.checksum else {
+        return Ok(());
+    };
+    let sum = Arc::new(AtomicU64::new(0));
+    let acc = Arc::clone(&sum);
+    let callback = PlanCallback::new(move |batch: DataFrame| {
+        // fetch_add wraps around on overflow, like the wrapping sum of content_checksum.
+        acc.fetch_add(content_checksum(&batch)?, AtomicOrdering::Relaxed);
+        Ok(false)
+    });
+    let args = ScanArgsParquet {
+        glob: false,
+        hive_options: HiveOptions::new_disabled(),
+        ..Default::default()
+    };
+    let exprs: Vec<Expr> = columns.iter().map(|c| col(*c)).collect();
+    guarded(path, || {
+        LazyFrame::scan_parquet(PlRefPath::try_from_path(path)?, args)?
+            .select(exprs)
+            .sink_batches(callback, false, None)?
+            .collect_with_engine(Engine::Streaming)
+            .map(|_| ())
+    })?;
+    let actual = sum.load(AtomicOrdering::Relaxed);
+    if actual != stored {
+        return Err(TableError::ChecksumMismatch {
+            path: path.to_path_buf(),
+            detail: format!("content hashes to {actual:016x}, the footer says {stored:016x}"),
+        });
+    }
+    Ok(())
+}
+
+/// Writes a frame to `path` atomically as zstd-compressed Parquet with its content checksum,
+/// after checking that every float column is finite (or null).
+pub(crate) fn write_frame(path: &Path, df: &mut DataFrame) -> Result<(), TableError> {
+    check_finite(path, df)?;
+    let checksum = content_checksum(df).map_err(|source| TableError::ParquetWrite {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    write_atomic(path, |file| {
+        ParquetWriter::new(&mut *file)
+            .with_compression(ParquetCompression::Zstd(None))
+            .with_key_value_metadata(Some(checksum_metadata(checksum)))
+            .finish(df)
+            .map_err(|source| TableError::ParquetWrite {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        Ok(())
+    })
+}
+
+pub(crate) fn checksum_metadata(checksum: u64) -> KeyValueMetadata {
+    KeyValueMetadata::from_static(vec![(CHECKSUM_KEY.to_string(), format!("{checksum:016x}"))])
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
+
+fn feed(state: &mut u64, bytes: &[u8]) {
+    for &b in bytes {
+        *state = (*state ^ u64::from(b)).wrapping_mul(FNV_PRIME);
+    }
+}
+
+/// Final avalanche of a row hash (splitmix64), so that the sum over rows mixes well.
+fn finish(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Checksum of a frame's content that does not depend on the order of rows or columns: the
+/// wrapping sum over rows of a 64-bit hash (FNV-1a + splitmix64 finaliser) of the row's values,
+/// taken in column-name order. Because it ignores row order, the checksum of a merged file is
+/// the wrapping sum of the checksums of its inputs.
+pub(crate) fn content_checksum(df: &DataFrame) -> PolarsResult<u64> {
+    let mut state = vec![FNV_OFFSET; df.height()];
+    let mut columns: Vec<&Column> = df.columns().iter().collect();
+    columns.sort_by(|a, b| a.name().cmp(b.name()));
+    for c in columns {
+        match c.dtype() {
+            DataType::UInt32 => {
+                for (s, v) in state.iter_mut().zip(c.u32()?.iter()) {
+                    match v {
+                        None => feed(s, &[0]),
+                        Some(x) => {
+                            feed(s, &[1]);
+                            feed(s, &x.to_le_bytes());
+                        }
+                    }
+                }
+            }
+            DataType::Float64 => {
+                for (s, v) in state.iter_mut().zip(c.f64()?.iter()) {
+                    match v {
+                        None => feed(s, &[0]),
+                        Some(x) => {
+                            feed(s, &[1]);
+                            feed(s, &x.to_bits().to_le_bytes());
+                        }
+                    }
+                }
+            }
+            DataType::String => {
+                for (s, v) in state.iter_mut().zip(c.str()?.iter()) {
+                    match v {
+                        None => feed(s, &[0]),
+                        Some(x) => {
+                            feed(s, &[1]);
+                            feed(s, &(x.len() as u64).to_le_bytes());
+                            feed(s, x.as_bytes());
+                        }
+                    }
+                }
+            }
+            dt => {
+                polars_bail!(ComputeError: "no content checksum for column `{}` of type {dt:?}", c.name())
+            }
+        }
+    }
+    Ok(state.into_iter().map(finish).fold(0, u64::wrapping_add))
+}
+
+/// Errors on the first NaN or infinity in a Float64 column.
+pub(crate) fn check_finite(path: &Path, df: &DataFrame) -> Result<(), TableError> {
+    for c in df.columns() {
+        if c.dtype() != &DataType::Float64 {
+            continue;
+        }
+        let ca = c.f64().map_err(|source| TableError::ParquetRead {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        if let Some((row, value)) = ca
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| v.filter(|x| !x.is_finite()).map(|x| (i, x)))
+        {
+            return Err(TableError::NonFinite {
+                path: path.to_path_buf(),
+                column: c.name().to_string(),
+                row,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Typed access to the columns of a validated frame.
+pub(crate) struct Columns<'a> {
+    pub path: &'a Path,
+    pub df: &'a DataFrame,
+}
+
+impl Columns<'_> {
+    fn column(&self, name: &str) -> Result<&Column, TableError> {
+        self.df
+            .column(name)
+            .map_err(|source| TableError::ParquetRead {
+                path: self.path.to_path_buf(),
+                source,
+            })
+    }
+
+    fn err(&self, source: PolarsError) -> TableError {
+        TableError::ParquetRead {
+            path: self.path.to_path_buf(),
+            source,
+        }
+    }
+
+    fn null(&self, name: &str, row: usize) -> TableError {
+        TableError::UnexpectedNull {
+            path: self.path.to_path_buf(),
+            column: name.to_string(),
+            row,
+        }
+    }
+
+    pub fn u32(&self, name: &str) -> Result<Vec<u32>, TableError> {
+        let ca = self.column(name)?.u32().map_err(|e| self.err(e))?;
+        ca.iter()
+            .enumerate()
+            .map(|(i, v)| v.ok_or_else(|| self.null(name, i)))
+            .collect()
+    }
+
+    /// Float64 values as stored, NaN and infinities included.
+    pub fn raw_f64(&self, name: &str) -> Result<Vec<Option<f64>>, TableError> {
+        let ca = self.column(name)?.f64().map_err(|e| self.err(e))?;
+        Ok(ca.iter().collect())
+    }
+
+    pub fn opt_f64(&self, name: &str) -> Result<Vec<Option<f64>>, TableError> {
+        self.raw_f64(name)?
+            .into_iter()
+            .enumerate()
+            .map(|(row, v)| match v {
+                Some(x) if !x.is_finite() => Err(TableError::NonFinite {
+                    path: self.path.to_path_buf(),
+                    column: name.to_string(),
+                    row,
+                    value: x,
+                }),
+                v => Ok(v),
+            })
+            .collect()
+    }
+
+    pub fn f64(&self, name: &str) -> Result<Vec<f64>, TableError> {
+        self.opt_f64(name)?
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| v.ok_or_else(|| self.null(name, i)))
+            .collect()
+    }
+
+    pub fn str(&self, name: &str) -> Result<Vec<String>, TableError> {
+        let ca = self.column(name)?.str().map_err(|e| self.err(e))?;
+        ca.iter()
+            .enumerate()
+            .map(|(i, v)| v.map(str::to_owned).ok_or_else(|| self.null(name, i)))
+            .collect()
+    }
+}
+
+/// Builds a frame from named columns of equal length `height`.
+pub(crate) fn frame(
+    path: &Path,
+    height: usize,
+    columns: Vec<Column>,
+) -> Result<DataFrame, TableError> {
+    DataFrame::new(height, columns).map_err(|source| TableError::ParquetWrite {
+        path: path.to_path_buf(),
+        source,
+    })
+}

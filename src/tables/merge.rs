@@ -1,0 +1,167 @@
+//! Merging the partial (checkpoint) files of one table into one sorted file.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use polars::io::HiveOptions;
+use polars::io::utils::sync_on_close::SyncOnCloseType;
+use polars::prelude::*;
+
+use super::TableError;
+use super::atomic::write_atomic_with_path;
+use super::frame::{checksum_metadata, panic_message, read_footer, verify_streaming};
+
+/// Concatenates the Parquet files `inputs` (partial files of one table, all with the same
+/// schema) into `output`, sorted by the columns `sort_by` (ascending, in that priority; rows with
+/// equal keys keep the order of `inputs`; no keys = plain concatenation in input order).
+/// `output` is written atomically (zstd Parquet) and may be one of the inputs.
+///
+/// Before anything is decoded, every input's footer is checked: an unreadable file or a schema
+/// that differs from the first input's is an error naming that file. The output carries the sum
+/// of the inputs' content checksums and is verified before it is renamed into place, so a
+/// partial file that decodes to wrong values fails the merge (naming that file).
+///
+/// Memory: the files are scanned and written by polars' streaming engine (`sink`, no collect),
+/// but polars 0.55's streaming sort is done in memory, so a sorted merge holds all rows at once
+/// (measured: ~630 MB peak for 2 M `estimates` rows in 400 files, 46 MB of Parquet). Without
+/// sort keys the merge is fully streaming (~190 MB peak for the same files, mostly polars'
+/// buffers).
+pub fn merge_parquet(
+    inputs: &[PathBuf],
+    output: &Path,
+    sort_by: &[&str],
+) -> Result<(), TableError> {
+    let first = inputs.first().ok_or_else(|| TableError::NoInputs {
+        output: output.to_path_buf(),
+    })?;
+    let footer = read_footer(first)?;
+    let schema = footer.schema;
+    let mut total_rows = footer.rows;
+    // Row order does not enter the checksum: the merged file's is the sum of the inputs'.
+    let mut checksum = footer.checksum;
+    for key in sort_by {
+        if schema.get(key).is_none() {
+            return Err(TableError::UnknownSortKey {
+                output: output.to_path_buf(),
+                input: first.clone(),
+                column: key.to_string(),
+            });
+        }
+    }
+    for p in &inputs[1..] {
+        let footer = read_footer(p)?;
+        total_rows += footer.rows;
+        checksum = checksum
+            .zip(footer.checksum)
+            .map(|(a, b)| a.wrapping_add(b));
+        let s = footer.schema;
+        if s != schema {
+            return Err(TableError::SchemaMismatch {
+                path: p.clone(),
+                first: first.clone(),
+                detail: schema_difference(&schema, &s),
+            });
+        }
+    }
+
+    let columns: Vec<String> = schema.iter_names().map(|n| n.to_string()).collect();
+    let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
+    let query_err = |source| TableError::Query {
+        what: "merging Parquet files",
+        output: output.to_path_buf(),
+        source,
+    };
+    let paths = inputs
+        .iter()
+        .map(|p| PlRefPath::try_from_path(p))
+        .collect::<PolarsResult<Vec<_>>>()
+        .map_err(query_err)?;
+    let args = ScanArgsParquet {
+        // Names are file names, not patterns; no hive partitioning from directory names.
+        glob: false,
+        hive_options: HiveOptions::new_disabled(),
+        schema: Some(Arc::new(schema.clone())),
+        ..Default::default()
+    };
+    let sort_options = SortMultipleOptions::default().with_maintain_order(true);
+    let sort_cols: Vec<PlSmallStr> = sort_by.iter().map(|s| PlSmallStr::from(*s)).collect();
+    let format = FileWriteFormat::Parquet(Arc::new(ParquetWriteOptions {
+        compression: ParquetCompression::Zstd(None),
+        key_value_metadata: checksum.map(checksum_metadata),
+        ..Default::default()
+    }));
+    let sink_args = UnifiedSinkArgs {
+        maintain_order: true,
+        sync_on_close: SyncOnCloseType::All,
+        ..Default::default()
+    };
+
+    write_atomic_with_path(output, |_file, tmp| {
+        let target = SinkTarget::Path(PlRefPath::try_from_path(tmp).map_err(query_err)?);
+        let run = || -> PolarsResult<()> {
+            let mut lf = LazyFrame::scan_parquet_files(paths.into(), args)?;
+            if !sort_cols.is_empty() {
+                lf = lf.sort(sort_cols, sort_options);
+            }
+            lf.sink(SinkDestination::File { target }, format, sink_args)?
+                .collect_with_engine(Engine::Streaming)?;
+            Ok(())
+        };
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
+            Ok(r) => r.map_err(query_err)?,
+            Err(payload) => {
+                return Err(TableError::ReaderPanic {
+                    path: output.to_path_buf(),
+                    message: format!(
+                        "while merging {} files: {}",
+                        inputs.len(),
+                        panic_message(payload.as_ref())
+                    ),
+                });
+            }
+        }
+        // The sink wrote by name: check what is about to be renamed into place.
+        let rows = read_footer(tmp)?.rows;
+        if rows != total_rows {
+            return Err(TableError::Query {
+                what: "merging Parquet files",
+                output: output.to_path_buf(),
+                source: PolarsError::ComputeError(
+                    format!("the merged file has {rows} rows, the inputs {total_rows}").into(),
+                ),
+            });
+        }
+        // The merged file carries the sum of the inputs' checksums: verifying it checks every
+        // input row (a partial file that decodes to wrong values is caught here).
+        if checksum.is_some()
+            && let Err(e) = verify_streaming(tmp, &columns)
+        {
+            // Name the culprit if there is one.
+            for p in inputs {
+                verify_streaming(p, &columns)?;
+            }
+            return Err(e);
+        }
+        Ok(())
+    })
+}
+
+fn schema_difference(first: &Schema, other: &Schema) -> String {
+    let mut parts = Vec::new();
+    for (name, dt) in first.iter() {
+        match other.get(name) {
+            None => parts.push(format!("column `{name}` is missing")),
+            Some(o) if o != dt => parts.push(format!("column `{name}` is {o:?}, not {dt:?}")),
+            Some(_) => {}
+        }
+    }
+    for (name, _) in other.iter() {
+        if first.get(name).is_none() {
+            parts.push(format!("extra column `{name}`"));
+        }
+    }
+    if parts.is_empty() {
+        parts.push("the columns are in another order".to_string());
+    }
+    parts.join(", ")
+}

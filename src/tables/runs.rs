@@ -1,0 +1,120 @@
+//! The `runs` table: one row per (sigma, seed, pass, orientation, method).
+
+use std::path::Path;
+
+use polars::prelude::*;
+
+use super::TableError;
+use super::frame::{ColumnSpec, Columns, Kind, frame, read_frame, write_frame};
+
+/// One identification of the residual drift at one orientation.
+///
+/// Row of the `runs` table: one row per (sigma, seed, pass, orientation, method).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRow {
+    /// Index into the sweep's noise grid.
+    pub sigma_index: u32,
+    /// Per-sample gyro noise standard deviation, rad/s.
+    pub sigma_rad_s: f64,
+    /// The same noise as angle random walk, rad/sqrt(s).
+    pub arw_rad_sqrt_s: f64,
+    /// Monte Carlo seed.
+    pub seed: u32,
+    /// Feedback pass, 0 = first identification.
+    pub pass: u32,
+    /// Orientation number, 1..=K.
+    pub orientation: u32,
+    /// Identification method: `"paper"` or `"traditional"`.
+    pub method: String,
+    /// Identified residual drift, north navigation axis, rad/s.
+    pub drift_n_rad_s: f64,
+    /// Identified residual drift, up navigation axis, rad/s.
+    pub drift_up_rad_s: f64,
+    /// Identified residual drift, east navigation axis, rad/s.
+    pub drift_e_rad_s: f64,
+    /// Scalar product S_d(k), dimensionless.
+    pub s_d: f64,
+    /// Residual RMS of the polynomial fit (0 for `"traditional"`).
+    pub fit_residual_rms: f64,
+}
+
+/// Key columns of the `runs` table (unique per row), the natural sort order of merged files.
+pub const RUNS_KEY: &[&str] = &["sigma_index", "seed", "pass", "orientation", "method"];
+
+const SPEC: &[ColumnSpec] = &[
+    ("sigma_index", Kind::U32),
+    ("sigma_rad_s", Kind::F64),
+    ("arw_rad_sqrt_s", Kind::F64),
+    ("seed", Kind::U32),
+    ("pass", Kind::U32),
+    ("orientation", Kind::U32),
+    ("method", Kind::Str),
+    ("drift_n_rad_s", Kind::F64),
+    ("drift_up_rad_s", Kind::F64),
+    ("drift_e_rad_s", Kind::F64),
+    ("s_d", Kind::F64),
+    ("fit_residual_rms", Kind::F64),
+];
+
+fn col<'a, T, F>(rows: &'a [RunRow], f: F) -> Vec<T>
+where
+    F: Fn(&'a RunRow) -> T,
+{
+    rows.iter().map(f).collect()
+}
+
+/// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite.
+pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
+    let columns = vec![
+        Column::new("sigma_index".into(), col(rows, |r| r.sigma_index)),
+        Column::new("sigma_rad_s".into(), col(rows, |r| r.sigma_rad_s)),
+        Column::new("arw_rad_sqrt_s".into(), col(rows, |r| r.arw_rad_sqrt_s)),
+        Column::new("seed".into(), col(rows, |r| r.seed)),
+        Column::new("pass".into(), col(rows, |r| r.pass)),
+        Column::new("orientation".into(), col(rows, |r| r.orientation)),
+        Column::new("method".into(), col(rows, |r| r.method.as_str())),
+        Column::new("drift_n_rad_s".into(), col(rows, |r| r.drift_n_rad_s)),
+        Column::new("drift_up_rad_s".into(), col(rows, |r| r.drift_up_rad_s)),
+        Column::new("drift_e_rad_s".into(), col(rows, |r| r.drift_e_rad_s)),
+        Column::new("s_d".into(), col(rows, |r| r.s_d)),
+        Column::new("fit_residual_rms".into(), col(rows, |r| r.fit_residual_rms)),
+    ];
+    let mut df = frame(path, rows.len(), columns)?;
+    write_frame(path, &mut df)
+}
+
+/// Reads a `runs` file, checking its schema (missing column, wrong type, nulls, NaN = error).
+pub fn read_runs(path: &Path) -> Result<Vec<RunRow>, TableError> {
+    let df = read_frame(path, "runs", SPEC)?;
+    let c = Columns { path, df: &df };
+    let sigma_index = c.u32("sigma_index")?;
+    let sigma_rad_s = c.f64("sigma_rad_s")?;
+    let arw_rad_sqrt_s = c.f64("arw_rad_sqrt_s")?;
+    let seed = c.u32("seed")?;
+    let pass = c.u32("pass")?;
+    let orientation = c.u32("orientation")?;
+    let method = c.str("method")?;
+    let drift_n_rad_s = c.f64("drift_n_rad_s")?;
+    let drift_up_rad_s = c.f64("drift_up_rad_s")?;
+    let drift_e_rad_s = c.f64("drift_e_rad_s")?;
+    let s_d = c.f64("s_d")?;
+    let fit_residual_rms = c.f64("fit_residual_rms")?;
+    Ok(method
+        .into_iter()
+        .enumerate()
+        .map(|(i, method)| RunRow {
+            sigma_index: sigma_index[i],
+            sigma_rad_s: sigma_rad_s[i],
+            arw_rad_sqrt_s: arw_rad_sqrt_s[i],
+            seed: seed[i],
+            pass: pass[i],
+            orientation: orientation[i],
+            method,
+            drift_n_rad_s: drift_n_rad_s[i],
+            drift_up_rad_s: drift_up_rad_s[i],
+            drift_e_rad_s: drift_e_rad_s[i],
+            s_d: s_d[i],
+            fit_residual_rms: fit_residual_rms[i],
+        })
+        .collect())
+}

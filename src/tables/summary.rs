@@ -1,0 +1,471 @@
+//! The `summary` table: error statistics of the `estimates` table per (sigma, pass, method,
+//! solver, quantity), over seeds.
+
+use std::cmp::Ordering;
+use std::path::Path;
+
+use polars::io::HiveOptions;
+use polars::prelude::*;
+
+use super::TableError;
+use super::estimates::SPEC as ESTIMATES_SPEC;
+use super::frame::{
+    ColumnSpec, Columns, Kind, frame, panic_message, read_footer, read_frame, validate_schema,
+    verify_streaming, write_frame,
+};
+
+/// One group of the `summary` table: statistics over seeds of the errors of one quantity.
+///
+/// Statistics of `rel_error` skip its nulls (truth 0); a statistic is `None` where it is
+/// undefined (every value null; `std`/`sem` of fewer than two values), never NaN.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SummaryRow {
+    /// Index into the sweep's noise grid.
+    pub sigma_index: u32,
+    /// Per-sample gyro noise standard deviation, rad/s.
+    pub sigma_rad_s: f64,
+    /// The same noise as angle random walk, rad/sqrt(s).
+    pub arw_rad_sqrt_s: f64,
+    /// Feedback pass, 0 = first identification.
+    pub pass: u32,
+    /// Identification method.
+    pub method: String,
+    /// Solver.
+    pub solver: String,
+    /// Estimated quantity.
+    pub quantity: String,
+    /// True value of the quantity (the first of the group; it is the same for every seed).
+    pub truth: f64,
+    /// Number of non-null `rel_error` values in the group.
+    pub n: u32,
+    /// Number of rows (seeds) in the group.
+    pub n_total: u32,
+    /// Mean of `rel_error`.
+    pub rel_error_mean: Option<f64>,
+    /// Sample standard deviation (ddof = 1) of `rel_error`.
+    pub rel_error_std: Option<f64>,
+    /// Standard error of the mean, `rel_error_std / sqrt(n)`.
+    pub rel_error_sem: Option<f64>,
+    /// Root mean square, `sqrt(mean(rel_error^2))`.
+    pub rel_error_rms: Option<f64>,
+    pub rel_error_min: Option<f64>,
+    /// 5 % quantile (linear interpolation, numpy's default).
+    pub rel_error_p05: Option<f64>,
+    pub rel_error_median: Option<f64>,
+    /// 95 % quantile (linear interpolation).
+    pub rel_error_p95: Option<f64>,
+    pub rel_error_max: Option<f64>,
+    /// Mean of `abs_error` (unit of the quantity), and so on as for `rel_error`, over
+    /// `n_total` values.
+    pub abs_error_mean: Option<f64>,
+    pub abs_error_std: Option<f64>,
+    pub abs_error_sem: Option<f64>,
+    pub abs_error_rms: Option<f64>,
+    pub abs_error_min: Option<f64>,
+    pub abs_error_p05: Option<f64>,
+    pub abs_error_median: Option<f64>,
+    pub abs_error_p95: Option<f64>,
+    pub abs_error_max: Option<f64>,
+}
+
+/// Group keys of the `summary` table, which is sorted by them (in this order).
+pub const SUMMARY_KEY: &[&str] = &[
+    "sigma_index",
+    "sigma_rad_s",
+    "arw_rad_sqrt_s",
+    "pass",
+    "method",
+    "solver",
+    "quantity",
+];
+
+/// The error columns summarised, and the summary columns of each: `<column>_<statistic>`.
+const ERROR_COLUMNS: [&str; 2] = ["rel_error", "abs_error"];
+const STAT_COLUMNS: [[&str; 9]; 2] = [
+    [
+        "rel_error_mean",
+        "rel_error_std",
+        "rel_error_sem",
+        "rel_error_rms",
+        "rel_error_min",
+        "rel_error_p05",
+        "rel_error_median",
+        "rel_error_p95",
+        "rel_error_max",
+    ],
+    [
+        "abs_error_mean",
+        "abs_error_std",
+        "abs_error_sem",
+        "abs_error_rms",
+        "abs_error_min",
+        "abs_error_p05",
+        "abs_error_median",
+        "abs_error_p95",
+        "abs_error_max",
+    ],
+];
+
+type Stats = [Option<f64>; 9];
+
+impl SummaryRow {
+    fn stats(&self, column: usize) -> Stats {
+        if column == 0 {
+            [
+                self.rel_error_mean,
+                self.rel_error_std,
+                self.rel_error_sem,
+                self.rel_error_rms,
+                self.rel_error_min,
+                self.rel_error_p05,
+                self.rel_error_median,
+                self.rel_error_p95,
+                self.rel_error_max,
+            ]
+        } else {
+            [
+                self.abs_error_mean,
+                self.abs_error_std,
+                self.abs_error_sem,
+                self.abs_error_rms,
+                self.abs_error_min,
+                self.abs_error_p05,
+                self.abs_error_median,
+                self.abs_error_p95,
+                self.abs_error_max,
+            ]
+        }
+    }
+
+    fn key_cmp(&self, o: &Self) -> Ordering {
+        self.sigma_index
+            .cmp(&o.sigma_index)
+            .then(self.sigma_rad_s.total_cmp(&o.sigma_rad_s))
+            .then(self.arw_rad_sqrt_s.total_cmp(&o.arw_rad_sqrt_s))
+            .then(self.pass.cmp(&o.pass))
+            .then_with(|| self.method.cmp(&o.method))
+            .then_with(|| self.solver.cmp(&o.solver))
+            .then_with(|| self.quantity.cmp(&o.quantity))
+    }
+}
+
+fn spec() -> Vec<ColumnSpec> {
+    let mut v: Vec<ColumnSpec> = vec![
+        ("sigma_index", Kind::U32),
+        ("sigma_rad_s", Kind::F64),
+        ("arw_rad_sqrt_s", Kind::F64),
+        ("pass", Kind::U32),
+        ("method", Kind::Str),
+        ("solver", Kind::Str),
+        ("quantity", Kind::Str),
+        ("truth", Kind::F64),
+        ("n", Kind::U32),
+        ("n_total", Kind::U32),
+    ];
+    for names in STAT_COLUMNS {
+        v.extend(names.map(|name| (name, Kind::OptF64)));
+    }
+    v
+}
+
+/// Computes `summary.parquet` from an `estimates` file: groups by [`SUMMARY_KEY`] with polars,
+/// computes for `rel_error` and `abs_error` mean, sample std (ddof 1), sem = std/sqrt(n),
+/// rms = sqrt(mean(x^2)), min, p05, median, p95, max (quantiles with linear interpolation), and
+/// writes the rows sorted by the keys to `output`, atomically.
+///
+/// Undefined statistics are null, never NaN; a NaN or infinity produced from the input (only
+/// possible from a file not written by [`super::write_estimates`]) is an error.
+pub fn write_summary(estimates: &Path, output: &Path) -> Result<(), TableError> {
+    let rows = compute_summary(estimates, output)?;
+    write_summary_rows(output, &rows)
+}
+
+fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, TableError> {
+    let footer = read_footer(estimates)?;
+    validate_schema(estimates, "estimates", &footer.schema, ESTIMATES_SPEC)?;
+    // The lazy scan below does not see the content checksum: verify it first (streaming).
+    let spec_columns: Vec<&str> = ESTIMATES_SPEC.iter().map(|(n, _)| *n).collect();
+    verify_streaming(estimates, &spec_columns)?;
+
+    let keys: Vec<Expr> = SUMMARY_KEY.iter().map(|k| col(*k)).collect();
+    let mut aggs = vec![
+        col("truth").first().alias("truth"),
+        col("rel_error").count().cast(DataType::UInt32).alias("n"),
+        len().cast(DataType::UInt32).alias("n_total"),
+    ];
+    for c in ERROR_COLUMNS {
+        let x = || col(c);
+        aggs.extend([
+            x().count()
+                .cast(DataType::UInt32)
+                .alias(format!("{c}__count")),
+            x().mean().alias(format!("{c}__mean")),
+            x().std(1).alias(format!("{c}__std")),
+            (x() * x()).mean().alias(format!("{c}__meansq")),
+            x().min().alias(format!("{c}__min")),
+            x().quantile(lit(0.05), QuantileMethod::Linear)
+                .alias(format!("{c}__p05")),
+            x().median().alias(format!("{c}__median")),
+            x().quantile(lit(0.95), QuantileMethod::Linear)
+                .alias(format!("{c}__p95")),
+            x().max().alias(format!("{c}__max")),
+        ]);
+    }
+
+    let args = ScanArgsParquet {
+        glob: false,
+        hive_options: HiveOptions::new_disabled(),
+        ..Default::default()
+    };
+    let query = || -> PolarsResult<DataFrame> {
+        LazyFrame::scan_parquet(PlRefPath::try_from_path(estimates)?, args)?
+            .select(
+                SUMMARY_KEY
+                    .iter()
+                    .chain(&["truth", "abs_error", "rel_error"])
+                    .map(|k| col(*k))
+                    .collect::<Vec<_>>(),
+            )
+            .group_by(keys)
+            .agg(aggs)
+            .collect_with_engine(Engine::Streaming)
+            .map(|r| r.unwrap_single())
+    };
+    let agg = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(query)) {
+        Ok(Ok(df)) => df,
+        Ok(Err(source)) => {
+            return Err(TableError::Query {
+                what: "summarising estimates",
+                output: output.to_path_buf(),
+                source,
+            });
+        }
+        Err(payload) => {
+            return Err(TableError::ReaderPanic {
+                path: estimates.to_path_buf(),
+                message: panic_message(payload.as_ref()),
+            });
+        }
+    };
+
+    let c = Columns {
+        path: estimates,
+        df: &agg,
+    };
+    let sigma_index = c.u32("sigma_index")?;
+    let sigma_rad_s = c.f64("sigma_rad_s")?;
+    let arw_rad_sqrt_s = c.f64("arw_rad_sqrt_s")?;
+    let pass = c.u32("pass")?;
+    let method = c.str("method")?;
+    let solver = c.str("solver")?;
+    let quantity = c.str("quantity")?;
+    // Read as stored (NaN included): the check below names the group and the statistic.
+    let truth = c.raw_f64("truth")?;
+    let n = c.u32("n")?;
+    let n_total = c.u32("n_total")?;
+    let mut stats: Vec<Vec<Stats>> = Vec::new();
+    for name in ERROR_COLUMNS {
+        let get = |s: &str| c.raw_f64(&format!("{name}__{s}"));
+        let count = c.u32(&format!("{name}__count"))?;
+        let (mean, std, meansq) = (get("mean")?, get("std")?, get("meansq")?);
+        let (min, p05, median, p95, max) = (
+            get("min")?,
+            get("p05")?,
+            get("median")?,
+            get("p95")?,
+            get("max")?,
+        );
+        stats.push(
+            (0..agg.height())
+                .map(|i| {
+                    // std and sem are undefined below two values (polars gives null; enforce it).
+                    let std = if count[i] >= 2 { std[i] } else { None };
+                    let sem = std.map(|s| s / f64::from(count[i]).sqrt());
+                    let rms = meansq[i].map(f64::sqrt);
+                    [
+                        mean[i], std, sem, rms, min[i], p05[i], median[i], p95[i], max[i],
+                    ]
+                })
+                .collect(),
+        );
+    }
+
+    let mut rows: Vec<SummaryRow> = method
+        .into_iter()
+        .zip(solver)
+        .zip(quantity)
+        .enumerate()
+        .map(|(i, ((method, solver), quantity))| {
+            let [r, a] = [stats[0][i], stats[1][i]];
+            SummaryRow {
+                sigma_index: sigma_index[i],
+                sigma_rad_s: sigma_rad_s[i],
+                arw_rad_sqrt_s: arw_rad_sqrt_s[i],
+                pass: pass[i],
+                method,
+                solver,
+                quantity,
+                // A null truth (foreign file) is reported by the check below.
+                truth: truth[i].unwrap_or(f64::NAN),
+                n: n[i],
+                n_total: n_total[i],
+                rel_error_mean: r[0],
+                rel_error_std: r[1],
+                rel_error_sem: r[2],
+                rel_error_rms: r[3],
+                rel_error_min: r[4],
+                rel_error_p05: r[5],
+                rel_error_median: r[6],
+                rel_error_p95: r[7],
+                rel_error_max: r[8],
+                abs_error_mean: a[0],
+                abs_error_std: a[1],
+                abs_error_sem: a[2],
+                abs_error_rms: a[3],
+                abs_error_min: a[4],
+                abs_error_p05: a[5],
+                abs_error_median: a[6],
+                abs_error_p95: a[7],
+                abs_error_max: a[8],
+            }
+        })
+        .collect();
+    rows.sort_by(SummaryRow::key_cmp);
+
+    // No NaN or infinity may reach the file: report the group and the statistic.
+    for row in &rows {
+        let truth = [("truth", Some(row.truth))];
+        let stats = STAT_COLUMNS
+            .iter()
+            .enumerate()
+            .flat_map(|(ci, names)| names.iter().copied().zip(row.stats(ci)));
+        for (name, v) in truth.into_iter().chain(stats) {
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                return Err(TableError::NonFiniteStatistic {
+                    path: estimates.to_path_buf(),
+                    statistic: name,
+                    group: format!(
+                        "sigma_index={} pass={} method={} solver={} quantity={}",
+                        row.sigma_index, row.pass, row.method, row.solver, row.quantity
+                    ),
+                    value: v,
+                });
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// Writes summary rows to `path` (atomically, zstd Parquet) in the given order.
+pub fn write_summary_rows(path: &Path, rows: &[SummaryRow]) -> Result<(), TableError> {
+    let h = rows.len();
+    let mut columns = vec![
+        Column::new(
+            "sigma_index".into(),
+            rows.iter().map(|r| r.sigma_index).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "sigma_rad_s".into(),
+            rows.iter().map(|r| r.sigma_rad_s).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "arw_rad_sqrt_s".into(),
+            rows.iter().map(|r| r.arw_rad_sqrt_s).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "pass".into(),
+            rows.iter().map(|r| r.pass).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "method".into(),
+            rows.iter().map(|r| r.method.as_str()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "solver".into(),
+            rows.iter().map(|r| r.solver.as_str()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "quantity".into(),
+            rows.iter().map(|r| r.quantity.as_str()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "truth".into(),
+            rows.iter().map(|r| r.truth).collect::<Vec<_>>(),
+        ),
+        Column::new("n".into(), rows.iter().map(|r| r.n).collect::<Vec<_>>()),
+        Column::new(
+            "n_total".into(),
+            rows.iter().map(|r| r.n_total).collect::<Vec<_>>(),
+        ),
+    ];
+    for (ci, names) in STAT_COLUMNS.iter().enumerate() {
+        for (si, name) in names.iter().enumerate() {
+            let values: Vec<Option<f64>> = rows.iter().map(|r| r.stats(ci)[si]).collect();
+            columns.push(Column::new((*name).into(), values));
+        }
+    }
+    let mut df = frame(path, h, columns)?;
+    write_frame(path, &mut df)
+}
+
+/// Reads a `summary` file, checking its schema.
+pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, TableError> {
+    let spec = spec();
+    let df = read_frame(path, "summary", &spec)?;
+    let c = Columns { path, df: &df };
+    let sigma_index = c.u32("sigma_index")?;
+    let sigma_rad_s = c.f64("sigma_rad_s")?;
+    let arw_rad_sqrt_s = c.f64("arw_rad_sqrt_s")?;
+    let pass = c.u32("pass")?;
+    let method = c.str("method")?;
+    let solver = c.str("solver")?;
+    let quantity = c.str("quantity")?;
+    let truth = c.f64("truth")?;
+    let n = c.u32("n")?;
+    let n_total = c.u32("n_total")?;
+    let mut stats: Vec<Vec<Vec<Option<f64>>>> = Vec::new();
+    for names in STAT_COLUMNS {
+        let mut per_stat = Vec::new();
+        for name in names {
+            per_stat.push(c.opt_f64(name)?);
+        }
+        stats.push(per_stat);
+    }
+    let s = |ci: usize, si: usize, i: usize| stats[ci][si][i];
+    Ok(method
+        .into_iter()
+        .zip(solver)
+        .zip(quantity)
+        .enumerate()
+        .map(|(i, ((method, solver), quantity))| SummaryRow {
+            sigma_index: sigma_index[i],
+            sigma_rad_s: sigma_rad_s[i],
+            arw_rad_sqrt_s: arw_rad_sqrt_s[i],
+            pass: pass[i],
+            method,
+            solver,
+            quantity,
+            truth: truth[i],
+            n: n[i],
+            n_total: n_total[i],
+            rel_error_mean: s(0, 0, i),
+            rel_error_std: s(0, 1, i),
+            rel_error_sem: s(0, 2, i),
+            rel_error_rms: s(0, 3, i),
+            rel_error_min: s(0, 4, i),
+            rel_error_p05: s(0, 5, i),
+            rel_error_median: s(0, 6, i),
+            rel_error_p95: s(0, 7, i),
+            rel_error_max: s(0, 8, i),
+            abs_error_mean: s(1, 0, i),
+            abs_error_std: s(1, 1, i),
+            abs_error_sem: s(1, 2, i),
+            abs_error_rms: s(1, 3, i),
+            abs_error_min: s(1, 4, i),
+            abs_error_p05: s(1, 5, i),
+            abs_error_median: s(1, 6, i),
+            abs_error_p95: s(1, 7, i),
+            abs_error_max: s(1, 8, i),
+        })
+        .collect())
+}
