@@ -383,8 +383,22 @@ fn checkpoint(
             let err =
                 |e: tables::TableError| Error::Other(format!("cannot write a checkpoint: {e}"));
             // Estimates last: a unit is done only when both files exist.
-            tables::write_runs(&runs, &run_rows).map_err(err)?;
-            tables::write_estimates(&est, &est_rows).map_err(err)?;
+            let written = tables::write_runs(&runs, &run_rows)
+                .and_then(|()| tables::write_estimates(&est, &est_rows));
+            match written {
+                Ok(()) => {}
+                // A non-finite result fails its unit, never the table.
+                Err(e @ tables::TableError::NonFinite { .. }) => {
+                    let _ = std::fs::remove_file(&runs);
+                    failed.push(FailedUnit {
+                        sigma_index: result.noise.sigma_index,
+                        sigma_rad_s: result.noise.sigma_rad_s,
+                        seed: result.noise.seed,
+                        error: format!("non-finite result: {e}"),
+                    });
+                }
+                Err(e) => return Err(err(e)),
+            }
         }
         UnitStatus::Failed(msg) => failed.push(FailedUnit {
             sigma_index: result.noise.sigma_index,

@@ -54,7 +54,13 @@ pub fn rows(
                     drift_up_rad_s: drift[1],
                     drift_e_rad_s: drift[2],
                     s_d: mp.s_d[k],
-                    fit_residual_rms: fit.map_or(0.0, |f| f[1]),
+                    fit_rms_dv_e_m_s: fit.map(|f| f[0]),
+                    fit_rms_att_n_rad: fit.map(|f| f[1]),
+                    fit_rms_dv_n_m_s: fit.map(|f| f[2]),
+                    fit_rms_att_e_rad: fit.map(|f| f[3]),
+                    fit_rms_dr_n_m: fit.map(|f| f[4]),
+                    fit_rms_dr_e_m: fit.map(|f| f[5]),
+                    fit_rms_att_up_rad: fit.filter(|_| !cfg.yaw_reset).map(|f| f[6]),
                 });
             }
             for est in &mp.estimates {

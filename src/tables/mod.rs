@@ -24,7 +24,7 @@
 //! | `method` | String | `"paper"` or `"traditional"` |
 //! | `drift_n_rad_s`, `drift_up_rad_s`, `drift_e_rad_s` | Float64 | rad/s, navigation axes |
 //! | `s_d` | Float64 | dimensionless, scalar product S_d(k) |
-//! | `fit_residual_rms` | Float64 | polynomial-fit residual RMS (0 for `"traditional"`) |
+//! | `fit_rms_dv_e_m_s`, `fit_rms_att_n_rad`, `fit_rms_dv_n_m_s`, `fit_rms_att_e_rad`, `fit_rms_dr_n_m`, `fit_rms_dr_e_m`, `fit_rms_att_up_rad` | nullable Float64 | polynomial-fit residual RMS of each state of X (m/s, rad, m); null for `"traditional"`, and `att_up` null under yaw reset |
 //!
 //! Keys: [`RUNS_KEY`].
 //!

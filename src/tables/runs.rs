@@ -34,8 +34,20 @@ pub struct RunRow {
     pub drift_e_rad_s: f64,
     /// Scalar product S_d(k), dimensionless.
     pub s_d: f64,
-    /// Residual RMS of the polynomial fit (0 for `"traditional"`).
-    pub fit_residual_rms: f64,
+    /// Polynomial-fit residual RMS of the east velocity error, m/s; null for `"traditional"`.
+    pub fit_rms_dv_e_m_s: Option<f64>,
+    /// Polynomial-fit residual RMS of the attitude error about north, rad; null for `"traditional"`.
+    pub fit_rms_att_n_rad: Option<f64>,
+    /// Polynomial-fit residual RMS of the north velocity error, m/s; null for `"traditional"`.
+    pub fit_rms_dv_n_m_s: Option<f64>,
+    /// Polynomial-fit residual RMS of the attitude error about east, rad; null for `"traditional"`.
+    pub fit_rms_att_e_rad: Option<f64>,
+    /// Polynomial-fit residual RMS of the north position error, m; null for `"traditional"`.
+    pub fit_rms_dr_n_m: Option<f64>,
+    /// Polynomial-fit residual RMS of the east position error, m; null for `"traditional"`.
+    pub fit_rms_dr_e_m: Option<f64>,
+    /// Polynomial-fit residual RMS of the azimuth error, rad (full model only); null for `"traditional"`.
+    pub fit_rms_att_up_rad: Option<f64>,
 }
 
 /// Key columns of the `runs` table (unique per row), the natural sort order of merged files.
@@ -53,7 +65,13 @@ const SPEC: &[ColumnSpec] = &[
     ("drift_up_rad_s", Kind::F64),
     ("drift_e_rad_s", Kind::F64),
     ("s_d", Kind::F64),
-    ("fit_residual_rms", Kind::F64),
+    ("fit_rms_dv_e_m_s", Kind::OptF64),
+    ("fit_rms_att_n_rad", Kind::OptF64),
+    ("fit_rms_dv_n_m_s", Kind::OptF64),
+    ("fit_rms_att_e_rad", Kind::OptF64),
+    ("fit_rms_dr_n_m", Kind::OptF64),
+    ("fit_rms_dr_e_m", Kind::OptF64),
+    ("fit_rms_att_up_rad", Kind::OptF64),
 ];
 
 fn col<'a, T, F>(rows: &'a [RunRow], f: F) -> Vec<T>
@@ -77,7 +95,22 @@ pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
         Column::new("drift_up_rad_s".into(), col(rows, |r| r.drift_up_rad_s)),
         Column::new("drift_e_rad_s".into(), col(rows, |r| r.drift_e_rad_s)),
         Column::new("s_d".into(), col(rows, |r| r.s_d)),
-        Column::new("fit_residual_rms".into(), col(rows, |r| r.fit_residual_rms)),
+        Column::new("fit_rms_dv_e_m_s".into(), col(rows, |r| r.fit_rms_dv_e_m_s)),
+        Column::new(
+            "fit_rms_att_n_rad".into(),
+            col(rows, |r| r.fit_rms_att_n_rad),
+        ),
+        Column::new("fit_rms_dv_n_m_s".into(), col(rows, |r| r.fit_rms_dv_n_m_s)),
+        Column::new(
+            "fit_rms_att_e_rad".into(),
+            col(rows, |r| r.fit_rms_att_e_rad),
+        ),
+        Column::new("fit_rms_dr_n_m".into(), col(rows, |r| r.fit_rms_dr_n_m)),
+        Column::new("fit_rms_dr_e_m".into(), col(rows, |r| r.fit_rms_dr_e_m)),
+        Column::new(
+            "fit_rms_att_up_rad".into(),
+            col(rows, |r| r.fit_rms_att_up_rad),
+        ),
     ];
     let mut df = frame(path, rows.len(), columns)?;
     write_frame(path, &mut df)
@@ -98,7 +131,13 @@ pub fn read_runs(path: &Path) -> Result<Vec<RunRow>, TableError> {
     let drift_up_rad_s = c.f64("drift_up_rad_s")?;
     let drift_e_rad_s = c.f64("drift_e_rad_s")?;
     let s_d = c.f64("s_d")?;
-    let fit_residual_rms = c.f64("fit_residual_rms")?;
+    let fit_rms_dv_e_m_s = c.opt_f64("fit_rms_dv_e_m_s")?;
+    let fit_rms_att_n_rad = c.opt_f64("fit_rms_att_n_rad")?;
+    let fit_rms_dv_n_m_s = c.opt_f64("fit_rms_dv_n_m_s")?;
+    let fit_rms_att_e_rad = c.opt_f64("fit_rms_att_e_rad")?;
+    let fit_rms_dr_n_m = c.opt_f64("fit_rms_dr_n_m")?;
+    let fit_rms_dr_e_m = c.opt_f64("fit_rms_dr_e_m")?;
+    let fit_rms_att_up_rad = c.opt_f64("fit_rms_att_up_rad")?;
     Ok(method
         .into_iter()
         .enumerate()
@@ -114,7 +153,13 @@ pub fn read_runs(path: &Path) -> Result<Vec<RunRow>, TableError> {
             drift_up_rad_s: drift_up_rad_s[i],
             drift_e_rad_s: drift_e_rad_s[i],
             s_d: s_d[i],
-            fit_residual_rms: fit_residual_rms[i],
+            fit_rms_dv_e_m_s: fit_rms_dv_e_m_s[i],
+            fit_rms_att_n_rad: fit_rms_att_n_rad[i],
+            fit_rms_dv_n_m_s: fit_rms_dv_n_m_s[i],
+            fit_rms_att_e_rad: fit_rms_att_e_rad[i],
+            fit_rms_dr_n_m: fit_rms_dr_n_m[i],
+            fit_rms_dr_e_m: fit_rms_dr_e_m[i],
+            fit_rms_att_up_rad: fit_rms_att_up_rad[i],
         })
         .collect())
 }

@@ -48,7 +48,13 @@ fn run_rows(n: usize, rng: &mut Lcg) -> Vec<RunRow> {
                 drift_up_rad_s: 1e-9 * (rng.f64() - 0.5),
                 drift_e_rad_s: -rng.f64(),
                 s_d: rng.f64(),
-                fit_residual_rms: rng.f64() * 1e-3,
+                fit_rms_dv_e_m_s: Some(rng.f64() * 1e-3),
+                fit_rms_att_n_rad: Some(rng.f64() * 1e-9),
+                fit_rms_dv_n_m_s: Some(rng.f64() * 1e-3),
+                fit_rms_att_e_rad: None,
+                fit_rms_dr_n_m: Some(rng.f64()),
+                fit_rms_dr_e_m: Some(rng.f64()),
+                fit_rms_att_up_rad: None,
             }
         })
         .collect()
