@@ -11,7 +11,7 @@ use fogcal::experiment::{Estimates, Experiment, Scratch, UnitNoise};
 use fogcal::navigator::{self, NavParams, NavState};
 use fogcal::polyfit::ChebyshevFit;
 use fogcal::sweep::{self, Progress, SweepOptions};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 fn navigator_step(c: &mut Criterion) {
     let cfg = Config::paper();
@@ -19,7 +19,7 @@ fn navigator_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("navigator");
     g.throughput(Throughput::Elements(1));
     g.bench_function("step", |b| {
-        let mut x = NavState::at_rest(Matrix3::zeros());
+        let mut x = NavState::at_rest(Vector3::zeros());
         let dn = Vector3::new(1e-6, 2e-7, -3e-6);
         b.iter(|| navigator::step(&p, black_box(&mut x), black_box(&dn)))
     });

@@ -11,7 +11,7 @@
 //!   drift `d` (navigation axes). With the yaw reset it is removed after the first step; without
 //!   it, it enters the run.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::site::{EAST, NORTH, Site};
@@ -24,27 +24,28 @@ pub enum Alignment {
     Sensors,
 }
 
-/// The attitude error `E_0 - I` left by coarse alignment, for the mean residual drift `drift_nav`
-/// (compensated gyro output minus the true rate, navigation axes) over the alignment interval.
-pub fn coarse_alignment_error(site: &Site, drift_nav: &Vector3<f64>) -> Matrix3<f64> {
-    // Estimated east in true navigation axes: normalise((u + d) x up) = (-d_e, 0, U_n + d_n)/r.
-    let a = site.u_north() + drift_nav[NORTH];
-    let c = drift_nav[EAST];
-    let r = a.hypot(c);
-    // E_0 = [[p, 0, q], [0, 1, 0], [-q, 0, p]] with p = a/r, q = c/r; p - 1 without cancellation.
-    let q = c / r;
-    let pm1 = -c * c / (r * (r + a));
-    Matrix3::new(pm1, 0.0, q, 0.0, 0.0, 0.0, -q, 0.0, pm1)
+/// The attitude error left by coarse alignment, as a rotation vector (navigation axes, rad), for
+/// the mean residual drift `drift_nav` (compensated gyro output minus the true rate, navigation
+/// axes) over the alignment interval.
+pub fn coarse_alignment_error(site: &Site, drift_nav: &Vector3<f64>) -> Vector3<f64> {
+    // Estimated east in true navigation axes: normalise((u + d) x up) = (-d_e, 0, U_n + d_n)/r,
+    // a turn about Up by atan2(d_e, U_n + d_n) away from the true east (0, 0, 1).
+    Vector3::new(
+        0.0,
+        drift_nav[EAST].atan2(site.u_north() + drift_nav[NORTH]),
+        0.0,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::output_errors::attitude_error;
+    use crate::navigator::DeltaQuat;
     use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
+    use nalgebra::Matrix3;
 
     #[test]
-    fn heading_error_is_east_drift_over_horizontal_earth_rate() {
+    fn heading_error_turns_the_estimated_east_onto_omega_x_up() {
         let site = Site {
             latitude_rad: deg_to_rad(58.0),
             earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
@@ -52,15 +53,17 @@ mod tests {
             earth_radius_m: 6378137.0,
         };
         let d = Vector3::new(1e-8, 5e-8, 2e-7);
-        let e0 = coarse_alignment_error(&site, &d);
-        let eps = attitude_error(&e0);
-        let expected = (d[EAST]).atan2(site.u_north() + d[NORTH]);
-        assert!((eps.y - expected).abs() < 1e-18, "{eps} vs {expected}");
-        assert!(eps.x.abs() < 1e-20 && eps.z.abs() < 1e-20);
-        // No drift, no error.
+        let eps = coarse_alignment_error(&site, &d);
+        // TRIAD's east, computed directly: normalise((u + d) x up), in true navigation axes.
+        let up = Vector3::new(0.0, 1.0, 0.0);
+        let east_est = (site.earth_rate_nav() + d).cross(&up).normalize();
+        // E = C_est C_true^T maps the estimated frame's axes: its third row is east_est.
+        let e = Matrix3::identity() + DeltaQuat::from_rotation_vector(&eps).matrix_minus_identity();
+        let row = e.row(2).transpose();
+        assert!((row - east_est).norm() < 1e-15, "{row} vs {east_est}");
         assert_eq!(
             coarse_alignment_error(&site, &Vector3::zeros()),
-            Matrix3::zeros()
+            Vector3::zeros()
         );
     }
 }

@@ -21,7 +21,7 @@
 //! or the configured scalar solver's. Each method feeds back its own estimate. Pure numerics: no
 //! files, threads or progress here.
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 
 use crate::alignment::{self, Alignment};
 use crate::calibration::{self, CalibrationError, Estimate, Solver};
@@ -184,7 +184,11 @@ pub struct Experiment {
     setups: Vec<Setup>,
     orientations: Vec<Orientation>,
     nav: NavParams,
+    /// The fit over every sample: its mean-value and mean-derivative weights give `F`.
     fit: ChebyshevFit,
+    /// The same fit over every `stride`-th sample, for the residual diagnostic.
+    diagnostic_fit: ChebyshevFit,
+    stride: usize,
     a_reduced: Matrix6<f64>,
     a_full: SMatrix<f64, 7, 7>,
     steps: usize,
@@ -202,6 +206,12 @@ impl Experiment {
     pub fn new(cfg: &Config) -> Result<Self, RunError> {
         let steps = cfg.autonomous_samples;
         let fit = ChebyshevFit::new(steps + 1, cfg.polynomial_degree, cfg.autonomous_s)?;
+        let stride = diagnostic_stride(steps, cfg.polynomial_degree);
+        let diagnostic_fit = ChebyshevFit::new(
+            steps / stride + 1,
+            cfg.polynomial_degree,
+            (steps / stride * stride) as f64 * cfg.dt(),
+        )?;
         let setups = cfg
             .orientations
             .iter()
@@ -221,6 +231,8 @@ impl Experiment {
             orientations: cfg.orientations.clone(),
             nav: NavParams::new(&cfg.site, cfg.dt(), cfg.yaw_reset),
             fit,
+            diagnostic_fit,
+            stride,
             a_reduced: error_model::reduced(&cfg.site),
             a_full: error_model::full(&cfg.site),
             steps,
@@ -310,8 +322,8 @@ impl Experiment {
             .map_err(comp_err(Method::Traditional))?;
         let c_t = setup.orientation.c_b_n;
 
-        let d0 = match self.alignment {
-            Alignment::Reference => Matrix3::zeros(),
+        let eps0 = match self.alignment {
+            Alignment::Reference => Vector3::zeros(),
             Alignment::Sensors => {
                 let mut rec = self.record(setup, noise, number, Phase::Alignment);
                 let mut sum = KahanSum3::default();
@@ -325,42 +337,38 @@ impl Experiment {
 
         let mut rec = self.record(setup, noise, number, Phase::Autonomous);
         let (mean_error, input) = if self.nav.yaw_reset {
-            let mean = self.simulate(
+            let sim = self.simulate(
                 &mut rec,
                 &paper_comp,
                 &c_t,
-                d0,
+                eps0,
                 &mut scratch.reduced,
                 output_errors::reduced_output_errors,
             );
-            let input = identification::model_input(&self.fit, &self.a_reduced, &scratch.reduced);
+            let input = self.identify(&self.a_reduced, &sim, &scratch.reduced);
             let mut rms = [0.0; FULL];
             rms[..REDUCED].copy_from_slice(&input.fit_residual_rms);
-            let up = (c_t * paper_comp.residual(&mean))[UP];
+            let up = (c_t * paper_comp.residual(&sim.mean_error))[UP];
             (
-                mean,
-                (
-                    input.drift_nav(up),
-                    rms,
-                    [input.f[0], input.f[2], input.f[4], input.f[5]],
-                ),
+                sim.mean_error,
+                (input.drift_nav(up), rms, consistency(&input.f)),
             )
         } else {
-            let mean = self.simulate(
+            let sim = self.simulate(
                 &mut rec,
                 &paper_comp,
                 &c_t,
-                d0,
+                eps0,
                 &mut scratch.full,
                 output_errors::output_errors,
             );
-            let input = identification::model_input(&self.fit, &self.a_full, &scratch.full);
+            let input = self.identify(&self.a_full, &sim, &scratch.full);
             (
-                mean,
+                sim.mean_error,
                 (
                     input.drift_nav(f64::NAN),
                     input.fit_residual_rms,
-                    [input.f[0], input.f[2], input.f[4], input.f[5]],
+                    consistency(&input.f),
                 ),
             )
         };
@@ -402,31 +410,78 @@ impl Experiment {
         )
     }
 
-    /// Navigate the autonomous interval, recording `X(t)` into `buf` at every sample (t = 0
-    /// included); returns the mean raw gyro error over the interval.
+    /// Navigate the autonomous interval, accumulating over every sample (t = 0 included) the
+    /// means of the fitted polynomials and of their derivatives, and recording every
+    /// `stride`-th sample of `X(t)` into `buf` for the residual diagnostic.
+    ///
+    /// The IMU's affine map is folded into the compensation: with `d_omega = C + N omega_k + sigma z`,
+    /// the residual drift in navigation axes is `d^n = C_t r(C + N omega_k) + sigma C_t (I + N^)^-1 z`,
+    /// the same numbers as compensating each sample, at a third of the cost.
     #[inline(never)]
     fn simulate<const C: usize>(
         &self,
         rec: &mut GyroRecord,
         comp: &Compensation,
         c_t: &Matrix3<f64>,
-        d0: Matrix3<f64>,
+        eps0: Vector3<f64>,
         buf: &mut Vec<[f64; C]>,
         extract: impl Fn(&NavState) -> [f64; C],
-    ) -> Vector3<f64> {
+    ) -> Simulated<C> {
+        let sigma = rec.sigma_rad_s();
+        let systematic = rec.systematic();
+        let dn0 = c_t * comp.residual(&systematic);
+        let gain = c_t * comp.inverse() * sigma;
+        let (wm, wd) = (
+            self.fit.sample_value_weights(),
+            self.fit.sample_derivative_weights(),
+        );
         buf.clear();
-        buf.reserve(self.steps + 1);
-        let mut x = NavState::at_rest(d0);
-        buf.push(extract(&x));
-        let mut sum = KahanSum3::default();
-        for _ in 0..self.steps {
-            let e = rec.next_error();
-            sum.add(&e);
-            let dn = c_t * comp.residual(&e);
+        buf.reserve(self.steps / self.stride + 1);
+        let mut x = NavState::at_rest(eps0);
+        let mut mean_x = SVector::<f64, C>::zeros();
+        let mut mean_dx = SVector::<f64, C>::zeros();
+        let last = self.steps / self.stride * self.stride;
+        let mut countdown = 0;
+        let mut record = |i: usize, y: [f64; C], buf: &mut Vec<[f64; C]>| {
+            let yv = SVector::<f64, C>::from(y);
+            mean_x += yv * wm[i];
+            mean_dx += yv * wd[i];
+            if countdown == 0 {
+                if i <= last {
+                    buf.push(y);
+                }
+                countdown = self.stride;
+            }
+            countdown -= 1;
+        };
+        record(0, extract(&x), buf);
+        let mut z_sum = Vector3::zeros();
+        for i in 1..=self.steps {
+            let dn = if sigma != 0.0 {
+                let z = rec.next_normals();
+                z_sum += z;
+                dn0 + gain * z
+            } else {
+                dn0
+            };
             navigator::step(&self.nav, &mut x, &dn);
-            buf.push(extract(&x));
+            record(i, extract(&x), buf);
         }
-        sum.value() / self.steps as f64
+        Simulated {
+            mean_error: systematic + z_sum * (sigma / self.steps as f64),
+            mean_x,
+            mean_dx,
+        }
+    }
+
+    fn identify<const C: usize>(
+        &self,
+        a: &SMatrix<f64, C, C>,
+        sim: &Simulated<C>,
+        record: &[[f64; C]],
+    ) -> identification::ModelInput<C> {
+        let rms = self.diagnostic_fit.fit(record).residual_rms;
+        identification::model_input_from_means(a, &sim.mean_x, &sim.mean_dx, rms)
     }
 
     /// Reduce the orientations of a pass to estimates and the feedback for the next pass.
@@ -502,6 +557,34 @@ impl Experiment {
         }
         Ok(passes)
     }
+}
+
+/// The fit-residual diagnostic (`fit_rms_*` in the runs table) is the RMS residual of the same
+/// degree-p fit over every `DIAGNOSTIC_STRIDE`-th sample (every sample when the interval is too
+/// short for that): a full second pass over 60 000 samples would double the cost of a run for a
+/// diagnostic, while `F` itself always uses every sample.
+pub const DIAGNOSTIC_STRIDE: usize = 10;
+
+fn diagnostic_stride(steps: usize, degree: usize) -> usize {
+    if steps / DIAGNOSTIC_STRIDE + 1 >= 4 * (degree + 1) {
+        DIAGNOSTIC_STRIDE
+    } else {
+        1
+    }
+}
+
+/// What a simulated autonomous interval leaves besides its record.
+struct Simulated<const C: usize> {
+    /// Mean raw gyro error over the interval, body axes, rad/s.
+    mean_error: Vector3<f64>,
+    /// Means over the samples of the fitted polynomials and of their derivatives.
+    mean_x: SVector<f64, C>,
+    mean_dx: SVector<f64, C>,
+}
+
+/// The components of `F` that a consistent model gives as zero: rows dV_e, dV_n, dr_n, dr_e.
+fn consistency<const C: usize>(f: &SVector<f64, C>) -> [f64; 4] {
+    [f[0], f[2], f[4], f[5]]
 }
 
 /// Kahan-Babuska-Neumaier summation of 3-vectors: the mean of 60 000 equal samples stays exact

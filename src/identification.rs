@@ -51,6 +51,21 @@ pub fn model_input<const C: usize>(
     }
 }
 
+/// `F = mean(dX_p/dt) - A mean(X_p)` from the means of the fitted polynomial and of its
+/// derivative (computed with [`ChebyshevFit::sample_value_weights`] and
+/// [`ChebyshevFit::sample_derivative_weights`] while the record is produced).
+pub fn model_input_from_means<const C: usize>(
+    a: &SMatrix<f64, C, C>,
+    mean_x: &SVector<f64, C>,
+    mean_dx: &SVector<f64, C>,
+    fit_residual_rms: [f64; C],
+) -> ModelInput<C> {
+    ModelInput {
+        f: mean_dx - a * mean_x,
+        fit_residual_rms,
+    }
+}
+
 impl<const C: usize> ModelInput<C> {
     /// The identified drift in navigation axes (north, up, east), with `up` supplied by the
     /// caller for the reduced model, or taken from `F_6` for the full one.

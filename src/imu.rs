@@ -51,18 +51,34 @@ impl GyroRecord {
         }
     }
 
+    /// `C_d + N_d omega_k`: the error without noise, rad/s, body axes.
+    pub fn systematic(&self) -> Vector3<f64> {
+        self.systematic
+    }
+
+    /// The per-sample noise standard deviation, rad/s.
+    pub fn sigma_rad_s(&self) -> f64 {
+        self.sigma_rad_s
+    }
+
+    /// The standard normals `z` of the next sample (the same draws as [`Self::next_error`] would
+    /// use: `d_omega = systematic + sigma z`); for consumers that fold the affine map into theirs.
+    #[inline(always)]
+    pub fn next_normals(&mut self) -> Vector3<f64> {
+        Vector3::new(
+            StandardNormal.sample(&mut self.rng),
+            StandardNormal.sample(&mut self.rng),
+            StandardNormal.sample(&mut self.rng),
+        )
+    }
+
     /// The next sample's error `d_omega`, rad/s, body axes.
     #[inline(always)]
     pub fn next_error(&mut self) -> Vector3<f64> {
         if self.sigma_rad_s == 0.0 {
             return self.systematic;
         }
-        let z = Vector3::new(
-            StandardNormal.sample(&mut self.rng),
-            StandardNormal.sample(&mut self.rng),
-            StandardNormal.sample(&mut self.rng),
-        );
-        self.systematic + z * self.sigma_rad_s
+        self.systematic + self.next_normals() * self.sigma_rad_s
     }
 }
 

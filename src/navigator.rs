@@ -11,20 +11,23 @@
 //! position are zero, so the computed ones *are* the errors.
 //!
 //! # Delta form
-//! The attitude is carried as `D = E - I` with `E = C_computed C_true^T`, the attitude error in
-//! navigation axes, instead of `C_computed` itself. With a constant rate over a step the exact
-//! update is `C' = exp(-h[omega_in x]) C exp(h[omega_b x])`, which in delta form reads
-//! `E' = exp(-h[(u + omega_en) x]) E exp(h[(u + d^n) x])`, where `d^n = C_true (omega_c - omega_k)`
-//! is the compensated gyro output minus the true rate, in navigation axes. Both exponentials are
-//! formed as `exp(..) - I` by Rodrigues' formula with series for small angles, and products are
-//! taken on the small parts, so round-off is relative to the errors, not to 1: this is the same
-//! computation as integrating `C_b^n`, with a round-off floor orders of magnitude lower.
-//! The specific-force term `C f^b + g^n = D f^n` uses the mean of `D` before and after the step.
+//! The attitude is carried as the attitude error `E = C_computed C_true^T` (navigation axes), as a
+//! unit quaternion stored by its small parts, `q_E = (1 + s, v)` ([`DeltaQuat`]), instead of
+//! `C_computed` itself. With a constant rate over a step the exact update is
+//! `C' = exp(-h[omega_in x]) C exp(h[omega_b x])`, which in delta form reads
+//! `q_E' = q(-h (u + omega_en)) q_E q(h (u + d^n))`, where `d^n = C_true (omega_c - omega_k)` is the
+//! compensated gyro output minus the true rate, in navigation axes, and `q(theta)` the quaternion
+//! of the rotation vector `theta`. Products are taken on the small parts, so round-off is
+//! relative to the errors, not to 1: the same computation as integrating `C_b^n`, with a round-off
+//! floor orders of magnitude lower, and half the arithmetic of rotation matrices.
+//! The specific-force term `C f^b + g^n = (E - I) f^n` uses the mean of `E` before and after the
+//! step.
 //!
 //! # Yaw reset
 //! With `yaw_reset` (the reduced model of eq. 6, default) the computed attitude is turned about Up
 //! after every step by the angle that zeroes the Up component of the attitude-error rotation
-//! vector, so `dpsi = 0` and the error model loses its azimuth state.
+//! vector (`q_E <- q_up(alpha) q_E` with `tan(alpha/2) = -v_up / (1 + s)`), so `dpsi = 0` and the
+//! error model loses its azimuth state.
 //!
 //! # Compensation
 //! The computer corrects the gyro outputs with an estimate `(N^, C^)` of the coefficients by the
@@ -44,6 +47,8 @@ pub struct NavParams {
     pub gravity: f64,
     /// Earth radius, m.
     pub radius: f64,
+    /// 1 / radius, 1/m.
+    inv_radius: f64,
     /// tan(latitude).
     pub tan_lat: f64,
     /// Integration step = gyro sample interval, s.
@@ -58,6 +63,7 @@ impl NavParams {
             u: site.earth_rate_nav(),
             gravity: site.gravity_m_s2,
             radius: site.earth_radius_m,
+            inv_radius: 1.0 / site.earth_radius_m,
             tan_lat: site.latitude_rad.tan(),
             dt,
             yaw_reset,
@@ -67,19 +73,126 @@ impl NavParams {
     /// The transport rate `omega_en` for horizontal velocities (north, east), rad/s.
     #[inline(always)]
     fn transport_rate(&self, v_n: f64, v_e: f64) -> Vector3<f64> {
-        Vector3::new(
-            v_e / self.radius,
-            v_e * self.tan_lat / self.radius,
-            -v_n / self.radius,
-        )
+        let k = self.inv_radius;
+        Vector3::new(v_e * k, v_e * self.tan_lat * k, -v_n * k)
+    }
+}
+
+/// A unit quaternion `q = (1 + s, v)` stored by its small parts (Hamilton's convention,
+/// `R(q) x = q x q*`, `R(p q) = R(p) R(q)`); the identity is `s = 0, v = 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeltaQuat {
+    /// Scalar part minus one.
+    pub s: f64,
+    /// Vector part.
+    pub v: Vector3<f64>,
+}
+
+impl DeltaQuat {
+    /// No rotation.
+    pub const IDENTITY: Self = Self {
+        s: 0.0,
+        v: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    /// The rotation by the rotation vector `theta` (rad).
+    #[inline(always)]
+    pub fn from_rotation_vector(theta: &Vector3<f64>) -> Self {
+        let half = theta * 0.5;
+        let t2 = half.norm_squared();
+        // cos(t) - 1 and sin(t)/t; the series are exact to double precision below 1e-3 rad.
+        let (s, k) = if t2 < 1e-6 {
+            (
+                -0.5 * t2 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0)),
+                1.0 - t2 / 6.0 * (1.0 - t2 / 20.0),
+            )
+        } else {
+            let t = t2.sqrt();
+            let sh = (0.5 * t).sin();
+            (-2.0 * sh * sh, t.sin() / t)
+        };
+        Self { s, v: half * k }
+    }
+
+    /// The product `self * other` (apply `other` first), computed on the small parts.
+    #[inline(always)]
+    pub fn mul(&self, o: &Self) -> Self {
+        Self {
+            s: self.s + o.s + self.s * o.s - self.v.dot(&o.v),
+            v: self.v + o.v + o.v * self.s + self.v * o.s + self.v.cross(&o.v),
+        }
+    }
+
+    /// The rotation vector (rad) of the rotation.
+    #[inline(always)]
+    pub fn rotation_vector(&self) -> Vector3<f64> {
+        let n2 = self.v.norm_squared();
+        // 2 atan2(|v|, w) / |v| = (2/w) atan(x)/x with x = |v|/w; for small rotations
+        // (|v| < 1e-3, so |s| < 1e-6) both series are exact to double precision.
+        let factor = if n2 < 1e-6 {
+            let inv_w = inv_one_plus(self.s);
+            let r2 = n2 * inv_w * inv_w;
+            2.0 * inv_w * (1.0 - r2 * (1.0 / 3.0 - r2 / 5.0))
+        } else {
+            let n = n2.sqrt();
+            2.0 * n.atan2(1.0 + self.s) / n
+        };
+        self.v * factor
+    }
+
+    /// `R(q) - I = 2 w [v x] + 2 [v x]^2`.
+    pub fn matrix_minus_identity(&self) -> Matrix3<f64> {
+        let k = self.v.cross_matrix();
+        k * (2.0 * (1.0 + self.s)) + k * k * 2.0
+    }
+
+    /// The horizontal (north, east) components of `(R(q) - I) e_up`.
+    #[inline(always)]
+    fn tilt_of_up(&self) -> (f64, f64) {
+        let w = 1.0 + self.s;
+        let (vn, vu, ve) = (self.v.x, self.v.y, self.v.z);
+        (2.0 * (vu * vn - w * ve), 2.0 * (w * vn + vu * ve))
+    }
+
+    /// Turn about Up so that the Up component of the rotation vector is zero:
+    /// `q <- q_up(alpha) q` with `tan(alpha/2) = -v_up / w`.
+    #[inline(always)]
+    fn reset_yaw(&mut self) {
+        let t = -self.v.y * inv_one_plus(self.s);
+        let t2 = t * t;
+        // cos(alpha/2) = 1/sqrt(1 + t^2); its series is exact to double precision for |t| < 1e-4
+        // (every step after the first: the reset keeps the azimuth error at one step's growth).
+        let (ca, sr) = if t2 < 1e-8 {
+            let sr = -0.5 * t2 * (1.0 - 0.75 * t2);
+            (1.0 + sr, sr)
+        } else {
+            let q = (1.0 + t2).sqrt();
+            let ca = 1.0 / q;
+            (ca, -t2 * ca / (1.0 + q)) // cos(alpha/2) - 1, without cancellation
+        };
+        let sa = t * ca;
+        let (vn, vu, ve) = (self.v.x, self.v.y, self.v.z);
+        self.s = sr + self.s + sr * self.s - sa * vu;
+        self.v = Vector3::new(vn + sr * vn + sa * ve, 0.0, ve + sr * ve - sa * vn);
+    }
+}
+
+/// `1 / (1 + s)`, by its series where `|s| < 1e-4` (exact to double precision: the first
+/// omitted term is `s^5`), else by division.
+#[inline(always)]
+fn inv_one_plus(s: f64) -> f64 {
+    if s.abs() < 1e-4 {
+        1.0 - s * (1.0 - s * (1.0 - s * (1.0 - s)))
+    } else {
+        1.0 / (1.0 + s)
     }
 }
 
 /// The computer's state, as errors with respect to the (resting) truth.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavState {
-    /// `E - I`, `E = C_computed C_true^T`.
-    pub d: Matrix3<f64>,
+    /// The attitude error `E = C_computed C_true^T`.
+    pub attitude: DeltaQuat,
     /// North velocity, m/s.
     pub v_n: f64,
     /// East velocity, m/s.
@@ -91,10 +204,11 @@ pub struct NavState {
 }
 
 impl NavState {
-    /// Exact initial conditions (reference alignment), or an initial attitude error `d`.
-    pub fn at_rest(d: Matrix3<f64>) -> Self {
+    /// At rest with the attitude error of rotation vector `eps` (navigation axes, rad; zero for
+    /// reference alignment).
+    pub fn at_rest(eps: Vector3<f64>) -> Self {
         Self {
-            d,
+            attitude: DeltaQuat::from_rotation_vector(&eps),
             v_n: 0.0,
             v_e: 0.0,
             r_n: 0.0,
@@ -132,61 +246,26 @@ pub fn rotation_minus_identity(theta: &Vector3<f64>) -> Matrix3<f64> {
     )
 }
 
-/// `(I + a)(I + b) - I` without forming the identity.
-#[inline(always)]
-fn compose_small(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
-    a + b + a * b
-}
-
-/// Turn the computed attitude about Up so that the Up component of the attitude-error rotation
-/// vector is zero: `E <- R_up(alpha) E` with `tan(alpha) = (E_20 - E_02) / (E_00 + E_22)`.
-#[inline(always)]
-fn reset_yaw(d: &mut Matrix3<f64>) {
-    let t = (d[(2, 0)] - d[(0, 2)]) / (2.0 + d[(0, 0)] + d[(2, 2)]);
-    let q = (1.0 + t * t).sqrt();
-    let c = 1.0 / q;
-    let s = t * c;
-    let cm1 = -t * t * c / (1.0 + q); // cos(alpha) - 1, without cancellation
-    // (I + P)(I + D) - I with P = R_up(alpha) - I = [[cm1, 0, s], [0, 0, 0], [-s, 0, cm1]].
-    for j in 0..3 {
-        let (d0, d2) = (d[(0, j)], d[(2, j)]);
-        let p0 = if j == 0 {
-            cm1
-        } else if j == 2 {
-            s
-        } else {
-            0.0
-        };
-        let p2 = if j == 0 {
-            -s
-        } else if j == 2 {
-            cm1
-        } else {
-            0.0
-        };
-        d[(0, j)] = d0 + p0 + cm1 * d0 + s * d2;
-        d[(2, j)] = d2 + p2 - s * d0 + cm1 * d2;
-    }
-}
-
 /// One integration step of length `dt` with the compensated residual drift `dn` (navigation axes,
 /// rad/s) held over the step.
 #[inline(always)]
 pub fn step(p: &NavParams, x: &mut NavState, dn: &Vector3<f64>) {
     let h = p.dt;
     let w_en = p.transport_rate(x.v_n, x.v_e);
-    let nav_turn = rotation_minus_identity(&(-(p.u + w_en) * h));
-    let body_turn = rotation_minus_identity(&((p.u + dn) * h));
-    let d_old = x.d;
-    let mut d = compose_small(&compose_small(&nav_turn, &d_old), &body_turn);
+    let nav_turn = DeltaQuat::from_rotation_vector(&(-(p.u + w_en) * h));
+    let body_turn = DeltaQuat::from_rotation_vector(&((p.u + dn) * h));
+    let old = x.attitude;
+    let mut q = nav_turn.mul(&old).mul(&body_turn);
     if p.yaw_reset {
-        reset_yaw(&mut d);
+        q.reset_yaw();
     }
-    x.d = d;
-    // Specific force D f^n = g D[:, up], horizontal components, averaged over the step.
+    x.attitude = q;
+    // Specific force (E - I) f^n = g (E - I) e_up, horizontal components, averaged over the step.
+    let (fn0, fe0) = old.tilt_of_up();
+    let (fn1, fe1) = q.tilt_of_up();
     let g2 = 0.5 * p.gravity;
-    let f_n = g2 * (d_old[(0, 1)] + d[(0, 1)]);
-    let f_e = g2 * (d_old[(2, 1)] + d[(2, 1)]);
+    let f_n = g2 * (fn0 + fn1);
+    let f_e = g2 * (fe0 + fe1);
     // (2u + w_en) x V with V = (v_n, 0, v_e): horizontally only its Up component acts.
     let w_up = 2.0 * p.u.y + w_en.y;
     let v_n = x.v_n + h * (f_n - w_up * x.v_e);
@@ -258,6 +337,11 @@ impl Compensation {
         self.inverse * d_omega - self.offset
     }
 
+    /// `(I + N^)^-1`: the linear part of [`Self::residual`].
+    pub fn inverse(&self) -> &Matrix3<f64> {
+        &self.inverse
+    }
+
     /// The total gyro error behind a residual drift identified on compensated outputs:
     /// `d_omega = (I + N^) d_res + N^ omega_k + C^` (the exact inverse of [`Self::residual`]).
     pub fn reconstruct(
@@ -275,7 +359,7 @@ mod tests {
     use super::*;
     use crate::coefficients::Misalignment;
     use crate::error_model;
-    use crate::output_errors::{attitude_error, output_errors};
+    use crate::output_errors::output_errors;
     use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
 
     fn site() -> Site {
@@ -346,7 +430,7 @@ mod tests {
         let st = site();
         let dn = Vector3::new(3e-7, -2e-7, 5e-7);
         let x0 = NavState {
-            d: rotation_minus_identity(&Vector3::new(2e-4, -1e-4, 3e-4)),
+            attitude: DeltaQuat::from_rotation_vector(&Vector3::new(2e-4, -1e-4, 3e-4)),
             v_n: 0.02,
             v_e: -0.03,
             r_n: 5.0,
@@ -369,16 +453,52 @@ mod tests {
 
     #[test]
     fn yaw_reset_zeroes_the_up_error_and_keeps_the_tilt() {
-        let mut d = rotation_minus_identity(&Vector3::new(1e-3, 4e-4, -2e-3));
-        let before = attitude_error(&d);
-        reset_yaw(&mut d);
-        let after = attitude_error(&d);
-        assert!(after.y.abs() < 1e-19, "{after}");
-        // E stays a rotation.
-        let e = Matrix3::identity() + d;
-        assert!((e * e.transpose() - Matrix3::identity()).abs().max() < 1e-15);
+        let mut q = DeltaQuat::from_rotation_vector(&Vector3::new(1e-3, 4e-4, -2e-3));
+        let before = q.rotation_vector();
+        q.reset_yaw();
+        let after = q.rotation_vector();
+        assert_eq!(after.y, 0.0);
+        // Still a unit quaternion.
+        // |q|^2 - 1 in delta form.
+        let defect = 2.0 * q.s + q.s * q.s + q.v.norm_squared();
+        assert!(defect.abs() < 1e-20, "{defect:e}");
         // The tilt changes only at second order.
         assert!((after.x - before.x).abs() < 1e-6 && (after.z - before.z).abs() < 1e-6);
+        // It equals a left rotation about Up (matrix check).
+        let e_before =
+            Matrix3::identity() + DeltaQuat::from_rotation_vector(&before).matrix_minus_identity();
+        let e_after = Matrix3::identity() + q.matrix_minus_identity();
+        let r = e_after * e_before.transpose();
+        assert!(
+            (r[(0, 1)].abs() + r[(1, 0)].abs() + r[(1, 2)].abs() + r[(2, 1)].abs()) < 1e-15,
+            "{r}"
+        );
+    }
+
+    #[test]
+    fn delta_quaternions_are_rotation_matrices() {
+        let a = Vector3::new(3e-7, -1e-7, 2e-7);
+        let b = Vector3::new(0.2, -0.1, 0.4);
+        for theta in [a, b, Vector3::new(1e-4, 5e-4, -2e-4)] {
+            let q = DeltaQuat::from_rotation_vector(&theta);
+            let exact = rotation_minus_identity(&theta);
+            assert!(
+                (q.matrix_minus_identity() - exact).abs().max() <= 1e-15 * theta.norm(),
+                "{theta}"
+            );
+            assert!((q.rotation_vector() - theta).norm() <= 1e-15 * theta.norm());
+        }
+        // The product composes like the matrices: R(pq) = R(p) R(q).
+        let (p, q) = (
+            DeltaQuat::from_rotation_vector(&a),
+            DeltaQuat::from_rotation_vector(&b),
+        );
+        let i = Matrix3::identity();
+        let m = (i + p.matrix_minus_identity()) * (i + q.matrix_minus_identity()) - i;
+        assert!((p.mul(&q).matrix_minus_identity() - m).abs().max() < 1e-15);
+        let (fn_, fe) = q.tilt_of_up();
+        let col = q.matrix_minus_identity().column(1).into_owned();
+        assert!((fn_ - col.x).abs() < 1e-16 && (fe - col.z).abs() < 1e-16);
     }
 
     #[test]
@@ -388,13 +508,13 @@ mod tests {
         let st = site();
         let p = NavParams::new(&st, 0.01, true);
         let b = 1e-7;
-        let mut x = NavState::at_rest(Matrix3::zeros());
+        let mut x = NavState::at_rest(Vector3::zeros());
         let n = 1000; // 10 s
         for _ in 0..n {
             step(&p, &mut x, &Vector3::new(b, 0.0, 0.0));
         }
         let t = n as f64 * p.dt;
-        let eps = attitude_error(&x.d);
+        let eps = x.attitude.rotation_vector();
         assert!(((eps.x - b * t) / (b * t)).abs() < 1e-3, "{eps}");
         let expected_ve = st.gravity_m_s2 * b * t * t / 2.0;
         assert!(

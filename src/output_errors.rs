@@ -7,8 +7,6 @@
 //! velocities in m/s, positions in m, every error = computed - true. The reduced model of eq. (6)
 //! uses the first six.
 
-use nalgebra::{Matrix3, Vector3};
-
 use crate::navigator::NavState;
 
 /// Number of states of the full error model.
@@ -16,62 +14,31 @@ pub const FULL: usize = 7;
 /// Number of states of the reduced error model (yaw reset).
 pub const REDUCED: usize = 6;
 
-/// The rotation vector (navigation axes, rad; components north, up, east) of `E = I + d`.
-#[inline(always)]
-pub fn attitude_error(d: &Matrix3<f64>) -> Vector3<f64> {
-    // (E - E^T)/2 = sin(t) [k x]; cos(t) = (trace E - 1)/2.
-    let v = Vector3::new(
-        0.5 * (d[(2, 1)] - d[(1, 2)]),
-        0.5 * (d[(0, 2)] - d[(2, 0)]),
-        0.5 * (d[(1, 0)] - d[(0, 1)]),
-    );
-    let s2 = v.norm_squared();
-    let ratio = if s2 < 1e-6 {
-        // asin(s)/s, exact to double precision for s < 1e-3
-        1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0))
-    } else {
-        let s = s2.sqrt();
-        let c = 1.0 + 0.5 * (d[(0, 0)] + d[(1, 1)] + d[(2, 2)]);
-        s.atan2(c) / s
-    };
-    v * ratio
-}
-
 /// `X(t)` of the full 7-state model.
 #[inline(always)]
 pub fn output_errors(x: &NavState) -> [f64; FULL] {
-    let eps = attitude_error(&x.d);
+    let eps = x.attitude.rotation_vector();
     [x.v_e, eps.x, x.v_n, eps.z, x.r_n, x.r_e, eps.y]
 }
 
 /// `X_1(t)` of the reduced 6-state model.
 #[inline(always)]
 pub fn reduced_output_errors(x: &NavState) -> [f64; REDUCED] {
-    let eps = attitude_error(&x.d);
+    let eps = x.attitude.rotation_vector();
     [x.v_e, eps.x, x.v_n, eps.z, x.r_n, x.r_e]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::navigator::rotation_minus_identity;
-
-    #[test]
-    fn attitude_error_inverts_the_exponential() {
-        for eps in [
-            Vector3::new(1e-9, -2e-9, 3e-9),
-            Vector3::new(1e-4, 2e-4, -5e-4),
-            Vector3::new(0.2, -0.4, 0.1),
-        ] {
-            let got = attitude_error(&rotation_minus_identity(&eps));
-            assert!((got - eps).norm() <= 1e-15 * eps.norm(), "{eps}: {got}");
-        }
-    }
+    use nalgebra::Vector3;
 
     #[test]
     fn state_layout() {
         let x = NavState {
-            d: rotation_minus_identity(&Vector3::new(1e-5, 2e-5, 3e-5)),
+            attitude: crate::navigator::DeltaQuat::from_rotation_vector(&Vector3::new(
+                1e-5, 2e-5, 3e-5,
+            )),
             v_n: 1.0,
             v_e: 2.0,
             r_n: 3.0,

@@ -33,6 +33,10 @@ pub struct ChebyshevFit {
     r: DMatrix<f64>,
     mean_value: Vec<f64>,
     mean_derivative: Vec<f64>,
+    /// Per-sample weights of the functionals "mean of the fitted polynomial" and "mean of its
+    /// derivative": `sum_i w_i y_i` equals the mean taken from the fitted coefficients.
+    value_weights: Vec<f64>,
+    derivative_weights: Vec<f64>,
 }
 
 /// The fitted polynomials of a record with `C` channels.
@@ -81,7 +85,7 @@ impl ChebyshevFit {
             return Err(FitError::Singular { degree });
         }
         let n = samples as f64;
-        let mean_value = (0..cols).map(|m| phi.column(m).sum() / n).collect();
+        let mean_value: Vec<f64> = (0..cols).map(|m| phi.column(m).sum() / n).collect();
         // T_m' by the recurrence T_m' = 2 T_{m-1} + (m/(m-2)) T_{m-2}', in tau; then d tau/dt = 2/T.
         let mut mean_derivative = vec![0.0; cols];
         let mut dt = vec![0.0; cols];
@@ -104,18 +108,63 @@ impl ChebyshevFit {
         for x in &mut mean_derivative {
             *x *= 2.0 / duration_s / n;
         }
+        // mu^T c = mu^T (R^T R)^-1 Phi^T y = sum_i (Phi_i . g) y_i with R^T R g = mu.
+        let mut weights = |mu: &[f64]| -> Vec<f64> {
+            let g = Self::seminormal_solve(&r, mu);
+            (0..samples)
+                .map(|i| {
+                    chebyshev(Self::tau(i, samples), &mut row);
+                    row.iter().zip(&g).map(|(t, g)| t * g).sum()
+                })
+                .collect()
+        };
+        let value_weights = weights(&mean_value);
+        let derivative_weights = weights(&mean_derivative);
         Ok(Self {
             samples,
             degree,
             r,
             mean_value,
             mean_derivative,
+            value_weights,
+            derivative_weights,
         })
     }
 
     #[inline(always)]
     fn tau(i: usize, samples: usize) -> f64 {
         2.0 * i as f64 / (samples - 1) as f64 - 1.0
+    }
+
+    /// Solve `R^T R g = b` for one right-hand side.
+    fn seminormal_solve(r: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
+        let n = b.len();
+        let mut z = b.to_vec();
+        for m in 0..n {
+            for k in 0..m {
+                z[m] -= r[(k, m)] * z[k];
+            }
+            z[m] /= r[(m, m)];
+        }
+        for m in (0..n).rev() {
+            for k in m + 1..n {
+                z[m] -= r[(m, k)] * z[k];
+            }
+            z[m] /= r[(m, m)];
+        }
+        z
+    }
+
+    /// Per-sample weights `w_i`: `sum_i w_i y_i` is the mean over the samples of the polynomial
+    /// fitted to `y`, without fitting it.
+    pub fn sample_value_weights(&self) -> &[f64] {
+        &self.value_weights
+    }
+
+    /// Per-sample weights `w_i`: `sum_i w_i y_i` is the mean over the samples of the derivative
+    /// (1/s) of the polynomial fitted to `y`.
+    pub fn sample_derivative_weights(&self) -> &[f64] {
+        &self.derivative_weights
     }
 
     /// Number of samples of the grid.
@@ -343,6 +392,54 @@ mod tests {
         for (m, w) in fit.mean_derivative_weights().iter().enumerate() {
             let exact = (1.0 - if m % 2 == 0 { 1.0 } else { -1.0 }) / 50.0;
             assert!((w - exact).abs() < 1e-3, "m={m}: {w} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn sample_weights_give_the_means_of_the_fit() {
+        let n = 3001;
+        let fit = ChebyshevFit::new(n, 12, 300.0).unwrap();
+        let record: Vec<[f64; 2]> = (0..n)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                [
+                    (t / 40.0).sin() * 1e-3 + 1e-9 * ((i * 7919) % 13) as f64,
+                    1.0 + t * t * 1e-4,
+                ]
+            })
+            .collect();
+        let f = fit.fit(&record);
+        for j in 0..2 {
+            let from_c: f64 = f
+                .coefficients
+                .iter()
+                .zip(fit.mean_value_weights())
+                .map(|(c, w)| c[j] * w)
+                .sum();
+            let from_w: f64 = record
+                .iter()
+                .zip(fit.sample_value_weights())
+                .map(|(y, w)| y[j] * w)
+                .sum();
+            assert!(
+                (from_c - from_w).abs() <= 1e-13 * from_c.abs(),
+                "{from_c} {from_w}"
+            );
+            let from_c: f64 = f
+                .coefficients
+                .iter()
+                .zip(fit.mean_derivative_weights())
+                .map(|(c, w)| c[j] * w)
+                .sum();
+            let from_w: f64 = record
+                .iter()
+                .zip(fit.sample_derivative_weights())
+                .map(|(y, w)| y[j] * w)
+                .sum();
+            assert!(
+                (from_c - from_w).abs() <= 1e-12 * from_c.abs(),
+                "{from_c} {from_w}"
+            );
         }
     }
 
