@@ -170,7 +170,8 @@ pub enum Feedback {
     /// All twelve coefficients of the vector solver (reaches round-off).
     Vector,
     /// The nine scalar quantities of the configured solver with a symmetric `N_d` (stalls where
-    /// the truth has an antisymmetric part; kept to show it).
+    /// the truth has an antisymmetric part; kept to show it). With `solver = "vector"` this is
+    /// the vector estimate, as for `Vector`.
     Scalar,
 }
 

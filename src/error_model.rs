@@ -17,9 +17,10 @@
 //! ```
 //!
 //! Differences from the printed A: our signs of the tilts and of `1/a` follow from the stated
-//! conventions; the paper's position columns `-U_up/a` (rows 2 and 4) and `U_n/a` (row 7) belong to
-//! a computer that updates latitude from `dr_n` and are zero for a fixed-latitude computer like
-//! eq. (2). `A_1` drops the last row and column. The test
+//! conventions (the attitude states have the opposite sign of the paper's); the position entries
+//! `-U_up/a` at (2, 5) and `U_n/a` at (7, 5) belong to a computer that updates latitude from
+//! `dr_n` and are zero for a fixed-latitude computer like eq. (2); the printed `-U_up/a` at (4, 6)
+//! is zero for either computer. `A_1` drops the last row and column. The test
 //! `navigator::tests::linear_model_is_the_jacobian_of_the_computer` checks every entry against
 //! finite differences of the nonlinear computer.
 

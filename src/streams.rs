@@ -6,7 +6,7 @@
 //! Derivation (stable; changing it changes every table, so it is pinned by a test):
 //! the key words `w_0..w_4 = (master_seed, seed, orientation, phase, sigma_slot)` are absorbed in
 //! order into a 64-bit state, starting from `h = 0x6a09e667f3bcc908` (a domain constant), by
-//! `h = splitmix64_mix(h ^ w_i)`; then four successive SplitMix64 outputs from state `h` fill the
+//! `h = mix((h + 0x9e3779b97f4a7c15) ^ w_i)` with `mix` the SplitMix64 output function; then four successive SplitMix64 outputs from state `h` fill the
 //! 256-bit Xoshiro256++ seed (little-endian words). `sigma_slot` is `u64::MAX` under common random
 //! numbers (the same draws serve every sigma of a seed) and the sigma index otherwise.
 

@@ -4,13 +4,21 @@ use std::path::{Path, PathBuf};
 
 use polars::prelude::PolarsError;
 
+fn io_advice(action: &str) -> &'static str {
+    if action == "open" {
+        "check that the file exists and is readable (is this the folder of a finished fogcal run?)"
+    } else {
+        "check that the directory exists, is writable and the disk is not full"
+    }
+}
+
 /// Everything that can go wrong while writing, reading, merging or summarising a table.
 ///
 /// Every variant names the file involved, and its message says what to do about it.
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
     /// A file-system operation failed (create, write, fsync, rename, open, ...).
-    #[error("cannot {action} `{}`: {source}; check that the directory exists, is writable and the disk is not full", path.display())]
+    #[error("cannot {action} `{}`: {source}; {}", path.display(), io_advice(action))]
     Io {
         path: PathBuf,
         action: &'static str,

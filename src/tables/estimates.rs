@@ -32,9 +32,9 @@ pub struct EstimateRow {
     pub truth: f64,
     /// Estimated value, in the quantity's unit.
     pub estimate: f64,
-    /// |estimate - truth|, in the quantity's unit.
+    /// estimate - truth (signed), in the quantity's unit.
     pub abs_error: f64,
-    /// |estimate - truth| / |truth|, dimensionless; `None` where truth == 0.
+    /// (estimate - truth) / truth (signed fraction, not %); `None` where truth == 0.
     pub rel_error: Option<f64>,
 }
 

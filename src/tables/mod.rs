@@ -55,7 +55,7 @@
 //! # Checkpoints
 //!
 //! A sweep writes one `runs` and one `estimates` partial file per finished unit (paths chosen by
-//! the caller, e.g. `checkpoints/u-00003-00012.runs.parquet`) with [`write_runs`] and
+//! the caller, e.g. `checkpoints/u-0003-000012.runs.parquet`) with [`write_runs`] and
 //! [`write_estimates`]; each is atomic, so a file that exists is complete. At the end
 //! [`merge_parquet`] concatenates the partial files of each table into one file sorted by its keys,
 //! and [`write_summary`] computes the summary from the merged estimates.

@@ -7,7 +7,7 @@ use polars::prelude::*;
 use super::TableError;
 use super::frame::{ColumnSpec, Columns, Kind, frame, read_frame, write_frame};
 
-/// One identification of the residual drift at one orientation.
+/// One identification of the gyro drift at one orientation.
 ///
 /// Row of the `runs` table: one row per (sigma, seed, pass, orientation, method).
 #[derive(Debug, Clone, PartialEq)]
@@ -26,11 +26,11 @@ pub struct RunRow {
     pub orientation: u32,
     /// Identification method: `"paper"` or `"traditional"`.
     pub method: String,
-    /// Identified residual drift, north navigation axis, rad/s.
+    /// Identified total gyro drift (the pass's compensation undone), north navigation axis, rad/s.
     pub drift_n_rad_s: f64,
-    /// Identified residual drift, up navigation axis, rad/s.
+    /// Identified total gyro drift (the pass's compensation undone), up navigation axis, rad/s.
     pub drift_up_rad_s: f64,
-    /// Identified residual drift, east navigation axis, rad/s.
+    /// Identified total gyro drift (the pass's compensation undone), east navigation axis, rad/s.
     pub drift_e_rad_s: f64,
     /// Scalar product S_d(k), dimensionless.
     pub s_d: f64,
