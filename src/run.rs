@@ -323,8 +323,19 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
         records::ESTIMATE_KEYS,
     )
     .map_err(tables_err)?;
-    tables::write_summary(&out.join("estimates.parquet"), &out.join("summary.parquet"))
-        .map_err(tables_err)?;
+    // write_summary goes through polars' in-memory ParquetWriter, which stores the string columns
+    // as Utf8View (pyarrow's `string_view`, which pyarrow cannot compare or filter: `filters=`
+    // on `method` fails); the streaming sink of merge_parquet stores LargeUtf8, as for runs and
+    // estimates. So the summary is written next to the checkpoints and copied through it.
+    let summary_tmp = ckpt.join("summary.parquet");
+    tables::write_summary(&out.join("estimates.parquet"), &summary_tmp).map_err(tables_err)?;
+    tables::merge_parquet(
+        std::slice::from_ref(&summary_tmp),
+        &out.join("summary.parquet"),
+        &[],
+    )
+    .map_err(tables_err)?;
+    let _ = std::fs::remove_file(&summary_tmp);
 
     let end_time = SystemTime::now();
     let manifest = Manifest {

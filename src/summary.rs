@@ -42,6 +42,27 @@ pub fn render(rows: &[SummaryRow], filter: &Filter) -> Result<String, String> {
         .max()
         .ok_or("the summary table is empty")?;
     let pass = filter.pass.unwrap_or(last_pass);
+    // Name an unknown filter value and what the run has, rather than "nothing matches".
+    let methods: BTreeSet<_> = rows.iter().map(|r| r.method.as_str()).collect();
+    let solvers: BTreeSet<_> = rows.iter().map(|r| r.solver.as_str()).collect();
+    let list = |s: &BTreeSet<&str>| s.iter().copied().collect::<Vec<_>>().join(", ");
+    if let Some(m) = filter.method.as_deref().filter(|m| !methods.contains(m)) {
+        return Err(format!(
+            "unknown method {m:?}: this run has methods {}",
+            list(&methods)
+        ));
+    }
+    if let Some(s) = filter.solver.as_deref().filter(|s| !solvers.contains(s)) {
+        return Err(format!(
+            "unknown solver {s:?}: this run has solvers {}",
+            list(&solvers)
+        ));
+    }
+    if pass > last_pass {
+        return Err(format!(
+            "no pass {pass}: this run has passes 0..={last_pass}"
+        ));
+    }
     let keep = |r: &&SummaryRow| {
         r.pass == pass
             && filter.method.as_ref().is_none_or(|m| &r.method == m)
@@ -49,10 +70,10 @@ pub fn render(rows: &[SummaryRow], filter: &Filter) -> Result<String, String> {
     };
     let selected: Vec<&SummaryRow> = rows.iter().filter(keep).collect();
     if selected.is_empty() {
-        let methods: BTreeSet<_> = rows.iter().map(|r| r.method.as_str()).collect();
-        let solvers: BTreeSet<_> = rows.iter().map(|r| r.solver.as_str()).collect();
         return Err(format!(
-            "nothing matches: passes 0..={last_pass}, methods {methods:?}, solvers {solvers:?}"
+            "nothing matches: passes 0..={last_pass}, methods {}, solvers {}",
+            list(&methods),
+            list(&solvers)
         ));
     }
     let blocks: BTreeSet<(&str, &str)> = selected
