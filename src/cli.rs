@@ -149,7 +149,13 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             }
         }
         Some(Command::Run(args)) => run_command(args),
-        None => run_command(RunArgs::default()),
+        // `fogcal` alone (what `cargo run --release` runs): the embedded default sweep; run again,
+        // it finishes or reuses its own earlier run in results/default/ (same configuration hash)
+        // instead of refusing the folder.
+        None => run_command(RunArgs {
+            resume: PathBuf::from("results/default/sweep.json").exists(),
+            ..RunArgs::default()
+        }),
         Some(Command::Summary {
             dir,
             method,

@@ -158,7 +158,13 @@ impl DeltaQuat {
     /// `q <- q_up(alpha) q` with `tan(alpha/2) = -v_up / w`.
     #[inline(always)]
     fn reset_yaw(&mut self) {
-        let t = -self.v.y * inv_one_plus(self.s);
+        // 1/(1 + s) to first order: the relative error s^2 < 1e-12 of an angle that is itself one
+        // step's azimuth growth (~1e-9 rad) is far below round-off of the state.
+        let t = if self.s.abs() < 1e-6 {
+            -self.v.y * (1.0 - self.s)
+        } else {
+            -self.v.y / (1.0 + self.s)
+        };
         let t2 = t * t;
         // cos(alpha/2) = 1/sqrt(1 + t^2); its series is exact to double precision for |t| < 1e-4
         // (every step after the first: the reset keeps the azimuth error at one step's growth).
@@ -255,7 +261,9 @@ pub fn step(p: &NavParams, x: &mut NavState, dn: &Vector3<f64>) {
     let nav_turn = DeltaQuat::from_rotation_vector(&(-(p.u + w_en) * h));
     let body_turn = DeltaQuat::from_rotation_vector(&((p.u + dn) * h));
     let old = x.attitude;
-    let mut q = nav_turn.mul(&old).mul(&body_turn);
+    // The body turn does not depend on the state: multiplying it first takes it off the
+    // step-to-step dependency chain (the nav turn waits for the velocity).
+    let mut q = nav_turn.mul(&old.mul(&body_turn));
     if p.yaw_reset {
         q.reset_yaw();
     }
