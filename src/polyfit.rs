@@ -110,7 +110,8 @@ impl ChebyshevFit {
         }
         // mu^T c = mu^T (R^T R)^-1 Phi^T y = sum_i (Phi_i . g) y_i with R^T R g = mu.
         let mut weights = |mu: &[f64]| -> Vec<f64> {
-            let g = Self::seminormal_solve(&r, mu);
+            let b: Vec<[f64; 1]> = mu.iter().map(|&x| [x]).collect();
+            let g: Vec<f64> = seminormal_solve(&r, b).into_iter().map(|[x]| x).collect();
             (0..samples)
                 .map(|i| {
                     chebyshev(Self::tau(i, samples), &mut row);
@@ -134,25 +135,6 @@ impl ChebyshevFit {
     #[inline(always)]
     fn tau(i: usize, samples: usize) -> f64 {
         2.0 * i as f64 / (samples - 1) as f64 - 1.0
-    }
-
-    /// Solve `R^T R g = b` for one right-hand side.
-    fn seminormal_solve(r: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
-        let n = b.len();
-        let mut z = b.to_vec();
-        for m in 0..n {
-            for k in 0..m {
-                z[m] -= r[(k, m)] * z[k];
-            }
-            z[m] /= r[(m, m)];
-        }
-        for m in (0..n).rev() {
-            for k in m + 1..n {
-                z[m] -= r[(m, k)] * z[k];
-            }
-            z[m] /= r[(m, m)];
-        }
-        z
     }
 
     /// Per-sample weights `w_i`: `sum_i w_i y_i` is the mean over the samples of the polynomial
@@ -209,36 +191,7 @@ impl ChebyshevFit {
                 }
             }
         }
-        // R^T R c = b: forward then back substitution, all channels at once.
-        let r = &self.r;
-        let mut z = b;
-        for m in 0..cols {
-            for k in 0..m {
-                let rkm = r[(k, m)];
-                let zk = z[k];
-                for j in 0..C {
-                    z[m][j] -= rkm * zk[j];
-                }
-            }
-            let rmm = r[(m, m)];
-            for v in &mut z[m] {
-                *v /= rmm;
-            }
-        }
-        let mut c = z;
-        for m in (0..cols).rev() {
-            for k in m + 1..cols {
-                let rmk = r[(m, k)];
-                let ck = c[k];
-                for j in 0..C {
-                    c[m][j] -= rmk * ck[j];
-                }
-            }
-            let rmm = r[(m, m)];
-            for v in &mut c[m] {
-                *v /= rmm;
-            }
-        }
+        let c = seminormal_solve(&self.r, b);
         // Residuals, second pass.
         let mut sq = [0.0; C];
         for (i, y) in record.iter().enumerate() {
@@ -286,6 +239,38 @@ impl ChebyshevFit {
         }
         phi
     }
+}
+
+/// Solve `R^T R c = b` for upper-triangular `R` (forward, then back substitution), for `C`
+/// right-hand sides at once.
+fn seminormal_solve<const C: usize>(r: &DMatrix<f64>, b: Vec<[f64; C]>) -> Vec<[f64; C]> {
+    let n = b.len();
+    let mut z = b;
+    for m in 0..n {
+        for k in 0..m {
+            let (rkm, zk) = (r[(k, m)], z[k]);
+            for j in 0..C {
+                z[m][j] -= rkm * zk[j];
+            }
+        }
+        let rmm = r[(m, m)];
+        for v in &mut z[m] {
+            *v /= rmm;
+        }
+    }
+    for m in (0..n).rev() {
+        for k in m + 1..n {
+            let (rmk, zk) = (r[(m, k)], z[k]);
+            for j in 0..C {
+                z[m][j] -= rmk * zk[j];
+            }
+        }
+        let rmm = r[(m, m)];
+        for v in &mut z[m] {
+            *v /= rmm;
+        }
+    }
+    z
 }
 
 /// Solve a small dense least-squares problem by Householder QR (used by tests as the reference).
@@ -409,37 +394,28 @@ mod tests {
             })
             .collect();
         let f = fit.fit(&record);
-        for j in 0..2 {
-            let from_c: f64 = f
-                .coefficients
-                .iter()
-                .zip(fit.mean_value_weights())
-                .map(|(c, w)| c[j] * w)
-                .sum();
-            let from_w: f64 = record
-                .iter()
-                .zip(fit.sample_value_weights())
-                .map(|(y, w)| y[j] * w)
-                .sum();
-            assert!(
-                (from_c - from_w).abs() <= 1e-13 * from_c.abs(),
-                "{from_c} {from_w}"
-            );
-            let from_c: f64 = f
-                .coefficients
-                .iter()
-                .zip(fit.mean_derivative_weights())
-                .map(|(c, w)| c[j] * w)
-                .sum();
-            let from_w: f64 = record
-                .iter()
-                .zip(fit.sample_derivative_weights())
-                .map(|(y, w)| y[j] * w)
-                .sum();
-            assert!(
-                (from_c - from_w).abs() <= 1e-12 * from_c.abs(),
-                "{from_c} {from_w}"
-            );
+        let pairs = [
+            (fit.mean_value_weights(), fit.sample_value_weights(), 1e-13),
+            (
+                fit.mean_derivative_weights(),
+                fit.sample_derivative_weights(),
+                1e-12,
+            ),
+        ];
+        for (per_coefficient, per_sample, tol) in pairs {
+            for j in 0..2 {
+                let from_c: f64 = f
+                    .coefficients
+                    .iter()
+                    .zip(per_coefficient)
+                    .map(|(c, w)| c[j] * w)
+                    .sum();
+                let from_w: f64 = record.iter().zip(per_sample).map(|(y, w)| y[j] * w).sum();
+                assert!(
+                    (from_c - from_w).abs() <= tol * from_c.abs(),
+                    "{from_c} {from_w}"
+                );
+            }
         }
     }
 

@@ -315,12 +315,12 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     let (runs_in, est_in): (Vec<PathBuf>, Vec<PathBuf>) =
         done.iter().map(|u| checkpoint_paths(&ckpt, u)).unzip();
     let tables_err = |e: tables::TableError| Error::Other(e.to_string());
-    tables::merge_parquet(&runs_in, &out.join("runs.parquet"), records::RUN_KEYS)
+    tables::merge_parquet(&runs_in, &out.join("runs.parquet"), tables::RUNS_KEY)
         .map_err(tables_err)?;
     tables::merge_parquet(
         &est_in,
         &out.join("estimates.parquet"),
-        records::ESTIMATE_KEYS,
+        tables::ESTIMATES_KEY,
     )
     .map_err(tables_err)?;
     // write_summary goes through polars' in-memory ParquetWriter, which stores the string columns

@@ -10,18 +10,6 @@ use crate::config::{Config, Method};
 use crate::experiment::{Experiment, PassOutcome, UnitNoise};
 use crate::tables::{EstimateRow, RunRow};
 
-/// Sort keys of `runs.parquet`.
-pub const RUN_KEYS: &[&str] = &["sigma_index", "seed", "pass", "orientation", "method"];
-/// Sort keys of `estimates.parquet`.
-pub const ESTIMATE_KEYS: &[&str] = &[
-    "sigma_index",
-    "seed",
-    "pass",
-    "method",
-    "solver",
-    "quantity",
-];
-
 /// The rows of one finished unit, for the configured methods and every evaluated solver.
 pub fn rows(
     exp: &Experiment,
