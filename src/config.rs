@@ -330,8 +330,19 @@ impl Config {
     /// Validate a raw configuration and convert it to internal units.
     pub fn validate(raw: RawConfig) -> Result<Self, ConfigError> {
         let name = raw.name.clone();
-        if name.trim().is_empty() {
-            return Err(err("name", "\"\"", "must not be empty"));
+        // The name is a folder under results/: nothing that could leave it.
+        let valid_name = !name.is_empty()
+            && name.len() <= 64
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+            && name.starts_with(|c: char| c.is_ascii_alphanumeric());
+        if !valid_name {
+            return Err(err(
+                "name",
+                format!("{name:?}"),
+                "must be 1 to 64 characters of A-Z, a-z, 0-9, '_', '-', '.', starting with a letter or digit (it names the folder results/<name>/)",
+            ));
         }
         let s = &raw.site;
         let lat = finite("site.latitude_deg", s.latitude_deg)?;
@@ -705,6 +716,9 @@ mod tests {
                 Box::new(|r| r.site.latitude_deg = 95.0),
                 "site.latitude_deg",
             ),
+            (Box::new(|r| r.name = "../../x".into()), "name"),
+            (Box::new(|r| r.name = "/abs".into()), "name"),
+            (Box::new(|r| r.name = "".into()), "name"),
             (
                 Box::new(|r| r.site.gravity_m_s2 = -1.0),
                 "site.gravity_m_s2",
