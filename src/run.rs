@@ -315,14 +315,12 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     let (runs_in, est_in): (Vec<PathBuf>, Vec<PathBuf>) =
         done.iter().map(|u| checkpoint_paths(&ckpt, u)).unzip();
     let tables_err = |e: tables::TableError| Error::Other(e.to_string());
-    tables::merge_parquet(&runs_in, &out.join("runs.parquet"), tables::RUNS_KEY)
+    // Units are in key order (`sweep::plan`) and each checkpoint is sorted within its unit
+    // (`records::rows`), so concatenation in this order is the sorted table: no sort keys, which
+    // keeps polars' merge streaming and the memory flat in the size of the sweep.
+    merge_in_stages(&runs_in, &out.join("runs.parquet"), &ckpt, "runs").map_err(tables_err)?;
+    merge_in_stages(&est_in, &out.join("estimates.parquet"), &ckpt, "estimates")
         .map_err(tables_err)?;
-    tables::merge_parquet(
-        &est_in,
-        &out.join("estimates.parquet"),
-        tables::ESTIMATES_KEY,
-    )
-    .map_err(tables_err)?;
     // write_summary goes through polars' in-memory ParquetWriter, which stores the string columns
     // as Utf8View (pyarrow's `string_view`, which pyarrow cannot compare or filter: `filters=`
     // on `method` fails); the streaming sink of merge_parquet stores LargeUtf8, as for runs and
@@ -378,6 +376,34 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
         failed_units: failed,
         manifest: Some(manifest),
     })
+}
+
+/// polars' scan holds buffers for every input at once, so its memory grows with the number of
+/// files; merging at most this many at a time keeps the peak flat in the size of the sweep.
+const MERGE_FAN_IN: usize = 16;
+
+/// Concatenate `inputs` (in order) into `output`, through intermediate files in `scratch` when
+/// there are more than [`MERGE_FAN_IN`] of them.
+fn merge_in_stages(
+    inputs: &[PathBuf],
+    output: &Path,
+    scratch: &Path,
+    stem: &str,
+) -> Result<(), tables::TableError> {
+    if inputs.len() <= MERGE_FAN_IN {
+        return tables::merge_parquet(inputs, output, &[]);
+    }
+    let mut stage = Vec::new();
+    for (i, chunk) in inputs.chunks(MERGE_FAN_IN).enumerate() {
+        let path = scratch.join(format!("merge-{stem}-{}-{i:05}.parquet", inputs.len()));
+        tables::merge_parquet(chunk, &path, &[])?;
+        stage.push(path);
+    }
+    let result = merge_in_stages(&stage, output, scratch, stem);
+    for p in &stage {
+        let _ = std::fs::remove_file(p);
+    }
+    result
 }
 
 fn checkpoint(

@@ -1,4 +1,5 @@
 //! Per-unit results as table rows: the step "per-task results -> aggregation" of the data flow.
+//! Rows come out sorted by the tables' keys ([`crate::tables::RUNS_KEY`], [`crate::tables::ESTIMATES_KEY`]).
 //! The schema itself belongs to [`crate::tables`].
 //!
 //! Units in the rows: drifts rad/s in navigation axes (north, up, east) -- the *total* identified
@@ -75,5 +76,18 @@ pub fn rows(
             }
         }
     }
+    // Sorted by the tables' keys within the unit, so that the final tables are the checkpoints
+    // concatenated in unit order: a streaming merge, with no sort over the whole sweep.
+    runs.sort_by(|a, b| {
+        (a.pass, a.orientation, &a.method).cmp(&(b.pass, b.orientation, &b.method))
+    });
+    estimates.sort_by(|a, b| {
+        (a.pass, &a.method, &a.solver, &a.quantity).cmp(&(
+            b.pass,
+            &b.method,
+            &b.solver,
+            &b.quantity,
+        ))
+    });
     (runs, estimates)
 }
