@@ -446,3 +446,57 @@ fn checkpoint(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tables::RunRow;
+
+    fn row(seed: u32, orientation: u32) -> RunRow {
+        RunRow {
+            sigma_index: 0,
+            sigma_rad_s: 1e-7,
+            arw_rad_sqrt_s: 1e-8,
+            seed,
+            pass: 0,
+            orientation,
+            method: "paper".into(),
+            drift_n_rad_s: f64::from(seed) * 1e-9,
+            drift_up_rad_s: 0.0,
+            drift_e_rad_s: -f64::from(orientation),
+            s_d: 0.5,
+            fit_rms_dv_e_m_s: Some(1e-6),
+            fit_rms_att_n_rad: None,
+            fit_rms_dv_n_m_s: Some(2e-6),
+            fit_rms_att_e_rad: None,
+            fit_rms_dr_n_m: None,
+            fit_rms_dr_e_m: None,
+            fit_rms_att_up_rad: None,
+        }
+    }
+
+    #[test]
+    fn staged_merge_is_the_concatenation_in_input_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let n = 3 * MERGE_FAN_IN + 5; // two stages
+        let mut inputs = Vec::new();
+        let mut expected = Vec::new();
+        for seed in 0..n as u32 {
+            let rows = vec![row(seed, 1), row(seed, 2)];
+            let path = dir.path().join(format!("u-{seed:06}.runs.parquet"));
+            tables::write_runs(&path, &rows).unwrap();
+            inputs.push(path);
+            expected.extend(rows);
+        }
+        let out = dir.path().join("runs.parquet");
+        merge_in_stages(&inputs, &out, dir.path(), "runs").unwrap();
+        assert_eq!(tables::read_runs(&out).unwrap(), expected);
+        // The intermediate files are gone.
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().starts_with("merge-"))
+            .collect();
+        assert!(left.is_empty());
+    }
+}
