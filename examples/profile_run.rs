@@ -1,5 +1,6 @@
 //! One orientation run of the paper's experiment (600 s at 100 Hz), repeated: a target for
 //! profilers (`valgrind --tool=callgrind target/release/examples/profile_run`).
+//! Usage: `profile_run [REPEATS] [pairs]` (`pairs`: two orientations stepped together).
 use fogcal::config::Config;
 use fogcal::experiment::{Estimates, Experiment, Scratch, UnitNoise};
 
@@ -15,13 +16,19 @@ fn main() {
         sigma_rad_s: 1e-7,
         seed: 0,
     };
+    let pairs = std::env::args().nth(2).is_some_and(|a| a == "pairs");
+    let used = Estimates::initial();
     let start = std::time::Instant::now();
     for _ in 0..repeats {
-        let o = exp
-            .run_orientation(0, 0, &noise, &Estimates::initial(), &mut scratch)
-            .expect("run");
-        std::hint::black_box(o);
+        if pairs {
+            let o = exp.run_orientation_pair(0, 0, &noise, &used, &mut scratch);
+            std::hint::black_box(o.expect("run"));
+        } else {
+            let o = exp.run_orientation(0, 0, &noise, &used, &mut scratch);
+            std::hint::black_box(o.expect("run"));
+        }
     }
-    let per_step = start.elapsed().as_secs_f64() / (repeats * exp.steps_per_run()) as f64;
+    let runs = if pairs { 2 * repeats } else { repeats };
+    let per_step = start.elapsed().as_secs_f64() / (runs * exp.steps_per_run()) as f64;
     println!("{:.1} ns per IMU step", per_step * 1e9);
 }

@@ -30,7 +30,7 @@ use crate::config::{Config, Feedback, Method};
 use crate::error_model;
 use crate::identification;
 use crate::imu::GyroRecord;
-use crate::navigator::{self, Compensation, NavParams, NavState, SingularCompensation};
+use crate::navigator::{self, Compensation, NavPair, NavParams, NavState, SingularCompensation};
 use crate::output_errors::{self, FULL, REDUCED};
 use crate::polyfit::{ChebyshevFit, FitError};
 use crate::site::{Site, UP};
@@ -163,11 +163,119 @@ impl PassOutcome {
     }
 }
 
-/// Per-thread buffers of the output-error record, reused across runs.
+/// Per-thread buffers of the output-error record, reused across runs (two for pairs).
 #[derive(Debug, Default)]
 pub struct Scratch {
-    reduced: Vec<[f64; REDUCED]>,
-    full: Vec<[f64; FULL]>,
+    reduced: [Vec<[f64; REDUCED]>; 2],
+    full: [Vec<[f64; FULL]>; 2],
+}
+
+/// One orientation run in the making.
+struct Lane {
+    setup: Setup,
+    number: u32,
+    paper_comp: Compensation,
+    trad_comp: Compensation,
+    c_t: Matrix3<f64>,
+    eps0: Vector3<f64>,
+    rec: GyroRecord,
+}
+
+/// Which samples the fit diagnostic keeps: every `stride`-th, up to the last multiple.
+struct Keep {
+    i: usize,
+    countdown: usize,
+    stride: usize,
+    last: usize,
+}
+
+impl Keep {
+    fn new(steps: usize, stride: usize) -> Self {
+        Self {
+            i: 0,
+            countdown: 0,
+            stride,
+            last: steps / stride * stride,
+        }
+    }
+
+    #[inline(always)]
+    fn next(&mut self) -> bool {
+        // A countdown rather than `i % stride`: no integer division per sample.
+        let keep = self.countdown == 0 && self.i <= self.last;
+        if self.countdown == 0 {
+            self.countdown = self.stride;
+        }
+        self.countdown -= 1;
+        self.i += 1;
+        keep
+    }
+}
+
+/// What an orientation run accumulates while it navigates: over every sample (t = 0 included),
+/// the means of the fitted polynomials and of their derivatives (through the fit's per-sample
+/// weights), and every `stride`-th sample of `X(t)` for the residual diagnostic.
+///
+/// The IMU's affine map is folded into the compensation: with `d_omega = C + N omega_k + sigma z`,
+/// the residual drift in navigation axes is `d^n = C_t r(C + N omega_k) + sigma C_t (I + N^)^-1 z`,
+/// the same numbers as compensating each sample, at a third of the cost.
+struct Recorder<'a, const C: usize> {
+    sigma: f64,
+    systematic: Vector3<f64>,
+    dn0: Vector3<f64>,
+    gain: Matrix3<f64>,
+    z_sum: Vector3<f64>,
+    mean_x: SVector<f64, C>,
+    mean_dx: SVector<f64, C>,
+    buf: &'a mut Vec<[f64; C]>,
+}
+
+impl<'a, const C: usize> Recorder<'a, C> {
+    fn new(exp: &Experiment, lane: &Lane, buf: &'a mut Vec<[f64; C]>) -> Self {
+        let sigma = lane.rec.sigma_rad_s();
+        let systematic = lane.rec.systematic();
+        buf.clear();
+        buf.reserve(exp.steps / exp.stride + 1);
+        Self {
+            sigma,
+            systematic,
+            dn0: lane.c_t * lane.paper_comp.residual(&systematic),
+            gain: lane.c_t * lane.paper_comp.inverse() * sigma,
+            z_sum: Vector3::zeros(),
+            mean_x: SVector::zeros(),
+            mean_dx: SVector::zeros(),
+            buf,
+        }
+    }
+
+    /// The residual drift of the next sample, navigation axes.
+    #[inline(always)]
+    fn drift(&mut self, rec: &mut GyroRecord) -> Vector3<f64> {
+        if self.sigma == 0.0 {
+            return self.dn0;
+        }
+        let z = rec.next_normals();
+        self.z_sum += z;
+        self.dn0 + self.gain * z
+    }
+
+    #[inline(always)]
+    fn record(&mut self, exp: &Experiment, i: usize, y: &[f64; C], keep: bool) {
+        let yv = SVector::<f64, C>::from(*y);
+        self.mean_x += yv * exp.fit.sample_value_weights()[i];
+        self.mean_dx += yv * exp.fit.sample_derivative_weights()[i];
+        if keep {
+            self.buf.push(*y);
+        }
+    }
+
+    fn finish(self, steps: usize) -> Simulated<C> {
+        Simulated {
+            mean_error: self.systematic + self.z_sum * (self.sigma / steps as f64),
+            mean_x: self.mean_x,
+            mean_dx: self.mean_dx,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -306,7 +414,62 @@ impl Experiment {
         used: &Estimates,
         scratch: &mut Scratch,
     ) -> Result<OrientationOutcome, RunError> {
-        let setup = &self.setups[k];
+        let mut lane = self.prepare(k, pass, noise, used)?;
+        if self.nav.yaw_reset {
+            let buf = &mut scratch.reduced[0];
+            let sim = self.simulate(&mut lane, buf, output_errors::reduced_output_errors);
+            self.finish(&lane, pass, used, &sim, buf)
+        } else {
+            let buf = &mut scratch.full[0];
+            let sim = self.simulate(&mut lane, buf, output_errors::output_errors);
+            self.finish(&lane, pass, used, &sim, buf)
+        }
+    }
+
+    /// Run orientations `k` and `k + 1` of a pass together: the same results, bit for bit, as two
+    /// calls of [`Self::run_orientation`], in less time, because the two navigators are stepped
+    /// with packed arithmetic ([`navigator::NavPair`]).
+    pub fn run_orientation_pair(
+        &self,
+        k: usize,
+        pass: u32,
+        noise: &UnitNoise,
+        used: &Estimates,
+        scratch: &mut Scratch,
+    ) -> Result<[OrientationOutcome; 2], RunError> {
+        let mut a = self.prepare(k, pass, noise, used)?;
+        let mut b = self.prepare(k + 1, pass, noise, used)?;
+        if self.nav.yaw_reset {
+            let [ba, bb] = &mut scratch.reduced;
+            let [sa, sb] = self.simulate_pair(
+                [&mut a, &mut b],
+                [ba, bb],
+                output_errors::reduced_output_errors,
+            );
+            Ok([
+                self.finish(&a, pass, used, &sa, ba)?,
+                self.finish(&b, pass, used, &sb, bb)?,
+            ])
+        } else {
+            let [ba, bb] = &mut scratch.full;
+            let [sa, sb] =
+                self.simulate_pair([&mut a, &mut b], [ba, bb], output_errors::output_errors);
+            Ok([
+                self.finish(&a, pass, used, &sa, ba)?,
+                self.finish(&b, pass, used, &sb, bb)?,
+            ])
+        }
+    }
+
+    /// Everything an orientation run needs before navigating: compensations, alignment, record.
+    fn prepare(
+        &self,
+        k: usize,
+        pass: u32,
+        noise: &UnitNoise,
+        used: &Estimates,
+    ) -> Result<Lane, RunError> {
+        let setup = self.setups[k];
         let number = k as u32 + 1;
         let comp_err = |method: Method| {
             move |source| RunError::Compensation {
@@ -321,11 +484,10 @@ impl Experiment {
         let trad_comp = Compensation::new(&used.traditional, &setup.omega_k)
             .map_err(comp_err(Method::Traditional))?;
         let c_t = setup.orientation.c_b_n;
-
         let eps0 = match self.alignment {
             Alignment::Reference => Vector3::zeros(),
             Alignment::Sensors => {
-                let mut rec = self.record(setup, noise, number, Phase::Alignment);
+                let mut rec = self.record(&setup, noise, number, Phase::Alignment);
                 let mut sum = KahanSum3::default();
                 for _ in 0..self.alignment_steps {
                     sum.add(&rec.next_error());
@@ -334,45 +496,42 @@ impl Experiment {
                 alignment::coarse_alignment_error(&self.site, &(c_t * paper_comp.residual(&mean)))
             }
         };
+        let rec = self.record(&setup, noise, number, Phase::Autonomous);
+        Ok(Lane {
+            setup,
+            number,
+            paper_comp,
+            trad_comp,
+            c_t,
+            eps0,
+            rec,
+        })
+    }
 
-        let mut rec = self.record(setup, noise, number, Phase::Autonomous);
-        let (mean_error, input) = if self.nav.yaw_reset {
-            let sim = self.simulate(
-                &mut rec,
-                &paper_comp,
-                &c_t,
-                eps0,
-                &mut scratch.reduced,
-                output_errors::reduced_output_errors,
-            );
-            let input = self.identify(&self.a_reduced, &sim, &scratch.reduced);
-            let mut rms = [0.0; FULL];
-            rms[..REDUCED].copy_from_slice(&input.fit_residual_rms);
-            let up = (c_t * paper_comp.residual(&sim.mean_error))[UP];
-            (
-                sim.mean_error,
-                (input.drift_nav(up), rms, consistency(&input.f)),
-            )
-        } else {
-            let sim = self.simulate(
-                &mut rec,
-                &paper_comp,
-                &c_t,
-                eps0,
-                &mut scratch.full,
-                output_errors::output_errors,
-            );
-            let input = self.identify(&self.a_full, &sim, &scratch.full);
-            (
-                sim.mean_error,
-                (
-                    input.drift_nav(f64::NAN),
-                    input.fit_residual_rms,
-                    consistency(&input.f),
-                ),
-            )
-        };
-        let (paper_nav, fit_residual_rms, model_consistency) = input;
+    /// Identification (the fit diagnostic, `F`) and reconstruction of one simulated orientation.
+    fn finish<const C: usize>(
+        &self,
+        lane: &Lane,
+        pass: u32,
+        used: &Estimates,
+        sim: &Simulated<C>,
+        record: &[[f64; C]],
+    ) -> Result<OrientationOutcome, RunError> {
+        let (setup, c_t, number) = (&lane.setup, &lane.c_t, lane.number);
+        let rms = self.diagnostic_fit.fit(record).residual_rms;
+        let a = SMatrix::<f64, C, C>::from_fn(|i, j| {
+            if C == REDUCED {
+                self.a_reduced[(i, j)]
+            } else {
+                self.a_full[(i, j)]
+            }
+        });
+        let input = identification::model_input_from_means(&a, &sim.mean_x, &sim.mean_dx, rms);
+        let mut fit_residual_rms = [0.0; FULL];
+        fit_residual_rms[..C].copy_from_slice(&rms);
+        let up = (c_t * lane.paper_comp.residual(&sim.mean_error))[UP];
+        let paper_nav = input.drift_nav(up);
+        let mean_error = sim.mean_error;
         if !(paper_nav.iter().chain(&mean_error).all(|x| x.is_finite())) {
             return Err(RunError::NonFinite {
                 orientation: number,
@@ -380,7 +539,7 @@ impl Experiment {
             });
         }
         let paper_body = c_t.transpose() * paper_nav;
-        let trad_residual = trad_comp.residual(&mean_error);
+        let trad_residual = lane.trad_comp.residual(&mean_error);
         Ok(OrientationOutcome {
             orientation: number,
             paper: MethodDrift {
@@ -396,7 +555,7 @@ impl Experiment {
                 ),
             },
             fit_residual_rms,
-            model_consistency,
+            model_consistency: consistency(&input.f),
         })
     }
 
@@ -410,78 +569,54 @@ impl Experiment {
         )
     }
 
-    /// Navigate the autonomous interval, accumulating over every sample (t = 0 included) the
-    /// means of the fitted polynomials and of their derivatives, and recording every
-    /// `stride`-th sample of `X(t)` into `buf` for the residual diagnostic.
-    ///
-    /// The IMU's affine map is folded into the compensation: with `d_omega = C + N omega_k + sigma z`,
-    /// the residual drift in navigation axes is `d^n = C_t r(C + N omega_k) + sigma C_t (I + N^)^-1 z`,
-    /// the same numbers as compensating each sample, at a third of the cost.
+    /// Navigate the autonomous interval of one orientation (see [`Recorder`] for what is kept).
     #[inline(never)]
     fn simulate<const C: usize>(
         &self,
-        rec: &mut GyroRecord,
-        comp: &Compensation,
-        c_t: &Matrix3<f64>,
-        eps0: Vector3<f64>,
+        lane: &mut Lane,
         buf: &mut Vec<[f64; C]>,
         extract: impl Fn(&NavState) -> [f64; C],
     ) -> Simulated<C> {
-        let sigma = rec.sigma_rad_s();
-        let systematic = rec.systematic();
-        let dn0 = c_t * comp.residual(&systematic);
-        let gain = c_t * comp.inverse() * sigma;
-        let (wm, wd) = (
-            self.fit.sample_value_weights(),
-            self.fit.sample_derivative_weights(),
-        );
-        buf.clear();
-        buf.reserve(self.steps / self.stride + 1);
-        let mut x = NavState::at_rest(eps0);
-        let mut mean_x = SVector::<f64, C>::zeros();
-        let mut mean_dx = SVector::<f64, C>::zeros();
-        let last = self.steps / self.stride * self.stride;
-        let mut countdown = 0;
-        let mut record = |i: usize, y: [f64; C], buf: &mut Vec<[f64; C]>| {
-            let yv = SVector::<f64, C>::from(y);
-            mean_x += yv * wm[i];
-            mean_dx += yv * wd[i];
-            if countdown == 0 {
-                if i <= last {
-                    buf.push(y);
-                }
-                countdown = self.stride;
-            }
-            countdown -= 1;
-        };
-        record(0, extract(&x), buf);
-        let mut z_sum = Vector3::zeros();
+        let mut r = Recorder::new(self, lane, buf);
+        let mut x = NavState::at_rest(lane.eps0);
+        let mut keep = Keep::new(self.steps, self.stride);
+        r.record(self, 0, &extract(&x), keep.next());
         for i in 1..=self.steps {
-            let dn = if sigma != 0.0 {
-                let z = rec.next_normals();
-                z_sum += z;
-                dn0 + gain * z
-            } else {
-                dn0
-            };
+            let dn = r.drift(&mut lane.rec);
             navigator::step(&self.nav, &mut x, &dn);
-            record(i, extract(&x), buf);
+            r.record(self, i, &extract(&x), keep.next());
         }
-        Simulated {
-            mean_error: systematic + z_sum * (sigma / self.steps as f64),
-            mean_x,
-            mean_dx,
-        }
+        r.finish(self.steps)
     }
 
-    fn identify<const C: usize>(
+    /// [`Self::simulate`] for two orientations at once, with their navigators stepped together.
+    #[inline(never)]
+    fn simulate_pair<const C: usize>(
         &self,
-        a: &SMatrix<f64, C, C>,
-        sim: &Simulated<C>,
-        record: &[[f64; C]],
-    ) -> identification::ModelInput<C> {
-        let rms = self.diagnostic_fit.fit(record).residual_rms;
-        identification::model_input_from_means(a, &sim.mean_x, &sim.mean_dx, rms)
+        lanes: [&mut Lane; 2],
+        bufs: [&mut Vec<[f64; C]>; 2],
+        extract: impl Fn(&NavState) -> [f64; C],
+    ) -> [Simulated<C>; 2] {
+        let [la, lb] = lanes;
+        let [ba, bb] = bufs;
+        let mut ra = Recorder::new(self, la, ba);
+        let mut rb = Recorder::new(self, lb, bb);
+        let mut pair = NavPair::new(&NavState::at_rest(la.eps0), &NavState::at_rest(lb.eps0));
+        let mut keep = Keep::new(self.steps, self.stride);
+        let [xa, xb] = pair.states();
+        let k = keep.next();
+        ra.record(self, 0, &extract(&xa), k);
+        rb.record(self, 0, &extract(&xb), k);
+        for i in 1..=self.steps {
+            let dn_a = ra.drift(&mut la.rec);
+            let dn_b = rb.drift(&mut lb.rec);
+            pair.step(&self.nav, &dn_a, &dn_b);
+            let [xa, xb] = pair.states();
+            let k = keep.next();
+            ra.record(self, i, &extract(&xa), k);
+            rb.record(self, i, &extract(&xb), k);
+        }
+        [ra.finish(self.steps), rb.finish(self.steps)]
     }
 
     /// Reduce the orientations of a pass to estimates and the feedback for the next pass.
@@ -548,9 +683,20 @@ impl Experiment {
         let mut used = Estimates::initial();
         let mut passes = Vec::with_capacity(self.passes as usize);
         for pass in 0..self.passes {
-            let outcomes = (0..self.setups.len())
-                .map(|k| self.run_orientation(k, pass, noise, &used, &mut scratch))
-                .collect::<Result<Vec<_>, _>>()?;
+            let mut outcomes = Vec::with_capacity(self.setups.len());
+            for k in (0..self.setups.len()).step_by(2) {
+                if k + 1 < self.setups.len() {
+                    outcomes.extend(self.run_orientation_pair(
+                        k,
+                        pass,
+                        noise,
+                        &used,
+                        &mut scratch,
+                    )?);
+                } else {
+                    outcomes.push(self.run_orientation(k, pass, noise, &used, &mut scratch)?);
+                }
+            }
             let outcome = self.reduce(pass, used, outcomes)?;
             used = outcome.next;
             passes.push(outcome);
@@ -616,5 +762,40 @@ impl KahanSum3 {
             self.sum[1] + self.comp[1],
             self.sum[2] + self.comp[2],
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_equal_single_runs_bit_for_bit() {
+        for yaw_reset in [true, false] {
+            let mut raw: crate::config::RawConfig =
+                toml::from_str(crate::config::PAPER_TOML).unwrap();
+            raw.run.autonomous_s = 60.0;
+            raw.run.yaw_reset = yaw_reset;
+            let exp = Experiment::new(&Config::validate(raw).unwrap()).unwrap();
+            let noise = UnitNoise {
+                sigma_index: 0,
+                sigma_rad_s: 1e-7,
+                seed: 3,
+            };
+            let used = Estimates::initial();
+            let mut scratch = Scratch::default();
+            for k in [0, 4, 10] {
+                let pair = exp
+                    .run_orientation_pair(k, 0, &noise, &used, &mut scratch)
+                    .unwrap();
+                let a = exp
+                    .run_orientation(k, 0, &noise, &used, &mut scratch)
+                    .unwrap();
+                let b = exp
+                    .run_orientation(k + 1, 0, &noise, &used, &mut scratch)
+                    .unwrap();
+                assert_eq!(pair, [a, b], "k = {k}, yaw_reset {yaw_reset}");
+            }
+        }
     }
 }

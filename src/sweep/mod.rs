@@ -1,8 +1,9 @@
 //! The Monte Carlo sweep engine: the grid noise sigma x seeds (x orientations x passes) as
 //! independent tasks on a rayon pool.
 //!
-//! A *unit* is one (sigma, seed) pair; its *tasks* are the orientation runs of each feedback pass
-//! ([`Experiment::run_orientation`]). The scheduler spawns the tasks of a unit's pass; the task
+//! A *unit* is one (sigma, seed) pair; its *tasks* are the orientation runs of each feedback pass,
+//! two orientations per task ([`Experiment::run_orientation_pair`], stepped together for speed;
+//! progress counts orientation runs). The scheduler spawns the tasks of a unit's pass; the task
 //! that finishes last reduces them ([`Experiment::reduce`]) and spawns the next pass of that unit
 //! at once: there is no barrier between passes, so every core stays busy to the end. At most
 //! [`SweepOptions::max_units_in_flight`] units are open at a time (bounded memory); a finished unit
@@ -150,11 +151,12 @@ fn admit<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>) {
 
 fn spawn_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<UnitState>, pass: u32) {
     let k = shared.exp.orientation_count();
-    state.remaining.store(k, Ordering::SeqCst);
-    for orientation in 0..k {
+    let tasks: Vec<usize> = (0..k).step_by(TASK_ORIENTATIONS).collect();
+    state.remaining.store(tasks.len(), Ordering::SeqCst);
+    for first in tasks {
         let state = Arc::clone(&state);
         s.spawn(move |s| {
-            run_task(shared, &state, orientation, pass);
+            run_task(shared, &state, first, pass);
             if state.remaining.fetch_sub(1, Ordering::AcqRel) == 1 {
                 finish_pass(s, shared, state, pass);
             }
@@ -162,40 +164,57 @@ fn spawn_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<UnitS
     }
 }
 
-fn run_task(shared: &Shared<'_>, state: &UnitState, orientation: usize, pass: u32) {
+/// Orientations per task: two, stepped together ([`Experiment::run_orientation_pair`]); the
+/// results are the same bits as one orientation per task.
+const TASK_ORIENTATIONS: usize = 2;
+
+/// Run the orientations `first..first + TASK_ORIENTATIONS` (fewer at the end) of a pass.
+fn run_task(shared: &Shared<'_>, state: &UnitState, first: usize, pass: u32) {
+    let count = TASK_ORIENTATIONS.min(shared.exp.orientation_count() - first);
     let skip =
         shared.cancel.load(Ordering::Relaxed) || state.failure.lock().expect("lock").is_some();
     if !skip {
         let used = *state.used.lock().expect("lock");
         let outcome = catch_unwind(AssertUnwindSafe(|| {
             SCRATCH.with(|scratch| {
-                shared.exp.run_orientation(
-                    orientation,
-                    pass,
-                    &state.noise,
-                    &used,
-                    &mut scratch.borrow_mut(),
-                )
+                let scratch = &mut scratch.borrow_mut();
+                let exp = shared.exp;
+                if count == 2 {
+                    exp.run_orientation_pair(first, pass, &state.noise, &used, scratch)
+                        .map(Vec::from)
+                } else {
+                    exp.run_orientation(first, pass, &state.noise, &used, scratch)
+                        .map(|o| vec![o])
+                }
             })
         }));
         match outcome {
-            Ok(Ok(o)) => state.slots.lock().expect("lock")[orientation] = Some(o),
+            Ok(Ok(outcomes)) => {
+                let mut slots = state.slots.lock().expect("lock");
+                for (i, o) in outcomes.into_iter().enumerate() {
+                    slots[first + i] = Some(o);
+                }
+            }
             Ok(Err(e)) => fail(state, e.to_string()),
             Err(panic) => fail(
                 state,
                 format!(
-                    "orientation {}, pass {pass}: panicked: {}",
-                    orientation + 1,
+                    "orientations {}..={}, pass {pass}: panicked: {}",
+                    first + 1,
+                    first + count,
                     panic_message(&panic)
                 ),
             ),
         }
-        shared
-            .progress
-            .steps
-            .fetch_add(shared.exp.steps_per_run() as u64, Ordering::Relaxed);
+        shared.progress.steps.fetch_add(
+            (count * shared.exp.steps_per_run()) as u64,
+            Ordering::Relaxed,
+        );
     }
-    shared.progress.tasks_done.fetch_add(1, Ordering::Relaxed);
+    shared
+        .progress
+        .tasks_done
+        .fetch_add(count as u64, Ordering::Relaxed);
 }
 
 fn fail(state: &UnitState, message: String) {

@@ -33,7 +33,11 @@
 //! The computer corrects the gyro outputs with an estimate `(N^, C^)` of the coefficients by the
 //! exact inverse of eq. (1): `omega_c = (I + N^)^-1 (omega - C^)` ([`Compensation`]).
 
+mod lanes;
+
 use nalgebra::{Matrix3, Vector3};
+
+use wide::f64x2;
 
 use crate::coefficients::GyroErrors;
 use crate::site::Site;
@@ -55,11 +59,13 @@ pub struct NavParams {
     pub dt: f64,
     /// Reset yaw to the table about Up after every step.
     pub yaw_reset: bool,
+    one: lanes::Constants<f64>,
+    two: lanes::Constants<f64x2>,
 }
 
 impl NavParams {
     pub fn new(site: &Site, dt: f64, yaw_reset: bool) -> Self {
-        Self {
+        let mut p = Self {
             u: site.earth_rate_nav(),
             gravity: site.gravity_m_s2,
             radius: site.earth_radius_m,
@@ -67,7 +73,12 @@ impl NavParams {
             tan_lat: site.latitude_rad.tan(),
             dt,
             yaw_reset,
-        }
+            one: lanes::Constants::placeholder(),
+            two: lanes::Constants::placeholder(),
+        };
+        p.one = lanes::Constants::new(&p);
+        p.two = lanes::Constants::new(&p);
+        p
     }
 
     /// The transport rate `omega_en` for horizontal velocities (north, east), rad/s.
@@ -98,29 +109,27 @@ impl DeltaQuat {
     /// The rotation by the rotation vector `theta` (rad).
     #[inline(always)]
     pub fn from_rotation_vector(theta: &Vector3<f64>) -> Self {
-        let half = theta * 0.5;
-        let t2 = half.norm_squared();
-        // cos(t) - 1 and sin(t)/t; the series are exact to double precision below 1e-3 rad.
-        let (s, k) = if t2 < 1e-6 {
-            (
-                -0.5 * t2 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0)),
-                1.0 - t2 / 6.0 * (1.0 - t2 / 20.0),
-            )
-        } else {
-            let t = t2.sqrt();
-            let sh = (0.5 * t).sin();
-            (-2.0 * sh * sh, t.sin() / t)
-        };
-        Self { s, v: half * k }
+        Self::from_lanes(&turn([theta.x, theta.y, theta.z]))
+    }
+
+    fn from_lanes(q: &lanes::Quat<f64>) -> Self {
+        Self {
+            s: q.s,
+            v: Vector3::from(q.v),
+        }
+    }
+
+    fn to_lanes(self) -> lanes::Quat<f64> {
+        lanes::Quat {
+            s: self.s,
+            v: [self.v.x, self.v.y, self.v.z],
+        }
     }
 
     /// The product `self * other` (apply `other` first), computed on the small parts.
     #[inline(always)]
     pub fn mul(&self, o: &Self) -> Self {
-        Self {
-            s: self.s + o.s + self.s * o.s - self.v.dot(&o.v),
-            v: self.v + o.v + o.v * self.s + self.v * o.s + self.v.cross(&o.v),
-        }
+        Self::from_lanes(&lanes::quat_mul(&self.to_lanes(), &o.to_lanes()))
     }
 
     /// The rotation vector (rad) of the rotation.
@@ -147,40 +156,57 @@ impl DeltaQuat {
     }
 
     /// The horizontal (north, east) components of `(R(q) - I) e_up`.
-    #[inline(always)]
+    #[cfg(test)]
     fn tilt_of_up(&self) -> (f64, f64) {
-        let w = 1.0 + self.s;
-        let (vn, vu, ve) = (self.v.x, self.v.y, self.v.z);
-        (2.0 * (vu * vn - w * ve), 2.0 * (w * vn + vu * ve))
+        lanes::tilt_of_up(&self.to_lanes())
     }
 
     /// Turn about Up so that the Up component of the rotation vector is zero:
     /// `q <- q_up(alpha) q` with `tan(alpha/2) = -v_up / w`.
-    #[inline(always)]
+    #[cfg(test)]
     fn reset_yaw(&mut self) {
-        // 1/(1 + s) to first order: the relative error s^2 < 1e-12 of an angle that is itself one
-        // step's azimuth growth (~1e-9 rad) is far below round-off of the state.
-        let t = if self.s.abs() < 1e-6 {
-            -self.v.y * (1.0 - self.s)
-        } else {
-            -self.v.y / (1.0 + self.s)
-        };
-        let t2 = t * t;
-        // cos(alpha/2) = 1/sqrt(1 + t^2); its series is exact to double precision for |t| < 1e-4
-        // (every step after the first: the reset keeps the azimuth error at one step's growth).
-        let (ca, sr) = if t2 < 1e-8 {
-            let sr = -0.5 * t2 * (1.0 - 0.75 * t2);
-            (1.0 + sr, sr)
-        } else {
-            let q = (1.0 + t2).sqrt();
-            let ca = 1.0 / q;
-            (ca, -t2 * ca / (1.0 + q)) // cos(alpha/2) - 1, without cancellation
-        };
-        let sa = t * ca;
-        let (vn, vu, ve) = (self.v.x, self.v.y, self.v.z);
-        self.s = sr + self.s + sr * self.s - sa * vu;
-        self.v = Vector3::new(vn + sr * vn + sa * ve, 0.0, ve + sr * ve - sa * vn);
+        let mut q = self.to_lanes();
+        reset_yaw(&mut q);
+        *self = Self::from_lanes(&q);
     }
+}
+
+/// `q(theta)`: by its series for small angles (exact to double precision below 1e-3 rad), else by
+/// `cos(t) - 1 = -2 sin^2(t/2)` and `sin(t)/t` of the half-angle `t`.
+fn turn(theta: [f64; 3]) -> lanes::Quat<f64> {
+    lanes::quat_from_rotation_vector(theta).unwrap_or_else(|| {
+        let half = theta.map(|x| 0.5 * x);
+        let t = (half[0] * half[0] + half[1] * half[1] + half[2] * half[2]).sqrt();
+        let sh = (0.5 * t).sin();
+        let k = t.sin() / t;
+        lanes::Quat {
+            s: -2.0 * sh * sh,
+            v: half.map(|x| x * k),
+        }
+    })
+}
+
+/// The yaw reset: `q <- q_up(alpha) q` with `tan(alpha/2) = -v_up / w`, by its series where they
+/// are exact (every step after the first), else exactly.
+fn reset_yaw(q: &mut lanes::Quat<f64>) {
+    if lanes::reset_yaw_series(q) {
+        return;
+    }
+    let t = if q.s.abs() < lanes::RESET_SERIES_S {
+        -q.v[1] * (1.0 - q.s)
+    } else {
+        -q.v[1] / (1.0 + q.s)
+    };
+    let t2 = t * t;
+    let (ca, sr) = if t2 < lanes::RESET_SERIES_T2 {
+        let sr = -(0.5 * t2) * (1.0 - 0.75 * t2);
+        (1.0 + sr, sr)
+    } else {
+        let r = (1.0 + t2).sqrt();
+        let ca = 1.0 / r;
+        (ca, -t2 * ca / (1.0 + r)) // cos(alpha/2) - 1, without cancellation
+    };
+    lanes::apply_reset(q, t * ca, sr);
 }
 
 /// `1 / (1 + s)`, by its series where `|s| < 1e-4` (exact to double precision: the first
@@ -210,6 +236,26 @@ pub struct NavState {
 }
 
 impl NavState {
+    fn to_lanes(self) -> lanes::State<f64> {
+        lanes::State {
+            q: self.attitude.to_lanes(),
+            v_n: self.v_n,
+            v_e: self.v_e,
+            r_n: self.r_n,
+            r_e: self.r_e,
+        }
+    }
+
+    fn from_lanes(x: &lanes::State<f64>) -> Self {
+        Self {
+            attitude: DeltaQuat::from_lanes(&x.q),
+            v_n: x.v_n,
+            v_e: x.v_e,
+            r_n: x.r_n,
+            r_e: x.r_e,
+        }
+    }
+
     /// At rest with the attitude error of rotation vector `eps` (navigation axes, rad; zero for
     /// reference alignment).
     pub fn at_rest(eps: Vector3<f64>) -> Self {
@@ -256,32 +302,69 @@ pub fn rotation_minus_identity(theta: &Vector3<f64>) -> Matrix3<f64> {
 /// rad/s) held over the step.
 #[inline(always)]
 pub fn step(p: &NavParams, x: &mut NavState, dn: &Vector3<f64>) {
-    let h = p.dt;
-    let w_en = p.transport_rate(x.v_n, x.v_e);
-    let nav_turn = DeltaQuat::from_rotation_vector(&(-(p.u + w_en) * h));
-    let body_turn = DeltaQuat::from_rotation_vector(&((p.u + dn) * h));
-    let old = x.attitude;
-    // The body turn does not depend on the state: multiplying it first takes it off the
-    // step-to-step dependency chain (the nav turn waits for the velocity).
-    let mut q = nav_turn.mul(&old.mul(&body_turn));
-    if p.yaw_reset {
-        q.reset_yaw();
+    let mut s = x.to_lanes();
+    step_lanes(p, &mut s, [dn.x, dn.y, dn.z]);
+    *x = NavState::from_lanes(&s);
+}
+
+/// [`step`] on the lane representation: the series path, or the exact one where a series is out
+/// of its range.
+#[inline(always)]
+fn step_lanes(p: &NavParams, x: &mut lanes::State<f64>, dn: [f64; 3]) {
+    let c = &p.one;
+    if lanes::step_series(c, x, dn).is_some() {
+        return;
     }
-    x.attitude = q;
-    // Specific force (E - I) f^n = g (E - I) e_up, horizontal components, averaged over the step.
-    let (fn0, fe0) = old.tilt_of_up();
-    let (fn1, fe1) = q.tilt_of_up();
-    let g2 = 0.5 * p.gravity;
-    let f_n = g2 * (fn0 + fn1);
-    let f_e = g2 * (fe0 + fe1);
-    // (2u + w_en) x V with V = (v_n, 0, v_e): horizontally only its Up component acts.
-    let w_up = 2.0 * p.u.y + w_en.y;
-    let v_n = x.v_n + h * (f_n - w_up * x.v_e);
-    let v_e = x.v_e + h * (f_e + w_up * x.v_n);
-    x.r_n += 0.5 * h * (x.v_n + v_n);
-    x.r_e += 0.5 * h * (x.v_e + v_e);
-    x.v_n = v_n;
-    x.v_e = v_e;
+    let k = c.inv_radius;
+    let w_en = [x.v_e * k, x.v_e * c.tan_lat * k, -x.v_n * k];
+    let nav = turn(std::array::from_fn(|i| -(c.u[i] + w_en[i]) * c.h));
+    let body = turn(std::array::from_fn(|i| (c.u[i] + dn[i]) * c.h));
+    let old = x.q;
+    let mut q = lanes::quat_mul(&nav, &lanes::quat_mul(&old, &body));
+    if c.yaw_reset {
+        reset_yaw(&mut q);
+    }
+    lanes::finish_step(c, x, &old, q, w_en[1]);
+}
+
+/// Two navigators stepped together with packed arithmetic ([`lanes`]): the same results as
+/// [`step`] on each, bit for bit, in about half the time.
+#[derive(Debug, Clone, Copy)]
+pub struct NavPair {
+    state: lanes::State<f64x2>,
+}
+
+impl NavPair {
+    pub fn new(a: &NavState, b: &NavState) -> Self {
+        Self {
+            state: lanes::pack(&a.to_lanes(), &b.to_lanes()),
+        }
+    }
+
+    /// One step of both, with their residual drifts.
+    #[inline(always)]
+    pub fn step(&mut self, p: &NavParams, dn_a: &Vector3<f64>, dn_b: &Vector3<f64>) {
+        let dn = [
+            f64x2::new([dn_a.x, dn_b.x]),
+            f64x2::new([dn_a.y, dn_b.y]),
+            f64x2::new([dn_a.z, dn_b.z]),
+        ];
+        if lanes::step_series(&p.two, &mut self.state, dn).is_none() {
+            let (mut a, mut b) = (lanes::unpack(&self.state, 0), lanes::unpack(&self.state, 1));
+            step_lanes(p, &mut a, [dn_a.x, dn_a.y, dn_a.z]);
+            step_lanes(p, &mut b, [dn_b.x, dn_b.y, dn_b.z]);
+            self.state = lanes::pack(&a, &b);
+        }
+    }
+
+    /// The two states.
+    #[inline(always)]
+    pub fn states(&self) -> [NavState; 2] {
+        [
+            NavState::from_lanes(&lanes::unpack(&self.state, 0)),
+            NavState::from_lanes(&lanes::unpack(&self.state, 1)),
+        ]
+    }
 }
 
 /// The continuous-time error dynamics of the computer without yaw reset, in the state of the
@@ -481,6 +564,29 @@ mod tests {
             (r[(0, 1)].abs() + r[(1, 0)].abs() + r[(1, 2)].abs() + r[(2, 1)].abs()) < 1e-15,
             "{r}"
         );
+    }
+
+    #[test]
+    fn paired_steps_equal_single_steps_bit_for_bit() {
+        let st = site();
+        // Lane b either stays in the series ranges (the packed path) or starts far outside them
+        // (|s| > 1e-6: its steps take the exact branches, and the pair must fall back to them
+        // without changing lane a).
+        for (yaw_reset, b0) in [(true, 3e-4), (false, 3e-4), (true, 1e-2), (false, 1e-2)] {
+            let p = NavParams::new(&st, 0.01, yaw_reset);
+            let mut a = NavState::at_rest(Vector3::new(1e-4, 0.0, -2e-4));
+            let mut b = NavState::at_rest(Vector3::new(b0, -b0, 0.5 * b0));
+            let mut pair = NavPair::new(&a, &b);
+            for i in 0..3000 {
+                let f = i as f64 * 1e-3;
+                let dn_a = Vector3::new(1e-6 * f.sin(), 2e-7, -3e-6 * f.cos());
+                let dn_b = Vector3::new(-2e-6, 5e-7 * f.cos(), 1e-6);
+                step(&p, &mut a, &dn_a);
+                step(&p, &mut b, &dn_b);
+                pair.step(&p, &dn_a, &dn_b);
+                assert_eq!(pair.states(), [a, b], "step {i}, yaw_reset {yaw_reset}");
+            }
+        }
     }
 
     #[test]
