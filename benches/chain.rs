@@ -1,6 +1,6 @@
 //! Benchmarks of the calibration chain (issue 3): one navigator step, one polynomial fit, one
-//! orientation run (600 s at 100 Hz, simulation + identification), and a small whole sweep on
-//! 1 and 2 threads. Throughput is reported in IMU steps per second.
+//! orientation run (600 s at 100 Hz, simulation + identification), two orientation runs stepped
+//! together (what the sweep runs), and a small whole sweep on 1 and 2 threads. Throughput is reported in IMU steps per second.
 
 use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
@@ -44,6 +44,19 @@ fn orientation_run(c: &mut Criterion) {
     let mut g = c.benchmark_group("orientation_run");
     g.throughput(Throughput::Elements(exp.steps_per_run() as u64));
     g.sample_size(20);
+    let noise = UnitNoise {
+        sigma_index: 0,
+        sigma_rad_s: 1e-7,
+        seed: 0,
+    };
+    g.throughput(Throughput::Elements(2 * exp.steps_per_run() as u64));
+    g.bench_function("pair_600s_100Hz_sigma1e-7", |b| {
+        b.iter(|| {
+            exp.run_orientation_pair(0, 0, &noise, &used, &mut scratch)
+                .unwrap()
+        })
+    });
+    g.throughput(Throughput::Elements(exp.steps_per_run() as u64));
     for sigma in [0.0, 1e-7] {
         let noise = UnitNoise {
             sigma_index: 0,
