@@ -600,14 +600,6 @@ impl Config {
         })
     }
 
-    /// The same configuration with another noise grid (sigma in rad/s).
-    pub fn with_sigmas(&self, sigmas: Vec<f64>) -> Result<Self, ConfigError> {
-        let mut raw = self.raw.clone();
-        raw.noise.sigma_rad_s = Some(RawGrid::List(sigmas));
-        raw.noise.arw_rad_sqrt_s = None;
-        Self::validate(raw)
-    }
-
     /// Integration step = gyro sample interval, s.
     pub fn dt(&self) -> f64 {
         1.0 / self.rate_hz

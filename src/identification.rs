@@ -4,7 +4,9 @@
 //! ([`crate::polyfit`]); the input vector of the error model is then `F = dX_p/dt - A X_p` for the
 //! fitted polynomials `X_p`. The drift is constant over a run, so one `F` is fitted per orientation:
 //! the least-squares constant, i.e. the mean of `dX_p/dt - A X_p` over the sample points, which is
-//! linear in the polynomial coefficients. Its drift components are
+//! linear in the polynomial coefficients, and so in the samples: fogcal accumulates it with
+//! per-sample weights while the record is produced, without a pass over a stored record
+//! ([`crate::polyfit::ChebyshevFit::sample_value_weights`]). Its drift components are
 //! `F_1 = dw_n`, `F_3 = dw_e` (and `F_6 = dw_up` for the full model); the other components are
 //! zero for a consistent model and are kept as a diagnostic.
 //!
@@ -13,7 +15,6 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use crate::polyfit::{ChebyshevFit, Fitted};
 use crate::site::{EAST, NORTH, UP};
 
 /// The result of the first identification stage for one orientation.
@@ -25,35 +26,9 @@ pub struct ModelInput<const C: usize> {
     pub fit_residual_rms: [f64; C],
 }
 
-/// Fit `record` (the output errors at the grid's samples) and solve `F = dX/dt - A X`.
-pub fn model_input<const C: usize>(
-    fit: &ChebyshevFit,
-    a: &SMatrix<f64, C, C>,
-    record: &[[f64; C]],
-) -> ModelInput<C> {
-    let fitted: Fitted<C> = fit.fit(record);
-    let mut mean_x = SVector::<f64, C>::zeros();
-    let mut mean_dx = SVector::<f64, C>::zeros();
-    for ((c, wv), wd) in fitted
-        .coefficients
-        .iter()
-        .zip(fit.mean_value_weights())
-        .zip(fit.mean_derivative_weights())
-    {
-        for j in 0..C {
-            mean_x[j] += c[j] * wv;
-            mean_dx[j] += c[j] * wd;
-        }
-    }
-    ModelInput {
-        f: mean_dx - a * mean_x,
-        fit_residual_rms: fitted.residual_rms,
-    }
-}
-
 /// `F = mean(dX_p/dt) - A mean(X_p)` from the means of the fitted polynomial and of its
-/// derivative (computed with [`ChebyshevFit::sample_value_weights`] and
-/// [`ChebyshevFit::sample_derivative_weights`] while the record is produced).
+/// derivative (computed with [`crate::polyfit::ChebyshevFit::sample_value_weights`] and
+/// [`crate::polyfit::ChebyshevFit::sample_derivative_weights`] while the record is produced).
 pub fn model_input_from_means<const C: usize>(
     a: &SMatrix<f64, C, C>,
     mean_x: &SVector<f64, C>,
@@ -82,6 +57,7 @@ impl<const C: usize> ModelInput<C> {
 mod tests {
     use super::*;
     use crate::error_model;
+    use crate::polyfit::ChebyshevFit;
     use crate::site::Site;
     use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
     use nalgebra::Matrix6;
@@ -111,7 +87,17 @@ mod tests {
             record.push(x.into());
         }
         let fit = ChebyshevFit::new(n + 1, 12, t_end).unwrap();
-        let got = model_input(&fit, &a, &record);
+        let weighted = |w: &[f64]| {
+            record
+                .iter()
+                .zip(w)
+                .fold(SVector::<f64, 6>::zeros(), |acc, (y, w)| {
+                    acc + SVector::from(*y) * *w
+                })
+        };
+        let mean_x = weighted(fit.sample_value_weights());
+        let mean_dx = weighted(fit.sample_derivative_weights());
+        let got = model_input_from_means(&a, &mean_x, &mean_dx, fit.fit(&record).residual_rms);
         for i in [1, 3] {
             assert!(
                 ((got.f[i] - f[i]) / f[i]).abs() < 1e-9,

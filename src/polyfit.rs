@@ -214,18 +214,6 @@ impl ChebyshevFit {
         }
     }
 
-    /// Evaluate channel `j` of a fit at sample `i` (for tests and reports).
-    pub fn evaluate<const C: usize>(&self, fitted: &Fitted<C>, i: usize, j: usize) -> f64 {
-        let mut t = vec![0.0; self.degree + 1];
-        chebyshev(Self::tau(i, self.samples), &mut t);
-        fitted
-            .coefficients
-            .iter()
-            .zip(&t)
-            .map(|(c, tm)| c[j] * tm)
-            .sum()
-    }
-
     /// The design matrix, for tests.
     #[cfg(test)]
     fn design(&self) -> DMatrix<f64> {

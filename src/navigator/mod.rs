@@ -100,12 +100,6 @@ pub struct DeltaQuat {
 }
 
 impl DeltaQuat {
-    /// No rotation.
-    pub const IDENTITY: Self = Self {
-        s: 0.0,
-        v: Vector3::new(0.0, 0.0, 0.0),
-    };
-
     /// The rotation by the rotation vector `theta` (rad).
     #[inline(always)]
     pub fn from_rotation_vector(theta: &Vector3<f64>) -> Self {
@@ -327,7 +321,7 @@ fn step_lanes(p: &NavParams, x: &mut lanes::State<f64>, dn: [f64; 3]) {
     lanes::finish_step(c, x, &old, q, w_en[1]);
 }
 
-/// Two navigators stepped together with packed arithmetic ([`lanes`]): the same results as
+/// Two navigators stepped together with packed arithmetic (`navigator/lanes.rs`): the same results as
 /// [`step`] on each, bit for bit, in about half the time.
 #[derive(Debug, Clone, Copy)]
 pub struct NavPair {

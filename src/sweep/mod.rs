@@ -25,7 +25,7 @@ use std::sync::{Arc, Mutex};
 
 use crate::config::Config;
 use crate::experiment::{
-    Estimates, Experiment, OrientationOutcome, PassOutcome, RunError, Scratch, UnitNoise,
+    Estimates, Experiment, OrientationOutcome, PassOutcome, Scratch, UnitNoise,
 };
 
 /// The units of a sweep, in a fixed order: sigma index major, then seed.
@@ -279,9 +279,6 @@ fn finish_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<Unit
     });
     admit(s, shared);
 }
-
-/// Run-time failures of the sweep as a whole.
-pub type SweepError = RunError;
 
 #[cfg(test)]
 mod tests {
