@@ -172,6 +172,8 @@ fn prepare(
     }
     let ckpt = out.join("checkpoints");
     std::fs::create_dir_all(&ckpt).map_err(|e| io_err("cannot create", &ckpt, e))?;
+    remove_stale_temporaries(out);
+    remove_stale_temporaries(&ckpt);
     if !stamp_path.exists() {
         let stamp = SweepStamp {
             config_hash: hash.to_string(),
@@ -184,6 +186,26 @@ fn prepare(
         .map_err(|e| Error::Other(e.to_string()))?;
     }
     Ok(())
+}
+
+/// Remove the temporary files (`.<name>.tmp-<pid>-<n>`, see [`tables::write_atomic`]) that a
+/// killed run left in `dir`: those whose writing process no longer exists.
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some((_, tail)) = name.strip_prefix('.').and_then(|n| n.rsplit_once(".tmp-")) else {
+            continue;
+        };
+        let Some(pid) = tail.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        if !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 /// Run (or resume) a sweep into `opts.out`. `cancel` is set by the Ctrl-C handler.

@@ -518,6 +518,11 @@ fn issue_3_sigkill_then_resume_equals_an_uninterrupted_run() {
         OsStr::new("--resume"),
         OsStr::new("--quiet"),
     ]);
+    // The killed writer's temporary file (its pid 999999 is not running) is cleaned up.
+    assert!(
+        !ckpt.join(&tmp_name).exists(),
+        "stale {tmp_name} left behind"
+    );
     assert_resumed_equals_uninterrupted(work.path(), &stopped, t.elapsed());
 }
 
