@@ -291,12 +291,35 @@ fn positive(key: &str, x: f64) -> Result<f64, ConfigError> {
     }
 }
 
+/// Append "did you mean" to serde's "unknown field `x`, expected one of `a`, `b`" when one of the
+/// expected keys is close to the unknown one.
+fn with_suggestion(message: String) -> String {
+    let Some(rest) = message.split("unknown field `").nth(1) else {
+        return message;
+    };
+    let Some((unknown, expected)) = rest.split_once('`') else {
+        return message;
+    };
+    let best = expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|k| (strsim::levenshtein(unknown, k), k))
+        .min();
+    match best {
+        Some((d, key)) if d <= 2.max(unknown.len() / 4) => {
+            format!("{}; did you mean `{key}`?", message.trim_end())
+        }
+        _ => message,
+    }
+}
+
 impl RawConfig {
     /// Parse TOML text strictly (no validation of values); `origin` names the source in messages.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
         toml::from_str(text).map_err(|e| ConfigError::Parse {
             origin: origin.to_string(),
-            message: e.to_string(),
+            message: with_suggestion(e.to_string()),
         })
     }
 
@@ -692,6 +715,17 @@ mod tests {
         assert_eq!(c.noise[8].sigma_rad_s, 1e-6);
         assert!((c.noise[4].sigma_rad_s - 1e-7).abs() < 1e-21);
         Config::from_toml(DEFAULT_TOML, "default").unwrap();
+    }
+
+    #[test]
+    fn unknown_keys_get_a_suggestion_when_close() {
+        let text = PAPER_TOML.replace("latitude_deg", "latitud_deg");
+        let e = Config::from_toml(&text, "x.toml").unwrap_err().to_string();
+        assert!(e.contains("did you mean `latitude_deg`?"), "{e}");
+        assert!(e.contains("line"), "{e}");
+        let text = PAPER_TOML.replace("rate_hz", "completely_unrelated");
+        let e = Config::from_toml(&text, "x.toml").unwrap_err().to_string();
+        assert!(!e.contains("did you mean"), "{e}");
     }
 
     #[test]

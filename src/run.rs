@@ -133,8 +133,8 @@ fn prepare(
     let exists = out.exists()
         && std::fs::read_dir(out)
             .map_err(|e| io_err("cannot read", out, e))?
-            .next()
-            .is_some();
+            .flatten()
+            .any(|e| e.file_name() != LOCK);
     if exists {
         if opts.resume {
             let stamp: SweepStamp = std::fs::read(&stamp_path)
@@ -188,6 +188,67 @@ fn prepare(
     Ok(())
 }
 
+/// The lock file of an output folder: it holds the pid of the run writing there.
+const LOCK: &str = "fogcal.lock";
+
+/// Exclusive use of an output folder for the lifetime of a run; released on drop. A lock whose
+/// process no longer runs (a killed run) is stale and taken over, with a message.
+struct RunLock {
+    path: PathBuf,
+}
+
+impl RunLock {
+    fn acquire(out: &Path) -> Result<Self, Error> {
+        std::fs::create_dir_all(out).map_err(|e| io_err("cannot create", out, e))?;
+        let path = out.join(LOCK);
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    writeln!(f, "{}", std::process::id())
+                        .map_err(|e| io_err("cannot write", &path, e))?;
+                    return Ok(Self { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let owner = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<u32>().ok());
+                    match owner {
+                        Some(pid) if Path::new(&format!("/proc/{pid}")).exists() => {
+                            return Err(Error::Other(format!(
+                                "another fogcal run (pid {pid}) is writing to {}: wait for it to finish, or use another --out folder",
+                                out.display()
+                            )));
+                        }
+                        _ => {
+                            eprintln!(
+                                "fogcal: removing the stale lock {} of a run that no longer exists",
+                                path.display()
+                            );
+                            let _ = std::fs::remove_file(&path);
+                        }
+                    }
+                }
+                Err(e) => return Err(io_err("cannot create", &path, e)),
+            }
+        }
+        Err(Error::Other(format!(
+            "cannot take the lock {}: it keeps reappearing",
+            path.display()
+        )))
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
 /// Remove the temporary files (`.<name>.tmp-<pid>-<n>`, see [`tables::write_atomic`]) that a
 /// killed run left in `dir`: those whose writing process no longer exists.
 fn remove_stale_temporaries(dir: &Path) {
@@ -214,6 +275,7 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     let start = Instant::now();
     let (hash, text) = config_identity(cfg);
     let out = opts.out.clone();
+    let _lock = RunLock::acquire(&out)?;
     prepare(&out, cfg, opts, &hash, &text)?;
     let ckpt = out.join("checkpoints");
     let exp = Experiment::new(cfg)?;

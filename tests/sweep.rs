@@ -220,6 +220,10 @@ fn assert_no_partial_tables(dir: &Path) -> (usize, usize) {
             let rows = rows.unwrap_or_else(|e| panic!("a partial table: {e}"));
             assert!(rows > 0, "{} has no rows", p.display());
             tables += 1;
+        } else if name == "fogcal.lock" {
+            // A killed run leaves its lock, which names its (dead) pid; the next run takes it over.
+            let pid = std::fs::read_to_string(&p).unwrap();
+            assert!(pid.trim().parse::<u32>().is_ok(), "lock file holds {pid:?}");
         } else if name.ends_with(".json") {
             let bytes = std::fs::read(&p).unwrap();
             serde_json::from_slice::<serde_json::Value>(&bytes)
@@ -1172,4 +1176,45 @@ fn issue_3_manifest_records_the_run() {
         "wall_time_s {wall}, end - start {span}"
     );
     eprintln!("smoke sweep: wall_time_s {wall:.3}, process {elapsed:.3} s");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Issue 6 (first items): one run per output folder
+
+#[test]
+fn issue_6_a_second_run_into_a_locked_folder_is_refused_and_a_stale_lock_is_taken_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // A live owner: this test process.
+    std::fs::write(out.join("fogcal.lock"), format!("{}\n", std::process::id())).unwrap();
+    let (status, err) = fogcal_fails([
+        OsStr::new("run"),
+        OsStr::new(SMOKE),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--quiet"),
+    ]);
+    assert_eq!(status.code(), Some(2));
+    assert!(
+        err.contains(&format!("pid {}", std::process::id())),
+        "{err}"
+    );
+    assert!(
+        !out.join("sweep.json").exists(),
+        "a refused run wrote into the folder"
+    );
+    // A dead owner (a killed run): the lock is stale, the run goes ahead and releases it.
+    std::fs::write(out.join("fogcal.lock"), "999999\n").unwrap();
+    let done = run_sweep(Path::new(SMOKE), &out, &[]);
+    assert!(
+        text(&done.stderr).contains("stale lock"),
+        "{}",
+        text(&done.stderr)
+    );
+    assert!(out.join("manifest.json").exists());
+    assert!(
+        !out.join("fogcal.lock").exists(),
+        "the lock outlived its run"
+    );
 }
