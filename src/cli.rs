@@ -80,6 +80,12 @@ struct RunArgs {
     /// No progress and no summary on the terminal.
     #[arg(long)]
     quiet: bool,
+    /// Refuse a sweep estimated to take longer than this many minutes, unless --yes.
+    #[arg(long, default_value_t = 30.0)]
+    max_minutes: f64,
+    /// Run a sweep even when it is estimated to take longer than --max-minutes.
+    #[arg(long)]
+    yes: bool,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
@@ -204,6 +210,8 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
         force: args.force,
         quiet: args.quiet,
         command: command.clone(),
+        max_minutes: args.max_minutes,
+        yes: args.yes,
     };
     // First Ctrl-C (or SIGTERM): stop cleanly and keep the checkpoints; a second one: now.
     let _ = ctrlc::set_handler(|| {

@@ -40,6 +40,19 @@ pub struct RunOptions {
     pub quiet: bool,
     /// The command line that reproduces this run, for messages.
     pub command: String,
+    /// A run estimated to take longer than this (minutes) needs `yes`.
+    pub max_minutes: f64,
+    /// Run even when the estimate exceeds `max_minutes`.
+    pub yes: bool,
+}
+
+/// The throughput the time estimate assumes, IMU steps per second per thread: measured 26.7 M in
+/// release on the project's machine (README, Performance), rounded down; debug builds are slower.
+const STEPS_PER_SECOND_PER_THREAD: f64 = if cfg!(debug_assertions) { 5e6 } else { 2e7 };
+
+/// The estimated wall time of `steps` IMU steps on `threads` threads, s.
+pub fn estimated_seconds(steps: f64, threads: usize) -> f64 {
+    steps / (STEPS_PER_SECOND_PER_THREAD * threads.max(1) as f64)
 }
 
 /// What a finished (or interrupted) run did.
@@ -275,10 +288,28 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     let start = Instant::now();
     let (hash, text) = config_identity(cfg);
     let out = opts.out.clone();
+    let exp = Experiment::new(cfg)?;
+    let threads = if opts.threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        opts.threads
+    };
+    // Refuse a run far longer than meant (a typo like `seeds = 100000`) before touching anything.
+    let all_steps = (sweep::plan(cfg).len() as f64)
+        * f64::from(exp.passes())
+        * (exp.orientation_count() * exp.steps_per_run()) as f64;
+    let estimate = estimated_seconds(all_steps, threads);
+    if estimate > 60.0 * opts.max_minutes && !opts.yes {
+        return Err(Error::Other(format!(
+            "sweep {:?} holds {all_steps:.3e} IMU steps, an estimated {:.1} min on {threads} threads, more than --max-minutes {}: check the sweep file, then pass --yes to run it",
+            cfg.name,
+            estimate / 60.0,
+            opts.max_minutes
+        )));
+    }
     let _lock = RunLock::acquire(&out)?;
     prepare(&out, cfg, opts, &hash, &text)?;
     let ckpt = out.join("checkpoints");
-    let exp = Experiment::new(cfg)?;
 
     let units = sweep::plan(cfg);
     let mut pending = Vec::new();
@@ -311,14 +342,10 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
 
     let per_unit = u64::from(exp.passes()) * exp.orientation_count() as u64;
     let tasks_total = per_unit * units.len() as u64;
-    let threads = if opts.threads == 0 {
-        rayon::current_num_threads()
-    } else {
-        opts.threads
-    };
+
     if !opts.quiet {
         eprintln!(
-            "fogcal: sweep {:?}: {} units ({} noise levels x {} seeds), {} tasks, {:.3e} IMU steps, {} threads{}",
+            "fogcal: sweep {:?}: {} units ({} noise levels x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, estimated {:.1} s{}",
             cfg.name,
             units.len(),
             cfg.noise.len(),
@@ -326,6 +353,10 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
             tasks_total,
             (tasks_total as f64) * exp.steps_per_run() as f64,
             threads,
+            estimated_seconds(
+                (pending.len() as u64 * per_unit) as f64 * exp.steps_per_run() as f64,
+                threads
+            ),
             if resumed > 0 {
                 format!("; {resumed} units resumed from checkpoints")
             } else {

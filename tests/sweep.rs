@@ -1218,3 +1218,29 @@ fn issue_6_a_second_run_into_a_locked_folder_is_refused_and_a_stale_lock_is_take
         "the lock outlived its run"
     );
 }
+
+#[test]
+fn issue_6_a_run_estimated_above_the_limit_needs_yes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let (status, err) = fogcal_fails([
+        OsStr::new("run"),
+        OsStr::new(SMOKE),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--max-minutes"),
+        OsStr::new("0.00001"),
+    ]);
+    assert_eq!(status.code(), Some(2));
+    assert!(
+        err.contains("IMU steps") && err.contains("--yes") && err.contains("min"),
+        "{err}"
+    );
+    assert!(!out.exists(), "a refused run created its folder");
+    run_sweep(
+        Path::new(SMOKE),
+        &out,
+        &["--max-minutes", "0.00001", "--yes"],
+    );
+    assert!(out.join("manifest.json").exists());
+}
