@@ -41,17 +41,11 @@ pub fn coarse_alignment_error(site: &Site, drift_nav: &Vector3<f64>) -> Vector3<
 mod tests {
     use super::*;
     use crate::navigator::DeltaQuat;
-    use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
     use nalgebra::Matrix3;
 
     #[test]
     fn heading_error_turns_the_estimated_east_onto_omega_x_up() {
-        let site = Site {
-            latitude_rad: deg_to_rad(58.0),
-            earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
-            gravity_m_s2: 9.81,
-            earth_radius_m: 6378137.0,
-        };
+        let site = crate::site::test_site(58.0);
         let d = Vector3::new(1e-8, 5e-8, 2e-7);
         let eps = coarse_alignment_error(&site, &d);
         // TRIAD's east, computed directly: normalise((u + d) x up), in true navigation axes.

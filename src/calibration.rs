@@ -393,12 +393,7 @@ mod tests {
     use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
 
     fn site(lat: f64) -> Site {
-        Site {
-            latitude_rad: deg_to_rad(lat),
-            earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
-            gravity_m_s2: 9.81,
-            earth_radius_m: 6378137.0,
-        }
+        crate::site::test_site(lat)
     }
 
     fn truth() -> GyroErrors {

@@ -55,16 +55,10 @@ pub fn reduced(site: &Site) -> Matrix6<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
 
     #[test]
     fn reduced_model_has_no_zero_eigenvalue_but_full_has() {
-        let site = Site {
-            latitude_rad: deg_to_rad(58.0),
-            earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
-            gravity_m_s2: 9.8211972983,
-            earth_radius_m: 6378137.0,
-        };
+        let site = crate::site::test_site(58.0);
         // Position states integrate velocity, so both have the two zero eigenvalues of dr_n, dr_e
         // unless velocity is bounded; the azimuth state adds the near-singular coupling the paper
         // removes. Check the structure the paper states: A_1 is A without its last row/column.

@@ -58,19 +58,12 @@ mod tests {
     use super::*;
     use crate::error_model;
     use crate::polyfit::ChebyshevFit;
-    use crate::site::Site;
-    use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
     use nalgebra::Matrix6;
 
     #[test]
     fn recovers_the_input_of_the_linear_model_exactly() {
         // Integrate dX/dt = A X + F with a fine RK4 (independent of the navigator), fit, recover F.
-        let site = Site {
-            latitude_rad: deg_to_rad(58.0),
-            earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
-            gravity_m_s2: 9.8211972983,
-            earth_radius_m: 6378137.0,
-        };
+        let site = crate::site::test_site(58.0);
         let a: Matrix6<f64> = error_model::reduced(&site);
         let f = SVector::<f64, 6>::from([0.0, 3e-7, 0.0, -2e-7, 0.0, 0.0]);
         let (t_end, n) = (600.0, 6000);

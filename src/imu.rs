@@ -88,15 +88,9 @@ mod tests {
     use crate::coefficients::Misalignment;
     use crate::streams::Phase;
     use crate::table::standard_orientations;
-    use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
 
     fn site() -> Site {
-        Site {
-            latitude_rad: deg_to_rad(58.0),
-            earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
-            gravity_m_s2: 9.8211972983,
-            earth_radius_m: 6378137.0,
-        }
+        crate::site::test_site(58.0)
     }
 
     fn truth() -> GyroErrors {

@@ -53,3 +53,15 @@ impl Site {
         self.earth_rate_rad_s
     }
 }
+
+/// A site for tests: latitude `latitude_deg` with the Earth of the paper's section 3.
+#[cfg(test)]
+pub(crate) fn test_site(latitude_deg: f64) -> Site {
+    use crate::units::{deg_per_h_to_rad_per_s, deg_to_rad};
+    Site {
+        latitude_rad: deg_to_rad(latitude_deg),
+        earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
+        gravity_m_s2: 9.8211972983,
+        earth_radius_m: 6378137.0,
+    }
+}

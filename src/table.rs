@@ -132,16 +132,10 @@ pub fn is_standard_set(set: &[Orientation]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::units::deg_per_h_to_rad_per_s;
     use std::f64::consts::FRAC_1_SQRT_2;
 
     fn site(lat_deg: f64) -> Site {
-        Site {
-            latitude_rad: deg_to_rad(lat_deg),
-            earth_rate_rad_s: deg_per_h_to_rad_per_s(15.041),
-            gravity_m_s2: 9.81,
-            earth_radius_m: 6.378e6,
-        }
+        crate::site::test_site(lat_deg)
     }
 
     #[test]
