@@ -1244,3 +1244,44 @@ fn issue_6_a_run_estimated_above_the_limit_needs_yes() {
     );
     assert!(out.join("manifest.json").exists());
 }
+
+#[test]
+fn issue_6_a_unit_whose_numbers_become_non_finite_fails_alone() {
+    // sigma = 1e300 rad/s overflows the navigator; the units at 1e-8 must finish and be written.
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = smoke_with(
+        dir.path(),
+        "overflow.toml",
+        &[(
+            "sigma_rad_s = { from = 1e-8, to = 1e-6, points = 3 }",
+            "sigma_rad_s = [1e-8, 1e300]",
+        )],
+    );
+    let out = dir.path().join("out");
+    let (status, err) = fogcal_fails([
+        OsStr::new("run"),
+        sweep.as_os_str(),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--quiet"),
+    ]);
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("4 units failed") && err.contains("sigma=1e300,seed=0"),
+        "{err}"
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["units_failed"], 4);
+    let failed = manifest["failed_units"].as_array().unwrap();
+    assert!(
+        failed
+            .iter()
+            .all(|f| f["sigma_index"] == 1 && f["error"].as_str().unwrap().contains("non-finite"))
+    );
+    // The tables hold the good units only, and no statistic includes a failed one.
+    let estimates = read_estimates(&out.join("estimates.parquet")).unwrap();
+    assert!(!estimates.is_empty() && estimates.iter().all(|r| r.sigma_index == 0));
+    let summary = read_summary(&out.join("summary.parquet")).unwrap();
+    assert!(summary.iter().all(|r| r.sigma_index == 0 && r.n_total == 4));
+}
