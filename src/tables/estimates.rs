@@ -5,7 +5,7 @@ use std::path::Path;
 use polars::prelude::*;
 
 use super::TableError;
-use super::frame::{ColumnSpec, Columns, Kind, frame, read_frame, write_frame};
+use super::frame::{ColumnSpec, Columns, Kind, column_of, frame, read_frame, write_frame};
 
 /// One estimated calibration quantity compared with its truth.
 ///
@@ -64,29 +64,25 @@ pub(crate) const SPEC: &[ColumnSpec] = &[
     ("rel_error", Kind::OptF64),
 ];
 
-fn col<'a, T, F>(rows: &'a [EstimateRow], f: F) -> Vec<T>
-where
-    F: Fn(&'a EstimateRow) -> T,
-{
-    rows.iter().map(f).collect()
-}
-
 /// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite
 /// (`rel_error` may be `None`, stored as null).
 pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableError> {
     let columns = vec![
-        Column::new("sigma_index".into(), col(rows, |r| r.sigma_index)),
-        Column::new("sigma_rad_s".into(), col(rows, |r| r.sigma_rad_s)),
-        Column::new("arw_rad_sqrt_s".into(), col(rows, |r| r.arw_rad_sqrt_s)),
-        Column::new("seed".into(), col(rows, |r| r.seed)),
-        Column::new("pass".into(), col(rows, |r| r.pass)),
-        Column::new("method".into(), col(rows, |r| r.method.as_str())),
-        Column::new("solver".into(), col(rows, |r| r.solver.as_str())),
-        Column::new("quantity".into(), col(rows, |r| r.quantity.as_str())),
-        Column::new("truth".into(), col(rows, |r| r.truth)),
-        Column::new("estimate".into(), col(rows, |r| r.estimate)),
-        Column::new("abs_error".into(), col(rows, |r| r.abs_error)),
-        Column::new("rel_error".into(), col(rows, |r| r.rel_error)),
+        Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
+        Column::new("sigma_rad_s".into(), column_of(rows, |r| r.sigma_rad_s)),
+        Column::new(
+            "arw_rad_sqrt_s".into(),
+            column_of(rows, |r| r.arw_rad_sqrt_s),
+        ),
+        Column::new("seed".into(), column_of(rows, |r| r.seed)),
+        Column::new("pass".into(), column_of(rows, |r| r.pass)),
+        Column::new("method".into(), column_of(rows, |r| r.method.as_str())),
+        Column::new("solver".into(), column_of(rows, |r| r.solver.as_str())),
+        Column::new("quantity".into(), column_of(rows, |r| r.quantity.as_str())),
+        Column::new("truth".into(), column_of(rows, |r| r.truth)),
+        Column::new("estimate".into(), column_of(rows, |r| r.estimate)),
+        Column::new("abs_error".into(), column_of(rows, |r| r.abs_error)),
+        Column::new("rel_error".into(), column_of(rows, |r| r.rel_error)),
     ];
     let mut df = frame(path, rows.len(), columns)?;
     write_frame(path, &mut df)

@@ -233,6 +233,11 @@ pub(crate) fn verify_streaming(path: &Path, columns: &[&str]) -> Result<(), Tabl
 
 /// Writes a frame to `path` atomically as zstd-compressed Parquet with its content checksum,
 /// after checking that every float column is finite (or null).
+/// One column's values, taken from every row.
+pub(crate) fn column_of<'a, R, T>(rows: &'a [R], f: impl Fn(&'a R) -> T) -> Vec<T> {
+    rows.iter().map(f).collect()
+}
+
 pub(crate) fn write_frame(path: &Path, df: &mut DataFrame) -> Result<(), TableError> {
     check_finite(path, df)?;
     let checksum = content_checksum(df).map_err(|source| TableError::ParquetWrite {

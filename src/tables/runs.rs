@@ -5,7 +5,7 @@ use std::path::Path;
 use polars::prelude::*;
 
 use super::TableError;
-use super::frame::{ColumnSpec, Columns, Kind, frame, read_frame, write_frame};
+use super::frame::{ColumnSpec, Columns, Kind, column_of, frame, read_frame, write_frame};
 
 /// One identification of the gyro drift at one orientation.
 ///
@@ -74,42 +74,53 @@ const SPEC: &[ColumnSpec] = &[
     ("fit_rms_att_up_rad", Kind::OptF64),
 ];
 
-fn col<'a, T, F>(rows: &'a [RunRow], f: F) -> Vec<T>
-where
-    F: Fn(&'a RunRow) -> T,
-{
-    rows.iter().map(f).collect()
-}
-
 /// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite.
 pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
     let columns = vec![
-        Column::new("sigma_index".into(), col(rows, |r| r.sigma_index)),
-        Column::new("sigma_rad_s".into(), col(rows, |r| r.sigma_rad_s)),
-        Column::new("arw_rad_sqrt_s".into(), col(rows, |r| r.arw_rad_sqrt_s)),
-        Column::new("seed".into(), col(rows, |r| r.seed)),
-        Column::new("pass".into(), col(rows, |r| r.pass)),
-        Column::new("orientation".into(), col(rows, |r| r.orientation)),
-        Column::new("method".into(), col(rows, |r| r.method.as_str())),
-        Column::new("drift_n_rad_s".into(), col(rows, |r| r.drift_n_rad_s)),
-        Column::new("drift_up_rad_s".into(), col(rows, |r| r.drift_up_rad_s)),
-        Column::new("drift_e_rad_s".into(), col(rows, |r| r.drift_e_rad_s)),
-        Column::new("s_d".into(), col(rows, |r| r.s_d)),
-        Column::new("fit_rms_dv_e_m_s".into(), col(rows, |r| r.fit_rms_dv_e_m_s)),
+        Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
+        Column::new("sigma_rad_s".into(), column_of(rows, |r| r.sigma_rad_s)),
+        Column::new(
+            "arw_rad_sqrt_s".into(),
+            column_of(rows, |r| r.arw_rad_sqrt_s),
+        ),
+        Column::new("seed".into(), column_of(rows, |r| r.seed)),
+        Column::new("pass".into(), column_of(rows, |r| r.pass)),
+        Column::new("orientation".into(), column_of(rows, |r| r.orientation)),
+        Column::new("method".into(), column_of(rows, |r| r.method.as_str())),
+        Column::new("drift_n_rad_s".into(), column_of(rows, |r| r.drift_n_rad_s)),
+        Column::new(
+            "drift_up_rad_s".into(),
+            column_of(rows, |r| r.drift_up_rad_s),
+        ),
+        Column::new("drift_e_rad_s".into(), column_of(rows, |r| r.drift_e_rad_s)),
+        Column::new("s_d".into(), column_of(rows, |r| r.s_d)),
+        Column::new(
+            "fit_rms_dv_e_m_s".into(),
+            column_of(rows, |r| r.fit_rms_dv_e_m_s),
+        ),
         Column::new(
             "fit_rms_att_n_rad".into(),
-            col(rows, |r| r.fit_rms_att_n_rad),
+            column_of(rows, |r| r.fit_rms_att_n_rad),
         ),
-        Column::new("fit_rms_dv_n_m_s".into(), col(rows, |r| r.fit_rms_dv_n_m_s)),
+        Column::new(
+            "fit_rms_dv_n_m_s".into(),
+            column_of(rows, |r| r.fit_rms_dv_n_m_s),
+        ),
         Column::new(
             "fit_rms_att_e_rad".into(),
-            col(rows, |r| r.fit_rms_att_e_rad),
+            column_of(rows, |r| r.fit_rms_att_e_rad),
         ),
-        Column::new("fit_rms_dr_n_m".into(), col(rows, |r| r.fit_rms_dr_n_m)),
-        Column::new("fit_rms_dr_e_m".into(), col(rows, |r| r.fit_rms_dr_e_m)),
+        Column::new(
+            "fit_rms_dr_n_m".into(),
+            column_of(rows, |r| r.fit_rms_dr_n_m),
+        ),
+        Column::new(
+            "fit_rms_dr_e_m".into(),
+            column_of(rows, |r| r.fit_rms_dr_e_m),
+        ),
         Column::new(
             "fit_rms_att_up_rad".into(),
-            col(rows, |r| r.fit_rms_att_up_rad),
+            column_of(rows, |r| r.fit_rms_att_up_rad),
         ),
     ];
     let mut df = frame(path, rows.len(), columns)?;

@@ -10,8 +10,8 @@ use polars::prelude::*;
 use super::TableError;
 use super::estimates::SPEC as ESTIMATES_SPEC;
 use super::frame::{
-    ColumnSpec, Columns, Kind, frame, panic_message, read_footer, read_frame, validate_schema,
-    verify_streaming, write_frame,
+    ColumnSpec, Columns, Kind, column_of, frame, panic_message, read_footer, read_frame,
+    validate_schema, verify_streaming, write_frame,
 };
 
 /// One group of the `summary` table: statistics over seeds of the errors of one quantity.
@@ -360,43 +360,19 @@ fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, T
 pub fn write_summary_rows(path: &Path, rows: &[SummaryRow]) -> Result<(), TableError> {
     let h = rows.len();
     let mut columns = vec![
-        Column::new(
-            "sigma_index".into(),
-            rows.iter().map(|r| r.sigma_index).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "sigma_rad_s".into(),
-            rows.iter().map(|r| r.sigma_rad_s).collect::<Vec<_>>(),
-        ),
+        Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
+        Column::new("sigma_rad_s".into(), column_of(rows, |r| r.sigma_rad_s)),
         Column::new(
             "arw_rad_sqrt_s".into(),
-            rows.iter().map(|r| r.arw_rad_sqrt_s).collect::<Vec<_>>(),
+            column_of(rows, |r| r.arw_rad_sqrt_s),
         ),
-        Column::new(
-            "pass".into(),
-            rows.iter().map(|r| r.pass).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "method".into(),
-            rows.iter().map(|r| r.method.as_str()).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "solver".into(),
-            rows.iter().map(|r| r.solver.as_str()).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "quantity".into(),
-            rows.iter().map(|r| r.quantity.as_str()).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "truth".into(),
-            rows.iter().map(|r| r.truth).collect::<Vec<_>>(),
-        ),
-        Column::new("n".into(), rows.iter().map(|r| r.n).collect::<Vec<_>>()),
-        Column::new(
-            "n_total".into(),
-            rows.iter().map(|r| r.n_total).collect::<Vec<_>>(),
-        ),
+        Column::new("pass".into(), column_of(rows, |r| r.pass)),
+        Column::new("method".into(), column_of(rows, |r| r.method.as_str())),
+        Column::new("solver".into(), column_of(rows, |r| r.solver.as_str())),
+        Column::new("quantity".into(), column_of(rows, |r| r.quantity.as_str())),
+        Column::new("truth".into(), column_of(rows, |r| r.truth)),
+        Column::new("n".into(), column_of(rows, |r| r.n)),
+        Column::new("n_total".into(), column_of(rows, |r| r.n_total)),
     ];
     for (ci, names) in STAT_COLUMNS.iter().enumerate() {
         for (si, name) in names.iter().enumerate() {
