@@ -1285,3 +1285,44 @@ fn issue_6_a_unit_whose_numbers_become_non_finite_fails_alone() {
     let summary = read_summary(&out.join("summary.parquet")).unwrap();
     assert!(summary.iter().all(|r| r.sigma_index == 0 && r.n_total == 4));
 }
+
+#[test]
+fn issue_6_corrupted_checkpoints_are_detected_on_resume_and_recomputed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    run_sweep(Path::new(SMOKE), &out, &[]);
+    let before = tables(&out);
+    let ckpt = out.join("checkpoints");
+    // Truncate one checkpoint, flip bytes in the middle of another (both still look like files).
+    let truncated = ckpt.join("u-0000-000001.runs.parquet");
+    let bytes = std::fs::read(&truncated).unwrap();
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let flipped = ckpt.join("u-0002-000003.estimates.parquet");
+    let mut bytes = std::fs::read(&flipped).unwrap();
+    let mid = bytes.len() / 2;
+    for b in &mut bytes[mid..mid + 8] {
+        *b ^= 0x5a;
+    }
+    std::fs::write(&flipped, &bytes).unwrap();
+    let resumed = fogcal_ok([
+        OsStr::new("run"),
+        OsStr::new(SMOKE),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--resume"),
+    ]);
+    let err = text(&resumed.stderr);
+    assert!(
+        err.contains("sigma=1e-8,seed=1") && err.contains("recomputing"),
+        "{err}"
+    );
+    assert!(
+        err.contains("seed=3") && err.contains("10 units resumed"),
+        "{err}"
+    );
+    assert_same_tables(
+        &before,
+        &tables(&out),
+        "after recomputing the corrupted units",
+    );
+}
