@@ -86,6 +86,10 @@ struct RunArgs {
     /// Run a sweep even when it is estimated to take longer than --max-minutes.
     #[arg(long)]
     yes: bool,
+    /// Run only this unit, `sigma=<rad/s>,seed=<index>` (repeatable), e.g. to rerun a failed
+    /// one; the tables are written once every unit of the sweep has its checkpoint.
+    #[arg(long, value_name = "sigma=S,seed=N")]
+    only: Vec<crate::run::UnitSelector>,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
@@ -212,6 +216,7 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
         command: command.clone(),
         max_minutes: args.max_minutes,
         yes: args.yes,
+        only: args.only.clone(),
     };
     // First Ctrl-C (or SIGTERM): stop cleanly and keep the checkpoints; a second one: now.
     let _ = ctrlc::set_handler(|| {
@@ -226,6 +231,18 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
             report.out.display()
         );
         return Ok(ExitCode::from(130));
+    }
+    if report.missing_units > 0 {
+        eprintln!(
+            "fogcal: the selected units are checkpointed in {}; {} units of the sweep have none yet, so no tables are written. Finish with:\n  {command} --resume",
+            report.out.display(),
+            report.missing_units
+        );
+        return Ok(if report.failed_units.is_empty() {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(1)
+        });
     }
     if !args.quiet {
         let rows = tables::read_summary(&report.out.join("summary.parquet"))
@@ -254,7 +271,10 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
             report.failed_units.len()
         );
         for f in &report.failed_units {
-            eprintln!("  sigma={:e},seed={}: {}", f.sigma_rad_s, f.seed, f.error);
+            eprintln!(
+                "  {}: {}\n    rerun alone: {command} --resume --only {}",
+                f.only, f.error, f.only
+            );
         }
         return Ok(ExitCode::from(1));
     }

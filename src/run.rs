@@ -44,6 +44,52 @@ pub struct RunOptions {
     pub max_minutes: f64,
     /// Run even when the estimate exceeds `max_minutes`.
     pub yes: bool,
+    /// Run only these units (sigma rad/s, seed); empty: all.
+    pub only: Vec<UnitSelector>,
+}
+
+/// A unit named on the command line: `sigma=1e-7,seed=3` (the form failed units are reported in).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitSelector {
+    pub sigma_rad_s: f64,
+    pub seed: u32,
+}
+
+impl std::str::FromStr for UnitSelector {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let (mut sigma, mut seed) = (None, None);
+        for part in text.split(',') {
+            match part.trim().split_once('=') {
+                Some(("sigma", v)) => {
+                    sigma = Some(v.parse::<f64>().map_err(|e| format!("sigma {v:?}: {e}"))?)
+                }
+                Some(("seed", v)) => {
+                    seed = Some(v.parse::<u32>().map_err(|e| format!("seed {v:?}: {e}"))?)
+                }
+                _ => return Err(format!("{part:?}: expected sigma=<rad/s>,seed=<index>")),
+            }
+        }
+        match (sigma, seed) {
+            (Some(sigma_rad_s), Some(seed)) => Ok(Self { sigma_rad_s, seed }),
+            _ => Err(format!(
+                "{text:?}: give both sigma=<rad/s> and seed=<index>"
+            )),
+        }
+    }
+}
+
+impl UnitSelector {
+    fn matches(&self, u: &UnitNoise) -> bool {
+        self.seed == u.seed
+            && (self.sigma_rad_s - u.sigma_rad_s).abs() <= 1e-9 * u.sigma_rad_s.abs()
+    }
+
+    /// The selector of a unit, as printed for reruns.
+    pub fn key(sigma_rad_s: f64, seed: u32) -> String {
+        format!("sigma={sigma_rad_s:e},seed={seed}")
+    }
 }
 
 /// The throughput the time estimate assumes, IMU steps per second per thread: measured 26.7 M in
@@ -60,6 +106,8 @@ pub fn estimated_seconds(steps: f64, threads: usize) -> f64 {
 pub struct RunReport {
     pub out: PathBuf,
     pub interrupted: bool,
+    /// Units of the sweep still without checkpoints after an `--only` run (no tables then).
+    pub missing_units: usize,
     pub failed_units: Vec<FailedUnit>,
     pub manifest: Option<Manifest>,
 }
@@ -70,6 +118,8 @@ pub struct FailedUnit {
     pub sigma_rad_s: f64,
     pub seed: u32,
     pub error: String,
+    /// The `--only` key that reruns this unit alone.
+    pub only: String,
 }
 
 /// `manifest.json`.
@@ -339,6 +389,19 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
         }
         pending.push(*u);
     }
+    if !opts.only.is_empty() {
+        for sel in &opts.only {
+            if !units.iter().any(|u| sel.matches(u)) {
+                return Err(Error::Other(format!(
+                    "--only {}: the sweep has no such unit (noise levels {:?} rad/s, seeds 0..{})",
+                    UnitSelector::key(sel.sigma_rad_s, sel.seed),
+                    cfg.noise.iter().map(|n| n.sigma_rad_s).collect::<Vec<_>>(),
+                    cfg.seeds
+                )));
+            }
+        }
+        pending.retain(|u| opts.only.iter().any(|sel| sel.matches(u)));
+    }
 
     let per_unit = u64::from(exp.passes()) * exp.orientation_count() as u64;
     let tasks_total = per_unit * units.len() as u64;
@@ -413,6 +476,29 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
         return Ok(RunReport {
             out,
             interrupted: true,
+            missing_units: 0,
+            failed_units: failed,
+            manifest: None,
+        });
+    }
+
+    // With --only, the tables wait until every unit has its checkpoint.
+    let missing = units
+        .iter()
+        .filter(|u| {
+            let (r, e) = checkpoint_paths(&ckpt, u);
+            let checkpointed = r.exists() && e.exists();
+            let failed_now = failed
+                .iter()
+                .any(|f| f.sigma_index == u.sigma_index && f.seed == u.seed);
+            !checkpointed && !failed_now
+        })
+        .count();
+    if missing > 0 {
+        return Ok(RunReport {
+            out,
+            interrupted: false,
+            missing_units: missing,
             failed_units: failed,
             manifest: None,
         });
@@ -488,6 +574,7 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     Ok(RunReport {
         out,
         interrupted: false,
+        missing_units: 0,
         failed_units: failed,
         manifest: Some(manifest),
     })
@@ -547,6 +634,7 @@ fn checkpoint(
                         sigma_rad_s: result.noise.sigma_rad_s,
                         seed: result.noise.seed,
                         error: format!("non-finite result: {e}"),
+                        only: UnitSelector::key(result.noise.sigma_rad_s, result.noise.seed),
                     });
                 }
                 Err(e) => return Err(err(e)),
@@ -557,6 +645,7 @@ fn checkpoint(
             sigma_rad_s: result.noise.sigma_rad_s,
             seed: result.noise.seed,
             error: msg.clone(),
+            only: UnitSelector::key(result.noise.sigma_rad_s, result.noise.seed),
         }),
     }
     Ok(())

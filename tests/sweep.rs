@@ -1326,3 +1326,45 @@ fn issue_6_corrupted_checkpoints_are_detected_on_resume_and_recomputed() {
         "after recomputing the corrupted units",
     );
 }
+
+#[test]
+fn issue_6_only_reruns_one_unit_and_the_tables_wait_for_the_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    run_sweep(Path::new(SMOKE), &out, &["--only", "sigma=1e-7,seed=2"]);
+    let ckpt: Vec<_> = std::fs::read_dir(out.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".parquet"))
+        .collect();
+    let mut ckpt = ckpt;
+    ckpt.sort();
+    assert_eq!(
+        ckpt,
+        [
+            "u-0001-000002.estimates.parquet",
+            "u-0001-000002.runs.parquet"
+        ]
+    );
+    assert!(!out.join("runs.parquet").exists() && !out.join("manifest.json").exists());
+    // An unknown unit is named.
+    let (status, err) = fogcal_fails([
+        OsStr::new("run"),
+        OsStr::new(SMOKE),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--resume"),
+        OsStr::new("--only"),
+        OsStr::new("sigma=3e-7,seed=0"),
+    ]);
+    assert_eq!(status.code(), Some(2));
+    assert!(
+        err.contains("sigma=3e-7,seed=0") && err.contains("no such unit"),
+        "{err}"
+    );
+    // Finishing the rest gives the tables of an uninterrupted run.
+    run_sweep(Path::new(SMOKE), &out, &["--resume"]);
+    let whole = dir.path().join("whole");
+    run_sweep(Path::new(SMOKE), &whole, &[]);
+    assert_same_tables(&tables(&whole), &tables(&out), "--only then --resume");
+}
