@@ -718,6 +718,20 @@ mod tests {
     }
 
     #[test]
+    fn every_shipped_sweep_is_valid() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                Config::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                n += 1;
+            }
+        }
+        assert!(n >= 5, "{n} sweep files");
+    }
+
+    #[test]
     fn unknown_keys_get_a_suggestion_when_close() {
         let text = PAPER_TOML.replace("latitude_deg", "latitud_deg");
         let e = Config::from_toml(&text, "x.toml").unwrap_err().to_string();
