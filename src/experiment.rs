@@ -1,14 +1,17 @@
 //! One calibration experiment: the whole chain of fig. 1 for one noise level and one seed (a
 //! *unit*), pass by pass.
 //!
-//! A pass runs every orientation ([`Experiment::run_orientation`], the unit of parallel work) with
+//! A pass runs every orientation ([`Experiment::run_orientation`], or two at once with
+//! [`Experiment::run_orientation_pair`], the unit of parallel work, with the same results) with
 //! the current coefficient estimates fed back into the computer, then reduces the orientations to
 //! new estimates ([`Experiment::reduce`]). Per orientation and pass:
 //!
 //! 1. the gyro record is regenerated from its key ([`crate::imu`], [`crate::streams`]): the same
 //!    data in every pass;
 //! 2. the computer navigates the autonomous interval on the compensated outputs
-//!    ([`crate::navigator`]), recording the output errors `X(t)` ([`crate::output_errors`]);
+//!    ([`crate::navigator`]); the output errors `X(t)` ([`crate::output_errors`]) are accumulated
+//!    into the least-squares means of the fitted polynomial and its derivative, and every 10th
+//!    sample is kept for the fit-residual diagnostic;
 //! 3. `F = dX/dt - A X` is fitted ([`crate::identification`]); the residual drift in navigation
 //!    axes is `(F_1, dw_up, F_3)` with `dw_up` from the gyros (reduced model) or `F_6` (full model);
 //! 4. back in body axes, the total drift is rebuilt from the residual with the estimate in use,
