@@ -470,7 +470,7 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     })?;
     reporter.finish();
     if let Some(e) = write_error {
-        return Err(e);
+        return Err(storage_failure(e, &ckpt, &opts.command));
     }
     if cancel.load(Ordering::SeqCst) {
         return Ok(RunReport {
@@ -515,7 +515,8 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
         .collect();
     let (runs_in, est_in): (Vec<PathBuf>, Vec<PathBuf>) =
         done.iter().map(|u| checkpoint_paths(&ckpt, u)).unzip();
-    let tables_err = |e: tables::TableError| Error::Other(e.to_string());
+    let tables_err =
+        |e: tables::TableError| storage_failure(Error::Other(e.to_string()), &ckpt, &opts.command);
     // Units are in key order (`sweep::plan`) and each checkpoint is sorted within its unit
     // (`records::rows`), so concatenation in this order is the sorted table: no sort keys, which
     // keeps polars' merge streaming and the memory flat in the size of the sweep.
@@ -606,6 +607,26 @@ fn merge_in_stages(
         let _ = std::fs::remove_file(p);
     }
     result
+}
+
+/// A checkpoint or a table that could not be written (a full disk, a file-size limit, a folder
+/// that became unwritable): the checkpoints already on disk are complete files (atomic writes), so
+/// the message counts them and says how to finish once the cause is removed.
+fn storage_failure(error: Error, ckpt: &Path, command: &str) -> Error {
+    let kept = std::fs::read_dir(ckpt).map_or(0, |entries| {
+        entries
+            .filter_map(Result::ok)
+            .filter(|e| {
+                let name = e.file_name();
+                let name = name.to_string_lossy();
+                name.starts_with("u-") && name.ends_with(".estimates.parquet")
+            })
+            .count()
+    });
+    Error::Other(format!(
+        "{error}\nfogcal: the checkpoints of {kept} finished units are intact in {}. Free disk space (or make the folder writable), then finish with:\n  {command} --resume",
+        ckpt.display()
+    ))
 }
 
 fn checkpoint(

@@ -1368,3 +1368,94 @@ fn issue_6_only_reruns_one_unit_and_the_tables_wait_for_the_rest() {
     run_sweep(Path::new(SMOKE), &whole, &[]);
     assert_same_tables(&tables(&whole), &tables(&out), "--only then --resume");
 }
+
+/// `fogcal ARGS` under a file-size limit of `limit_kib` KiB (RLIMIT_FSIZE, with SIGXFSZ ignored,
+/// so that a write past the limit fails with EFBIG as on a full disk instead of killing).
+fn fogcal_with_file_size_limit(limit_kib: u64, args: &[&OsStr]) -> Output {
+    let mut cmd = Command::new("bash");
+    cmd.arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f {limit_kib}; exec \"$0\" \"$@\""
+        ))
+        .arg(env!("CARGO_BIN_EXE_fogcal"))
+        .args(args);
+    cmd.output().expect("bash starts")
+}
+
+#[test]
+fn issue_6_a_full_disk_keeps_the_checkpoints_and_resume_finishes_the_run() {
+    let work = tempfile::tempdir().unwrap();
+    let reference = work.path().join("reference");
+    run_sweep(Path::new(SMOKE), &reference, &[]);
+    let expected = tables(&reference);
+    let size = |p: &Path| std::fs::metadata(p).unwrap().len();
+    let largest_checkpoint = files(&reference.join("checkpoints"))
+        .iter()
+        .map(|p| size(p))
+        .max()
+        .unwrap();
+    let smallest_table = ["runs", "estimates", "summary"]
+        .iter()
+        .map(|t| size(&reference.join(format!("{t}.parquet"))))
+        .min()
+        .unwrap();
+    // Room for every checkpoint but not for the final tables.
+    let roomy_kib = largest_checkpoint.div_ceil(1024) + 1;
+    assert!(
+        roomy_kib * 1024 < smallest_table,
+        "the smoke sweep's tables ({smallest_table} B) must outgrow its checkpoints ({largest_checkpoint} B)"
+    );
+    let plan = plan(Path::new(SMOKE));
+
+    // The disk fills while the final tables are written, then while the first checkpoint is.
+    for (limit_kib, checkpoints_fit) in [(roomy_kib, true), (2, false)] {
+        let out = work.path().join(format!("limit-{limit_kib}"));
+        let args = [
+            OsStr::new("run"),
+            OsStr::new(SMOKE),
+            OsStr::new("--out"),
+            out.as_os_str(),
+            OsStr::new("--quiet"),
+        ];
+        let failed = fogcal_with_file_size_limit(limit_kib, &args);
+        let stderr = text(&failed.stderr);
+        assert_eq!(
+            failed.status.code(),
+            Some(2),
+            "limit {limit_kib} KiB: {stderr}"
+        );
+        assert!(
+            stderr.contains("File too large") && stderr.contains("--resume"),
+            "limit {limit_kib} KiB: the error names the cause and the way on:\n{stderr}"
+        );
+        let kept = checkpointed_units(&out);
+        if checkpoints_fit {
+            assert_eq!(
+                kept as u64, plan.units,
+                "every finished unit kept its checkpoint"
+            );
+            assert!(
+                stderr.contains(&format!("checkpoints of {kept} finished units are intact")),
+                "{stderr}"
+            );
+        }
+        assert!(
+            !out.join("manifest.json").exists(),
+            "no manifest of a failed run"
+        );
+        let (complete_tables, _) = assert_no_partial_tables(&out);
+        assert_eq!(complete_tables, 2 * kept, "only the checkpoints are tables");
+
+        // Space is back: the run finishes to the tables of an uninterrupted run.
+        let resumed = run_sweep(Path::new(SMOKE), &out, &["--resume"]);
+        assert!(resumed.status.success());
+        assert_same_tables(
+            &tables(&out),
+            &expected,
+            &format!("limit {limit_kib} KiB, resumed"),
+        );
+        if checkpoints_fit {
+            assert_eq!(u64_field(&manifest(&out), "units_resumed"), plan.units);
+        }
+    }
+}
