@@ -89,7 +89,7 @@ fn small_sweep(c: &mut Criterion) {
     for threads in [1, 2] {
         g.bench_function(format!("8units_threads{threads}"), |b| {
             b.iter(|| {
-                let (tx, rx) = std::sync::mpsc::channel();
+                let (tx, rx) = std::sync::mpsc::sync_channel(1024);
                 let cancel = AtomicBool::new(false);
                 let opts = SweepOptions {
                     threads,

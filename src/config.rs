@@ -883,3 +883,140 @@ mod tests {
         assert!(e.contains("distinct"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod bad_input_tests {
+    //! Issue 6: every kind of bad input in a sweep file gets an error that names the key (or
+    //! the line and column) and the reason.
+
+    use super::*;
+
+    /// The paper's sweep with `from` replaced by `to` (which must occur in it).
+    fn edited(from: &str, to: &str) -> String {
+        assert!(
+            PAPER_TOML.contains(from),
+            "sweeps/paper.toml has no {from:?}"
+        );
+        PAPER_TOML.replacen(from, to, 1)
+    }
+
+    fn error_of(text: &str) -> String {
+        match Config::from_toml(text, "bad.toml") {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn issue_6_syntax_type_and_missing_key_errors_name_the_place() {
+        let e = error_of(&edited("rate_hz = 100.0", "rate_hz = = 100.0"));
+        assert!(
+            e.contains("bad.toml") && e.contains("line") && e.contains("column"),
+            "{e}"
+        );
+        let e = error_of(&edited("rate_hz = 100.0", "rate_hz = \"fast\""));
+        assert!(e.contains("rate_hz") && e.contains("line"), "{e}");
+        let e = error_of(&edited("seeds = ", "seedz = "));
+        assert!(
+            e.contains("seedz") && e.contains("did you mean `seeds`"),
+            "{e}"
+        );
+        let start = PAPER_TOML.find("master_seed").unwrap();
+        let end = start + PAPER_TOML[start..].find('\n').unwrap();
+        let e = error_of(&format!("{}{}", &PAPER_TOML[..start], &PAPER_TOML[end..]));
+        assert!(e.contains("missing field `master_seed`"), "{e}");
+    }
+
+    #[test]
+    fn issue_6_out_of_range_values_in_the_file_name_key_value_and_reason() {
+        let cases = [
+            (("rate_hz = 100.0", "rate_hz = 1e9"), "imu.rate_hz"),
+            (("rate_hz = 100.0", "rate_hz = -100.0"), "imu.rate_hz"),
+            (
+                ("polynomial_degree = 12", "polynomial_degree = 1000"),
+                "polynomial_degree",
+            ),
+            (
+                ("latitude_deg = 58.0", "latitude_deg = 44.99999"),
+                "identification.solver",
+            ),
+            (
+                ("latitude_deg = 58.0", "latitude_deg = -91.0"),
+                "site.latitude_deg",
+            ),
+            (("seeds = ", "seeds = 0 #"), "noise.seeds"),
+        ];
+        for ((from, to), key) in cases {
+            let e = error_of(&edited(from, to));
+            assert!(e.contains(key), "{to}: expected {key} in: {e}");
+        }
+        // Too high a degree for the samples of the autonomous interval (31 at 0.05 Hz).
+        let few = edited("rate_hz = 100.0", "rate_hz = 0.05").replacen(
+            "polynomial_degree = 12",
+            "polynomial_degree = 35",
+            1,
+        );
+        let e = error_of(&few);
+        assert!(
+            e.contains("polynomial_degree") && e.contains("samples"),
+            "{e}"
+        );
+        for arw in ["-1e-8", "nan", "inf"] {
+            let text =
+                PAPER_TOML.replacen("sigma_rad_s", &format!("arw_rad_sqrt_s = [{arw}]\n#"), 1);
+            let e = error_of(&text);
+            assert!(e.contains("noise.arw_rad_sqrt_s[0]"), "arw {arw}: {e}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod orientation_set_tests {
+    //! Issue 6: an orientation list of the wrong length, or one that cannot identify the
+    //! coefficients, is refused with what is missing.
+
+    use super::*;
+
+    fn with_orientations(solver: &str, list: &[&str]) -> String {
+        let mut text = PAPER_TOML.replacen(
+            "solver = \"closed-form\"",
+            &format!("solver = \"{solver}\""),
+            1,
+        );
+        text.push_str(&format!(
+            "\n[table]\norientations = [{}]\n",
+            list.join(", ")
+        ));
+        text
+    }
+
+    fn about(axis: &str, deg: f64) -> String {
+        format!("{{ rotations = [{{ axis = \"{axis}\", angle_deg = {deg:.1} }}] }}")
+    }
+
+    #[test]
+    fn issue_6_short_and_degenerate_orientation_sets_are_refused_naming_what_is_missing() {
+        assert!(PAPER_TOML.contains("solver = \"closed-form\""));
+        // Closed forms need the paper's twelve.
+        let four: Vec<String> = (0..4)
+            .map(|k| about("east", 45.0 + 90.0 * k as f64))
+            .collect();
+        let four: Vec<&str> = four.iter().map(String::as_str).collect();
+        let e = Config::from_toml(&with_orientations("closed-form", &four), "short")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("12 standard orientations"), "{e}");
+        // Twelve turns about one axis cannot separate the coefficients of the other two.
+        let twelve: Vec<String> = (0..12).map(|k| about("east", 30.0 * k as f64)).collect();
+        let twelve: Vec<&str> = twelve.iter().map(String::as_str).collect();
+        for solver in ["least-squares", "vector"] {
+            let e = Config::from_toml(&with_orientations(solver, &twelve), "degenerate")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("cannot identify") && e.contains("add orientations"),
+                "{solver}: {e}"
+            );
+        }
+    }
+}

@@ -19,6 +19,7 @@ pub mod error_model;
 pub mod experiment;
 pub mod identification;
 pub mod imu;
+pub mod memory;
 pub mod navigator;
 pub mod output_errors;
 pub mod polyfit;

@@ -25,6 +25,7 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::error::Error;
 use crate::experiment::{Experiment, UnitNoise};
+use crate::memory::{MemoryLog, MemorySample};
 use crate::progress::Reporter;
 use crate::sweep::{self, Progress, SweepOptions, UnitResult, UnitStatus, records};
 use crate::tables;
@@ -148,6 +149,8 @@ pub struct Manifest {
     pub end_time: String,
     pub wall_time_s: f64,
     pub tables: Vec<String>,
+    /// Resident memory at every 10 % of the tasks and after the tables (Linux; else empty).
+    pub memory: Vec<MemorySample>,
 }
 
 /// The hash and canonical text of a resolved configuration.
@@ -430,7 +433,9 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
 
     let progress = Progress::default();
     let mut reporter = Reporter::new(tasks_total, per_unit * resumed as u64, opts.quiet);
-    let (tx, rx) = mpsc::channel::<UnitResult>();
+    let mut memory = MemoryLog::new(10);
+    // Bounded: finished units wait in the pool, not in memory, when checkpoints lag behind.
+    let (tx, rx) = mpsc::sync_channel::<UnitResult>(2 * threads.max(1));
     let mut failed = Vec::new();
     let mut write_error: Option<Error> = None;
     let run_units = pending.len();
@@ -460,8 +465,9 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
-            reporter
-                .update(per_unit * resumed as u64 + progress.tasks_done.load(Ordering::Relaxed));
+            let done = per_unit * resumed as u64 + progress.tasks_done.load(Ordering::Relaxed);
+            reporter.update(done);
+            memory.progress(done, tasks_total);
         }
         worker
             .join()
@@ -469,6 +475,10 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
             .map_err(|e| Error::Other(format!("cannot start the thread pool: {e}")))
     })?;
     reporter.finish();
+    memory.progress(
+        per_unit * resumed as u64 + progress.tasks_done.load(Ordering::Relaxed),
+        tasks_total,
+    );
     if let Some(e) = write_error {
         return Err(storage_failure(e, &ckpt, &opts.command));
     }
@@ -536,6 +546,7 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     )
     .map_err(tables_err)?;
     let _ = std::fs::remove_file(&summary_tmp);
+    memory.record(100, "tables written");
 
     let end_time = SystemTime::now();
     let manifest = Manifest {
@@ -566,6 +577,7 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
             "estimates.parquet".into(),
             "summary.parquet".into(),
         ],
+        memory: memory.samples().to_vec(),
     };
     tables::write_bytes_atomic(
         &out.join("manifest.json"),

@@ -10,6 +10,10 @@
 //! admits the next one and goes to the caller through a channel, in completion order. Results do
 //! not depend on the order: each unit's numbers are a pure function of its key.
 //!
+//! The channel is bounded (the caller chooses its capacity): when the caller stores results more
+//! slowly than the pool makes them, for example checkpoints of very short units, the pool waits
+//! instead of piling finished units up in memory, where a kill would lose them.
+//!
 //! A task that panics or fails fails its unit, not the sweep. Cancellation (Ctrl-C) stops the
 //! admission of units and skips the remaining tasks; units cut short are not reported.
 //!
@@ -20,7 +24,7 @@ pub mod records;
 use std::cell::RefCell;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::mpsc::Sender;
+use std::sync::mpsc::SyncSender;
 use std::sync::{Arc, Mutex};
 
 use crate::config::Config;
@@ -93,7 +97,7 @@ struct Shared<'a> {
     queue: Mutex<std::vec::IntoIter<UnitNoise>>,
     cancel: &'a AtomicBool,
     progress: &'a Progress,
-    sink: Mutex<Sender<UnitResult>>,
+    sink: Mutex<SyncSender<UnitResult>>,
 }
 
 /// Run `units` of `exp`, sending each finished unit to `sink`. Returns when every admitted unit
@@ -104,7 +108,7 @@ pub fn run(
     options: SweepOptions,
     cancel: &AtomicBool,
     progress: &Progress,
-    sink: Sender<UnitResult>,
+    sink: SyncSender<UnitResult>,
 ) -> Result<(), rayon::ThreadPoolBuildError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads)
@@ -176,6 +180,8 @@ fn run_task(shared: &Shared<'_>, state: &UnitState, first: usize, pass: u32) {
     if !skip {
         let used = *state.used.lock().expect("lock");
         let outcome = catch_unwind(AssertUnwindSafe(|| {
+            #[cfg(test)]
+            tests::injected_panic(&state.noise, pass);
             SCRATCH.with(|scratch| {
                 let scratch = &mut scratch.borrow_mut();
                 let exp = shared.exp;
@@ -285,6 +291,16 @@ mod tests {
     use super::*;
     use crate::config::{PAPER_TOML, RawConfig, RawGrid};
 
+    /// The (sigma index, seed, pass) whose tasks panic, for the fault test; no other test's
+    /// sweep has that many seeds.
+    static PANIC_AT: std::sync::Mutex<Option<(u32, u32, u32)>> = std::sync::Mutex::new(None);
+
+    pub(super) fn injected_panic(noise: &UnitNoise, pass: u32) {
+        if *PANIC_AT.lock().unwrap() == Some((noise.sigma_index, noise.seed, pass)) {
+            panic!("injected fault");
+        }
+    }
+
     fn small() -> Config {
         let mut raw: RawConfig = toml::from_str(PAPER_TOML).unwrap();
         raw.run.autonomous_s = 60.0;
@@ -301,7 +317,7 @@ mod tests {
         in_flight: usize,
     ) -> Vec<(u32, u32, Vec<PassOutcome>)> {
         let exp = Experiment::new(cfg).unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
+        let (tx, rx) = std::sync::mpsc::sync_channel(1024);
         let cancel = AtomicBool::new(false);
         let progress = Progress::default();
         run(
@@ -349,10 +365,39 @@ mod tests {
     }
 
     #[test]
+    fn issue_6_a_panicking_task_fails_its_unit_and_the_others_finish() {
+        let mut cfg = small();
+        cfg.seeds = 8;
+        let exp = Experiment::new(&cfg).unwrap();
+        *PANIC_AT.lock().unwrap() = Some((1, 7, 1));
+        let (tx, rx) = std::sync::mpsc::sync_channel(1024);
+        let options = SweepOptions {
+            threads: 2,
+            max_units_in_flight: 0,
+        };
+        let cancel = AtomicBool::new(false);
+        run(&exp, plan(&cfg), options, &cancel, &Progress::default(), tx).unwrap();
+        let results: Vec<UnitResult> = rx.iter().collect();
+        *PANIC_AT.lock().unwrap() = None;
+        assert_eq!(results.len(), 16, "every unit reports");
+        for r in results {
+            match (r.noise.sigma_index, r.noise.seed, r.status) {
+                (1, 7, UnitStatus::Failed(m)) => {
+                    assert!(m.contains("pass 1") && m.contains("injected fault"), "{m}");
+                }
+                (_, _, UnitStatus::Done(passes)) => {
+                    assert_eq!(passes, exp.run_unit(&r.noise).unwrap());
+                }
+                (s, seed, UnitStatus::Failed(m)) => panic!("unit ({s}, {seed}) failed: {m}"),
+            }
+        }
+    }
+
+    #[test]
     fn cancellation_reports_no_partial_unit() {
         let cfg = small();
         let exp = Experiment::new(&cfg).unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
+        let (tx, rx) = std::sync::mpsc::sync_channel(1024);
         let cancel = AtomicBool::new(true);
         run(
             &exp,
