@@ -59,6 +59,16 @@ enum Command {
         #[arg(long)]
         pass: Option<u32>,
     },
+    /// Merge the shards of DIR/shards/ (runs of `fogcal run --shard`) into the tables of one run
+    /// in DIR; refuses, writing nothing, when a shard is missing, incomplete, duplicated, foreign
+    /// or corrupt.
+    Merge {
+        /// The output folder the shards ran into (`--out` of `fogcal run --shard`).
+        dir: PathBuf,
+    },
+    /// Write sbatch scripts that run a sweep as a Slurm job array and merge it; --submit submits
+    /// them.
+    Slurm(crate::slurm::SlurmArgs),
 }
 
 #[derive(Debug, clap::Args, Default)]
@@ -90,6 +100,11 @@ struct RunArgs {
     /// one; the tables are written once every unit of the sweep has its checkpoint.
     #[arg(long, value_name = "sigma=S,seed=N")]
     only: Vec<crate::run::UnitSelector>,
+    /// Run only shard I of N of the sweep's units, into OUT/shards/I-of-N/ (`I/N`, I from 0 to
+    /// N-1); `slurm`: I and N from the Slurm job array; `slurm/N`: I = SLURM_ARRAY_TASK_ID.
+    /// Merge the shards with `fogcal merge OUT`.
+    #[arg(long, value_name = "I/N|slurm|slurm/N")]
+    shard: Option<crate::shard::ShardSpec>,
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
@@ -186,6 +201,8 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             print!("{text}");
             Ok(ExitCode::SUCCESS)
         }
+        Some(Command::Merge { dir }) => crate::shard::merge::command(&dir),
+        Some(Command::Slurm(args)) => crate::slurm::command(args),
     }
 }
 
@@ -206,7 +223,13 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
         .sweep
         .as_ref()
         .map_or(String::new(), |p| format!(" {}", p.display()));
-    let command = format!("fogcal run{sweep_arg} --out {}", out.display());
+    let shard = args
+        .shard
+        .map(|spec| spec.resolve(|k| std::env::var(k).ok()))
+        .transpose()
+        .map_err(Error::Other)?;
+    let shard_arg = shard.map_or(String::new(), |s| format!(" --shard {s}"));
+    let command = format!("fogcal run{sweep_arg}{shard_arg} --out {}", out.display());
     let opts = RunOptions {
         out,
         threads: args.threads,
@@ -224,7 +247,20 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
             std::process::exit(130);
         }
     });
-    let report = run_sweep(&cfg, &opts, &CANCEL)?;
+    let report = match shard {
+        None => run_sweep(&cfg, &opts, &CANCEL)?,
+        Some(shard) => match crate::shard::run_shard(&cfg, &opts, shard, &CANCEL)? {
+            crate::shard::ShardOutcome::Ran(report) => report,
+            crate::shard::ShardOutcome::Skipped { dir } => {
+                eprintln!(
+                    "fogcal: shard {shard} of sweep {:?} is already complete in {}: skipped (--force recomputes it)",
+                    cfg.name,
+                    dir.display()
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+        },
+    };
     if report.interrupted {
         eprintln!(
             "fogcal: interrupted; finished units are checkpointed in {}. Resume with:\n  {command} --resume",

@@ -112,7 +112,7 @@ pub struct RunReport {
     pub manifest: Option<Manifest>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct FailedUnit {
     pub sigma_index: u32,
     pub sigma_rad_s: f64,
@@ -256,12 +256,12 @@ const LOCK: &str = "fogcal.lock";
 
 /// Exclusive use of an output folder for the lifetime of a run; released on drop. A lock whose
 /// process no longer runs (a killed run) is stale and taken over, with a message.
-struct RunLock {
+pub(crate) struct RunLock {
     path: PathBuf,
 }
 
 impl RunLock {
-    fn acquire(out: &Path) -> Result<Self, Error> {
+    pub(crate) fn acquire(out: &Path) -> Result<Self, Error> {
         std::fs::create_dir_all(out).map_err(|e| io_err("cannot create", out, e))?;
         let path = out.join(LOCK);
         for _ in 0..2 {
@@ -334,6 +334,17 @@ fn remove_stale_temporaries(dir: &Path) {
 
 /// Run (or resume) a sweep into `opts.out`. `cancel` is set by the Ctrl-C handler.
 pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result<RunReport, Error> {
+    run_units(cfg, opts, sweep::plan(cfg), cancel)
+}
+
+/// [`run_sweep`] restricted to `units`, a sub-list of `sweep::plan(cfg)` in its order (a shard,
+/// see [`crate::shard`]): the tables and the manifest of `opts.out` then hold these units only.
+pub fn run_units(
+    cfg: &Config,
+    opts: &RunOptions,
+    units: Vec<UnitNoise>,
+    cancel: &AtomicBool,
+) -> Result<RunReport, Error> {
     let start_time = SystemTime::now();
     let start = Instant::now();
     let (hash, text) = config_identity(cfg);
@@ -345,7 +356,7 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
         opts.threads
     };
     // Refuse a run far longer than meant (a typo like `seeds = 100000`) before touching anything.
-    let all_steps = (sweep::plan(cfg).len() as f64)
+    let all_steps = (units.len() as f64)
         * f64::from(exp.passes())
         * (exp.orientation_count() * exp.steps_per_run()) as f64;
     let estimate = estimated_seconds(all_steps, threads);
@@ -361,7 +372,6 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     prepare(&out, cfg, opts, &hash, &text)?;
     let ckpt = out.join("checkpoints");
 
-    let units = sweep::plan(cfg);
     let mut pending = Vec::new();
     let mut resumed = 0;
     for u in &units {
@@ -516,25 +526,7 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
     let (runs_in, est_in): (Vec<PathBuf>, Vec<PathBuf>) =
         done.iter().map(|u| checkpoint_paths(&ckpt, u)).unzip();
     let tables_err = |e: tables::TableError| Error::Other(e.to_string());
-    // Units are in key order (`sweep::plan`) and each checkpoint is sorted within its unit
-    // (`records::rows`), so concatenation in this order is the sorted table: no sort keys, which
-    // keeps polars' merge streaming and the memory flat in the size of the sweep.
-    merge_in_stages(&runs_in, &out.join("runs.parquet"), &ckpt, "runs").map_err(tables_err)?;
-    merge_in_stages(&est_in, &out.join("estimates.parquet"), &ckpt, "estimates")
-        .map_err(tables_err)?;
-    // write_summary goes through polars' in-memory ParquetWriter, which stores the string columns
-    // as Utf8View (pyarrow's `string_view`, which pyarrow cannot compare or filter: `filters=`
-    // on `method` fails); the streaming sink of merge_parquet stores LargeUtf8, as for runs and
-    // estimates. So the summary is written next to the checkpoints and copied through it.
-    let summary_tmp = ckpt.join("summary.parquet");
-    tables::write_summary(&out.join("estimates.parquet"), &summary_tmp).map_err(tables_err)?;
-    tables::merge_parquet(
-        std::slice::from_ref(&summary_tmp),
-        &out.join("summary.parquet"),
-        &[],
-    )
-    .map_err(tables_err)?;
-    let _ = std::fs::remove_file(&summary_tmp);
+    write_tables(&runs_in, &est_in, &out, &ckpt).map_err(tables_err)?;
 
     let end_time = SystemTime::now();
     let manifest = Manifest {
@@ -578,6 +570,35 @@ pub fn run_sweep(cfg: &Config, opts: &RunOptions, cancel: &AtomicBool) -> Result
         failed_units: failed,
         manifest: Some(manifest),
     })
+}
+
+/// Writes `runs.parquet`, `estimates.parquet` and `summary.parquet` into `out` from the partial
+/// files `runs_in` / `est_in` (checkpoints, or the tables of shards), concatenated in the order
+/// given; `scratch` holds the intermediate files.
+pub(crate) fn write_tables(
+    runs_in: &[PathBuf],
+    est_in: &[PathBuf],
+    out: &Path,
+    scratch: &Path,
+) -> Result<(), tables::TableError> {
+    // Units are in key order (`sweep::plan`) and each checkpoint is sorted within its unit
+    // (`records::rows`), so concatenation in this order is the sorted table: no sort keys, which
+    // keeps polars' merge streaming and the memory flat in the size of the sweep.
+    merge_in_stages(runs_in, &out.join("runs.parquet"), scratch, "runs")?;
+    merge_in_stages(est_in, &out.join("estimates.parquet"), scratch, "estimates")?;
+    // write_summary goes through polars' in-memory ParquetWriter, which stores the string columns
+    // as Utf8View (pyarrow's `string_view`, which pyarrow cannot compare or filter: `filters=`
+    // on `method` fails); the streaming sink of merge_parquet stores LargeUtf8, as for runs and
+    // estimates. So the summary is written next to the checkpoints and copied through it.
+    let summary_tmp = scratch.join("summary.parquet");
+    tables::write_summary(&out.join("estimates.parquet"), &summary_tmp)?;
+    let copied = tables::merge_parquet(
+        std::slice::from_ref(&summary_tmp),
+        &out.join("summary.parquet"),
+        &[],
+    );
+    let _ = std::fs::remove_file(&summary_tmp);
+    copied
 }
 
 /// polars' scan holds buffers for every input at once, so its memory grows with the number of
