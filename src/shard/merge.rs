@@ -240,14 +240,35 @@ pub fn merge(dir: &Path) -> Result<MergeReport, Error> {
         }
     }
     groups.sort_by_key(|(_, members)| std::cmp::Reverse(members.len()));
-    let target = groups.first().map(|(k, _)| k.clone());
+    let sweep_name = |h: &str| {
+        good.iter()
+            .find(|g| g.manifest.config_hash == h)
+            .map(|g| g.manifest.sweep.clone())
+            .unwrap_or_default()
+    };
+    let mut target = groups.first().map(|(k, _)| k.clone());
+    if groups.len() > 1 && groups[0].1.len() == groups[1].1.len() {
+        // No majority: which set is the sweep cannot be told; name them all.
+        let sets: Vec<String> = groups
+            .iter()
+            .map(|((h, n), members)| {
+                format!(
+                    "sweep {:?} (hash {}) in {n} shards: {}",
+                    sweep_name(h),
+                    short(h),
+                    members.join(", ")
+                )
+            })
+            .collect();
+        problems.push(format!(
+            "mixed: complete shards of {} different sweeps or shardings, none with more shards than the others ({}): keep one set in {}",
+            groups.len(),
+            sets.join("; "),
+            shards_dir.display()
+        ));
+        target = None;
+    }
     if let Some((hash, count)) = &target {
-        let sweep_name = |h: &str| {
-            good.iter()
-                .find(|g| g.manifest.config_hash == h)
-                .map(|g| g.manifest.sweep.clone())
-                .unwrap_or_default()
-        };
         for ((h, n), members) in &groups[1..] {
             let why = if h != hash {
                 format!(
@@ -271,13 +292,20 @@ pub fn merge(dir: &Path) -> Result<MergeReport, Error> {
                 ));
             }
         }
+        // Present: a shard of the target that passed, or a folder of its name that did not
+        // (named above as incomplete or corrupt). A foreign folder of that name leaves it missing.
         for index in 0..*count {
             let name = Shard {
                 index,
                 count: *count,
             }
             .folder_name();
-            if !names.contains(&name) {
+            let passed = good.iter().any(|g| {
+                g.folder == name
+                    && (&g.manifest.config_hash, g.manifest.shard_count) == (hash, *count)
+            });
+            let failed_check = names.contains(&name) && !good.iter().any(|g| g.folder == name);
+            if !passed && !failed_check {
                 problems.push(format!(
                     "shards/{name}: missing: shard {index}/{count} has not run (`fogcal run SWEEP --shard {index}/{count} --out {}`)",
                     dir.display()
