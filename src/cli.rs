@@ -250,7 +250,7 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
     let report = match shard {
         None => run_sweep(&cfg, &opts, &CANCEL)?,
         Some(shard) => match crate::shard::run_shard(&cfg, &opts, shard, &CANCEL)? {
-            crate::shard::ShardOutcome::Ran(report) => report,
+            crate::shard::ShardOutcome::Ran(report) => *report,
             crate::shard::ShardOutcome::Skipped { dir } => {
                 eprintln!(
                     "fogcal: shard {shard} of sweep {:?} is already complete in {}: skipped (--force recomputes it)",

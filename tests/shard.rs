@@ -430,7 +430,8 @@ fn issue5_shard_slurm_without_a_valid_array_environment_is_an_error() {
     let work = tempfile::tempdir().unwrap();
     let sweep = sweep(work.path(), "smoke.toml", &[]);
     let out = work.path().join("out");
-    let cases: [(&str, &[(&str, &str)], &str); 6] = [
+    type Case<'a> = (&'a str, &'a [(&'a str, &'a str)], &'a str);
+    let cases: [Case; 6] = [
         ("slurm", &[], "SLURM_ARRAY_TASK_ID is not set"),
         (
             "slurm",
@@ -591,4 +592,75 @@ fn issue5_slurm_scripts_run_the_shards_and_the_merge_without_slurm() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("has 12 units, so use 1 to 12 array tasks"));
+}
+
+#[test]
+fn issue5_failed_units_of_shards_are_left_out_of_the_merge_as_in_an_unsharded_run() {
+    // sigma = 1e300 rad/s overflows the navigator: its 4 units fail, in both shards of 2.
+    let work = tempfile::tempdir().unwrap();
+    let sweep = sweep(
+        work.path(),
+        "overflow.toml",
+        &[(
+            "sigma_rad_s = { from = 1e-8, to = 1e-6, points = 3 }",
+            "sigma_rad_s = [1e-8, 1e300, 1e-7]",
+        )],
+    );
+    let single = work.path().join("single");
+    let o = run([
+        OsStr::new("run"),
+        sweep.as_os_str(),
+        OsStr::new("--out"),
+        single.as_os_str(),
+        OsStr::new("--quiet"),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let out = work.path().join("sharded");
+    for i in 0..2 {
+        let o = run([
+            OsStr::new("run"),
+            sweep.as_os_str(),
+            OsStr::new("--shard"),
+            OsStr::new(&format!("{i}/2")),
+            OsStr::new("--out"),
+            out.as_os_str(),
+            OsStr::new("--quiet"),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "shard {i}: {}", text(&o.stderr));
+    }
+    let o = merge(&out);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("4 units failed") && err.contains("sigma=1e300,seed=0"),
+        "{err}"
+    );
+    assert_same_tables(&tables(&out), &tables(&single), "failed units");
+    let (m, s) = (manifest(&out), manifest(&single));
+    assert_eq!(m["units_failed"], 4);
+    // The same units (the manifest's order and error texts follow the scheduling; merge sorts).
+    let keys = |m: &serde_json::Value| -> Vec<String> {
+        m["failed_units"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["only"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let mut expected = keys(&s);
+    expected.sort_by_key(|k| k.rsplit('=').next().unwrap().parse::<u32>().unwrap());
+    assert_eq!(keys(&m), expected);
+    // A shard with failed units is not skipped: a rerun retries them (and they fail again).
+    let o = run([
+        OsStr::new("run"),
+        sweep.as_os_str(),
+        OsStr::new("--shard"),
+        OsStr::new("1/2"),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--resume"),
+        OsStr::new("--quiet"),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    assert!(!text(&o.stderr).contains("already complete"));
 }

@@ -424,10 +424,12 @@ pub fn merge(dir: &Path) -> Result<MergeReport, Error> {
         })
         .max_by_key(|(_, t)| *t)
         .expect("shards");
-    let failed: Vec<FailedUnit> = good
+    // In the planned order (a run lists them in the order they finished).
+    let mut failed: Vec<FailedUnit> = good
         .iter()
         .flat_map(|g| g.run.failed_units.clone())
         .collect();
+    failed.sort_by_key(|f| (f.sigma_index, f.seed));
     let (hash, text) = run::config_identity(&cfg);
     let manifest = MergedManifest {
         run: Manifest {

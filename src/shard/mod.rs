@@ -165,12 +165,12 @@ impl ShardSpec {
                     "--shard slurm: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not: run inside a job array task, or give the number of shards with --shard slurm/N".to_string()
                 })?;
                 let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-                if let Some(max) = number("SLURM_ARRAY_TASK_MAX")? {
-                    if max < min || max - min + 1 != count {
-                        return Err(format!(
-                            "--shard slurm: the job array is not one contiguous range (SLURM_ARRAY_TASK_MIN = {min}, SLURM_ARRAY_TASK_MAX = {max}, SLURM_ARRAY_TASK_COUNT = {count}); submit it with --array=0-(N-1), or use --shard slurm/N, which takes the task id as the shard index"
-                        ));
-                    }
+                if let Some(max) = number("SLURM_ARRAY_TASK_MAX")?
+                    && (max < min || max - min + 1 != count)
+                {
+                    return Err(format!(
+                        "--shard slurm: the job array is not one contiguous range (SLURM_ARRAY_TASK_MIN = {min}, SLURM_ARRAY_TASK_MAX = {max}, SLURM_ARRAY_TASK_COUNT = {count}); submit it with --array=0-(N-1), or use --shard slurm/N, which takes the task id as the shard index"
+                    ));
                 }
                 if id < min || id - min >= count {
                     return Err(format!(
@@ -181,13 +181,13 @@ impl ShardSpec {
             }
             Self::SlurmOf(n) => {
                 let id = task_id()?;
-                if let Some(count) = number("SLURM_ARRAY_TASK_COUNT")? {
-                    if count > n {
-                        return Err(format!(
-                            "--shard slurm/{n}: the job array has {count} tasks (SLURM_ARRAY_TASK_COUNT), more than the {n} shards: submit with --array=0-{}",
-                            n - 1
-                        ));
-                    }
+                if let Some(count) = number("SLURM_ARRAY_TASK_COUNT")?
+                    && count > n
+                {
+                    return Err(format!(
+                        "--shard slurm/{n}: the job array has {count} tasks (SLURM_ARRAY_TASK_COUNT), more than the {n} shards: submit with --array=0-{}",
+                        n - 1
+                    ));
                 }
                 Shard::new(id, n).map_err(|_| {
                     format!(
@@ -277,7 +277,7 @@ pub enum ShardOutcome {
     /// The shard was complete already: nothing ran.
     Skipped { dir: PathBuf },
     /// The shard ran (completely, or interrupted, or only `--only` units: see the report).
-    Ran(RunReport),
+    Ran(Box<RunReport>),
 }
 
 /// Reads a shard's `shard.json`.
@@ -359,7 +359,7 @@ pub fn run_shard(
         tables::write_bytes_atomic(&stamp, &serde_json::to_vec_pretty(&m).expect("serialises"))
             .map_err(|e| Error::Other(e.to_string()))?;
     }
-    Ok(ShardOutcome::Ran(report))
+    Ok(ShardOutcome::Ran(Box::new(report)))
 }
 
 /// The failed units a shard manifest lists.
@@ -449,7 +449,8 @@ mod tests {
 
     #[test]
     fn slurm_spec_errors_name_the_variable() {
-        let cases: [(ShardSpec, &[(&str, &str)], &str); 7] = [
+        type Case<'a> = (ShardSpec, &'a [(&'a str, &'a str)], &'a str);
+        let cases: [Case; 7] = [
             (ShardSpec::Slurm, &[], "SLURM_ARRAY_TASK_ID is not set"),
             (
                 ShardSpec::Slurm,
