@@ -7,6 +7,7 @@
 //! checkpoints/u-SSSS-EEEEEE.runs.parquet       one pair per finished (sigma, seed) unit
 //! checkpoints/u-SSSS-EEEEEE.estimates.parquet  (SSSS = sigma index, EEEEEE = seed)
 //! runs.parquet, estimates.parquet, summary.parquet, manifest.json   when the sweep is complete
+//! shards/I-of-N/               `--shard I/N`: a run folder of one shard's units (crate::shard)
 //! ```
 //!
 //! Every file is written to a temporary name and renamed, so a reader never sees half a file.
