@@ -524,10 +524,26 @@ pub fn run_units(
                 .any(|f: &FailedUnit| f.sigma_index == u.sigma_index && f.seed == u.seed)
         })
         .collect();
-    let (runs_in, est_in): (Vec<PathBuf>, Vec<PathBuf>) =
+    let (mut runs_in, mut est_in): (Vec<PathBuf>, Vec<PathBuf>) =
         done.iter().map(|u| checkpoint_paths(&ckpt, u)).unzip();
     let tables_err = |e: tables::TableError| Error::Other(e.to_string());
+    if done.is_empty() {
+        // Every unit failed: tables without rows (a shard's, for one, still merges with the others).
+        let (runs, est) = (
+            ckpt.join("empty.runs.parquet"),
+            ckpt.join("empty.estimates.parquet"),
+        );
+        tables::write_runs(&runs, &[]).map_err(tables_err)?;
+        tables::write_estimates(&est, &[]).map_err(tables_err)?;
+        runs_in.push(runs);
+        est_in.push(est);
+    }
     write_tables(&runs_in, &est_in, &out, &ckpt).map_err(tables_err)?;
+    if done.is_empty() {
+        for p in runs_in.iter().chain(&est_in) {
+            let _ = std::fs::remove_file(p);
+        }
+    }
 
     let end_time = SystemTime::now();
     let manifest = Manifest {

@@ -615,6 +615,38 @@ fn issue5_failed_units_of_shards_are_left_out_of_the_merge_as_in_an_unsharded_ru
         OsStr::new("--quiet"),
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    // In 3 shards, shard 1 holds only failing units: its tables have no rows, and it merges.
+    let out3 = work.path().join("sharded-3");
+    for i in 0..3 {
+        let o = run([
+            OsStr::new("run"),
+            sweep.as_os_str(),
+            OsStr::new("--shard"),
+            OsStr::new(&format!("{i}/3")),
+            OsStr::new("--out"),
+            out3.as_os_str(),
+            OsStr::new("--quiet"),
+        ]);
+        let expected = if i == 1 { 1 } else { 0 };
+        assert_eq!(
+            o.status.code(),
+            Some(expected),
+            "shard {i}/3: {}",
+            text(&o.stderr)
+        );
+    }
+    assert!(
+        read_runs(&out3.join("shards/1-of-3/runs.parquet"))
+            .unwrap()
+            .is_empty()
+    );
+    assert_eq!(merge(&out3).status.code(), Some(1));
+    assert_same_tables(
+        &tables(&out3),
+        &tables(&single),
+        "a shard of failed units only",
+    );
+
     let out = work.path().join("sharded");
     for i in 0..2 {
         let o = run([
