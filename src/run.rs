@@ -404,10 +404,15 @@ pub fn run_units(
         for sel in &opts.only {
             if !units.iter().any(|u| sel.matches(u)) {
                 return Err(Error::Other(format!(
-                    "--only {}: the sweep has no such unit (noise levels {:?} rad/s, seeds 0..{})",
+                    "--only {}: the sweep has no such unit (noise levels {:?} rad/s, seeds 0..{}){}",
                     UnitSelector::key(sel.sigma_rad_s, sel.seed),
                     cfg.noise.iter().map(|n| n.sigma_rad_s).collect::<Vec<_>>(),
-                    cfg.seeds
+                    cfg.seeds,
+                    if units.len() < sweep::plan(cfg).len() {
+                        " in this shard"
+                    } else {
+                        ""
+                    }
                 )));
             }
         }
