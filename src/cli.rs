@@ -300,6 +300,13 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
                 report.out.display()
             );
         }
+        if let Some(s) = shard {
+            eprintln!(
+                "fogcal: shard {s} is complete; once all {} shards are, merge them with:\n  fogcal merge {}",
+                s.count,
+                opts.out.display()
+            );
+        }
     }
     if !report.failed_units.is_empty() {
         eprintln!(
