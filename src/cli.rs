@@ -59,6 +59,15 @@ enum Command {
         #[arg(long)]
         pass: Option<u32>,
     },
+    /// Compare two finished runs (the nightly regression): exactly when their configurations
+    /// are the same, statistically otherwise. Exit status 0 no regression, 1 regression, 2
+    /// unusable input.
+    Compare(crate::compare::cli::CompareArgs),
+    /// Draw the paper's figures 2-4 (relative errors against sigma) and a method comparison
+    /// from a finished run.
+    Plot(crate::plot::cli::PlotArgs),
+    /// Write a self-contained report (HTML, or Markdown with figure files) of a finished run.
+    Report(crate::report::cli::ReportArgs),
 }
 
 #[derive(Debug, clap::Args, Default)]
@@ -159,6 +168,9 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             }
         }
         Some(Command::Run(args)) => run_command(args),
+        Some(Command::Compare(args)) => crate::compare::cli::run(&args),
+        Some(Command::Plot(args)) => crate::plot::cli::run(&args),
+        Some(Command::Report(args)) => crate::report::cli::run(&args),
         // `fogcal` alone (what `cargo run --release` runs): the embedded default sweep; run again,
         // it finishes or reuses its own earlier run in results/default/ (same configuration hash)
         // instead of refusing the folder.

@@ -61,6 +61,7 @@
 //! and [`write_summary`] computes the summary from the merged estimates.
 
 mod atomic;
+mod axes;
 mod error;
 mod estimates;
 mod frame;
@@ -69,6 +70,7 @@ mod runs;
 mod summary;
 
 pub use atomic::{write_atomic, write_bytes_atomic};
+pub use axes::{AXIS_PREFIX, AxisColumn, read_axis_columns};
 pub use error::TableError;
 pub use estimates::{ESTIMATES_KEY, EstimateRow, read_estimates, write_estimates};
 pub use merge::merge_parquet;

@@ -1,0 +1,380 @@
+//! What the figures show, computed from a run's tables (no drawing here).
+//!
+//! Figures 2-4 of the paper: for each group of coefficients (scale factors `dk_*`, biases
+//! `w_n*`, misalignment differences `D_*`; the vector solver's angles `v_*` get a fourth), the
+//! relative error in % against the gyro noise sigma, on log-log axes, one line per coefficient,
+//! one panel per method. A relative error is signed and can be zero, which a log axis cannot
+//! show, so the figures show its **magnitude**: the line is the rms over seeds (the summary's
+//! `rel_error_rms`, which is what "the error at this noise level" means when the mean error is
+//! small), the shaded band the 5 % to 95 % quantiles over seeds of |relative error| (from the
+//! `estimates` table: the summary's signed p05/p95 straddle 0). A quantity whose truth is 0 (the
+//! paper's D_yz) has no relative error and is left out, with a note on the figure.
+//!
+//! The method figure divides, per quantity and noise level, the rms error of each other method
+//! by that of the paper method (`abs_error_rms`, so D_yz is included): above 1 the paper method
+//! is the more accurate.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use crate::coefficients::Quantity;
+use crate::tables::{AXIS_PREFIX, AxisColumn, EstimateRow, SummaryRow};
+
+/// One noise level of one line: rms, p05 and p95 of |relative error|, all in %.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Point {
+    pub sigma_rad_s: f64,
+    pub rms_pct: f64,
+    pub p05_pct: f64,
+    pub p95_pct: f64,
+}
+
+/// One coefficient's line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    pub quantity: String,
+    pub points: Vec<Point>,
+}
+
+/// One method's panel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panel {
+    pub method: String,
+    pub curves: Vec<Curve>,
+}
+
+/// A figure of one group of coefficients (the paper's figures 2-4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupFigure {
+    /// File name without extension, e.g. `fig2_scale_factors`.
+    pub stem: String,
+    pub title: String,
+    pub panels: Vec<Panel>,
+    pub notes: Vec<String>,
+}
+
+/// The ratio of the rms errors of `other` to `reference`, per quantity, against sigma.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RatioFigure {
+    pub stem: String,
+    pub title: String,
+    pub reference: String,
+    pub other: String,
+    /// (quantity, [(sigma, ratio)])
+    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+/// Every figure of one combination of the extra sweep axes (the only one for a sigma sweep).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FigureSet {
+    /// `pass P, solver S, N seeds` and the axis values: the subtitle of every figure.
+    pub context: String,
+    pub groups: Vec<GroupFigure>,
+    pub ratios: Vec<RatioFigure>,
+}
+
+/// Which pass and solver to draw (default: the last pass, the configured solver).
+#[derive(Debug, Clone, Default)]
+pub struct Selection {
+    pub pass: Option<u32>,
+    pub solver: Option<String>,
+}
+
+/// The quantity groups: name prefix, file stem, title.
+const GROUPS: [(&str, &str, &str); 4] = [
+    ("dk_", "fig2_scale_factors", "Scale factors dk"),
+    ("w_n", "fig3_biases", "Biases w_n"),
+    (
+        "D_",
+        "fig4_misalignment_differences",
+        "Misalignment differences D",
+    ),
+    (
+        "v_",
+        "fig4b_misalignment_angles",
+        "Misalignment angles v (vector solver)",
+    ),
+];
+
+fn quantity_order(name: &str) -> (usize, String) {
+    (
+        Quantity::ALL
+            .iter()
+            .position(|q| q.name() == name)
+            .unwrap_or(usize::MAX),
+        name.to_string(),
+    )
+}
+
+fn method_order(name: &str) -> (usize, String) {
+    // The paper's method first, then the rest by name.
+    (usize::from(name != "paper"), name.to_string())
+}
+
+/// Linear-interpolation quantile of sorted `x` (numpy's default).
+fn quantile(x: &[f64], q: f64) -> f64 {
+    let h = q * (x.len() - 1) as f64;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(x.len() - 1);
+    x[lo] + (h - lo as f64) * (x[hi] - x[lo])
+}
+
+fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
+    let mut k: Vec<(String, String)> = axes
+        .iter()
+        .map(|a| (a.name.clone(), a.values[row].clone()))
+        .collect();
+    k.sort();
+    k
+}
+
+type CellKey = (Vec<(String, String)>, u32, u32, String, String, String);
+
+/// Builds the figures. `summary_axes`/`estimates_axes` are the tables' `axis_*` columns. The
+/// solver defaults to `default_solver` when it is in the tables, else to the first one.
+/// Errors say what the tables lack.
+pub fn build(
+    summary: &[SummaryRow],
+    summary_axes: &[AxisColumn],
+    estimates: &[EstimateRow],
+    estimates_axes: &[AxisColumn],
+    selection: &Selection,
+    default_solver: Option<&str>,
+) -> Result<Vec<FigureSet>, String> {
+    let last_pass = summary
+        .iter()
+        .map(|r| r.pass)
+        .max()
+        .ok_or("the summary table is empty")?;
+    let pass = selection.pass.unwrap_or(last_pass);
+    if !summary.iter().any(|r| r.pass == pass) {
+        return Err(format!(
+            "no pass {pass} in the summary table (passes 0..={last_pass})"
+        ));
+    }
+    let solvers: BTreeSet<&str> = summary.iter().map(|r| r.solver.as_str()).collect();
+    let solver = match (&selection.solver, default_solver) {
+        (Some(s), _) => {
+            if !solvers.contains(s.as_str()) {
+                return Err(format!(
+                    "no solver {s:?} in the summary table (it has {})",
+                    solvers.iter().copied().collect::<Vec<_>>().join(", ")
+                ));
+            }
+            s.clone()
+        }
+        (None, Some(d)) if solvers.contains(d) => d.to_string(),
+        _ => solvers.iter().next().expect("non-empty").to_string(),
+    };
+    // |relative error| of every seed, per cell, sorted.
+    let mut magnitudes: BTreeMap<CellKey, Vec<f64>> = BTreeMap::new();
+    for (i, r) in estimates.iter().enumerate() {
+        if r.pass != pass || r.solver != solver {
+            continue;
+        }
+        if let Some(e) = r.rel_error {
+            magnitudes
+                .entry((
+                    axis_key(estimates_axes, i),
+                    r.sigma_index,
+                    r.pass,
+                    r.method.clone(),
+                    r.solver.clone(),
+                    r.quantity.clone(),
+                ))
+                .or_default()
+                .push(e.abs());
+        }
+    }
+    for v in magnitudes.values_mut() {
+        v.sort_by(f64::total_cmp);
+    }
+    // Rows of the selection, per axis combination.
+    let mut combos: BTreeMap<Vec<(String, String)>, Vec<&SummaryRow>> = BTreeMap::new();
+    for (i, r) in summary.iter().enumerate() {
+        if r.pass == pass && r.solver == solver {
+            combos.entry(axis_key(summary_axes, i)).or_default().push(r);
+        }
+    }
+    let several = combos.len() > 1;
+    let mut sets = Vec::new();
+    for (axes, rows) in combos {
+        let seeds = rows.iter().map(|r| r.n_total).max().unwrap_or(0);
+        let axes_text: Vec<String> = axes
+            .iter()
+            .map(|(k, v)| format!("{}={v}", k.trim_start_matches(AXIS_PREFIX)))
+            .collect();
+        let mut context = format!("pass {pass}, solver {solver}, {seeds} seeds");
+        for a in &axes_text {
+            context.push_str(", ");
+            context.push_str(a);
+        }
+        let suffix = if several {
+            let s: String = axes_text
+                .join("_")
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            format!("_{s}")
+        } else {
+            String::new()
+        };
+        let methods: BTreeSet<(usize, String)> =
+            rows.iter().map(|r| method_order(&r.method)).collect();
+        let quantities: BTreeSet<(usize, String)> =
+            rows.iter().map(|r| quantity_order(&r.quantity)).collect();
+        let mut groups = Vec::new();
+        let mut grouped = BTreeSet::new();
+        let mut group_defs: Vec<(String, String, String)> = GROUPS
+            .iter()
+            .map(|(p, s, t)| (p.to_string(), s.to_string(), t.to_string()))
+            .collect();
+        // Quantities of no known group get a figure of their own ("other").
+        group_defs.push((String::new(), "fig_other".into(), "Other quantities".into()));
+        for (prefix, stem, title) in group_defs {
+            let members: Vec<&String> = quantities
+                .iter()
+                .map(|(_, q)| q)
+                .filter(|q| !grouped.contains(*q) && q.starts_with(&prefix))
+                .collect();
+            if members.is_empty() {
+                continue;
+            }
+            grouped.extend(members.iter().map(|q| (*q).clone()));
+            let mut notes = Vec::new();
+            let mut panels = Vec::new();
+            for (_, method) in &methods {
+                let mut curves = Vec::new();
+                for q in &members {
+                    let mut points: Vec<Point> = Vec::new();
+                    let mut undefined = false;
+                    let mut cells: Vec<&&SummaryRow> = rows
+                        .iter()
+                        .filter(|r| &r.method == method && &r.quantity == *q)
+                        .collect();
+                    cells.sort_by(|a, b| a.sigma_rad_s.total_cmp(&b.sigma_rad_s));
+                    for r in cells {
+                        let Some(rms) = r.rel_error_rms else {
+                            undefined = true;
+                            continue;
+                        };
+                        if r.sigma_rad_s <= 0.0 {
+                            continue;
+                        }
+                        let key = (
+                            axes.clone(),
+                            r.sigma_index,
+                            pass,
+                            method.clone(),
+                            solver.clone(),
+                            (*q).clone(),
+                        );
+                        let (p05, p95) = match magnitudes.get(&key) {
+                            Some(m) if !m.is_empty() => (quantile(m, 0.05), quantile(m, 0.95)),
+                            _ => (rms, rms),
+                        };
+                        points.push(Point {
+                            sigma_rad_s: r.sigma_rad_s,
+                            rms_pct: 100.0 * rms,
+                            p05_pct: 100.0 * p05,
+                            p95_pct: 100.0 * p95,
+                        });
+                    }
+                    if undefined {
+                        let note = format!(
+                            "{q}: truth 0, no relative error (its absolute error is in the tables)"
+                        );
+                        if !notes.contains(&note) {
+                            notes.push(note);
+                        }
+                    }
+                    if !points.is_empty() {
+                        curves.push(Curve {
+                            quantity: (*q).clone(),
+                            points,
+                        });
+                    }
+                }
+                panels.push(Panel {
+                    method: method.clone(),
+                    curves,
+                });
+            }
+            if rows.iter().any(|r| r.sigma_rad_s <= 0.0) {
+                notes.push("sigma = 0 is not shown (log axis)".into());
+            }
+            groups.push(GroupFigure {
+                stem: format!("{stem}{suffix}"),
+                title: format!("{title}: relative error against gyro noise"),
+                panels,
+                notes,
+            });
+        }
+        let mut ratios = Vec::new();
+        let ordered: Vec<&String> = methods.iter().map(|(_, m)| m).collect();
+        if let Some((reference, others)) = ordered.split_first() {
+            for other in others {
+                let mut curves = Vec::new();
+                for (_, q) in &quantities {
+                    let mut pts = Vec::new();
+                    for r in rows
+                        .iter()
+                        .filter(|r| &r.method == *reference && &r.quantity == q)
+                    {
+                        let o = rows.iter().find(|x| {
+                            &x.method == *other
+                                && &x.quantity == q
+                                && x.sigma_index == r.sigma_index
+                        });
+                        if let (Some(a), Some(b)) =
+                            (r.abs_error_rms, o.and_then(|o| o.abs_error_rms))
+                            && a > 0.0
+                            && r.sigma_rad_s > 0.0
+                        {
+                            pts.push((r.sigma_rad_s, b / a));
+                        }
+                    }
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    if !pts.is_empty() {
+                        curves.push((q.clone(), pts));
+                    }
+                }
+                ratios.push(RatioFigure {
+                    stem: format!("fig5_methods_{other}_vs_{reference}{suffix}"),
+                    title: format!(
+                        "Method comparison: rms error of the {other} method / {reference} method"
+                    ),
+                    reference: (*reference).clone(),
+                    other: (*other).clone(),
+                    curves,
+                });
+            }
+        }
+        sets.push(FigureSet {
+            context,
+            groups,
+            ratios,
+        });
+    }
+    Ok(sets)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantile_is_numpys_linear() {
+        // numpy.quantile([1, 2, 3, 4, 10], [0.05, 0.5, 0.95]) = [1.2, 3.0, 8.8]
+        let x = [1.0, 2.0, 3.0, 4.0, 10.0];
+        assert!((quantile(&x, 0.05) - 1.2).abs() < 1e-12);
+        assert!((quantile(&x, 0.5) - 3.0).abs() < 1e-12);
+        assert!((quantile(&x, 0.95) - 8.8).abs() < 1e-12);
+        assert_eq!(quantile(&[2.5], 0.95), 2.5);
+    }
+}

@@ -1,0 +1,360 @@
+//! Drawing the figures of [`super::data`] with plotters, on any backend (SVG text or a bitmap).
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::data::{FigureSet, GroupFigure, RatioFigure};
+use super::font::{FAMILY, register_font};
+
+/// Size of every figure, pixels.
+pub const SIZE: (u32, u32) = (1400, 640);
+
+/// Distinct colours (matplotlib's tab10), one per coefficient of a figure.
+const COLOURS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// Tick label of a log axis: `0.01`, `2`, `500` in the readable range, `1e-5`, `2e6` outside
+/// (plotters would print `0.00001` or `10000.0`).
+pub fn log_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let a = v.abs();
+    if (1e-3..1e4).contains(&a) {
+        let s = format!("{v:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        let s = format!("{v:.1e}");
+        // "1.0e-5" -> "1e-5", "2.5e6" stays.
+        s.replace(".0e", "e")
+    }
+}
+
+type DrawResult<T> = Result<T, String>;
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("drawing failed: {e:?}")
+}
+
+fn log_range(lo: f64, hi: f64) -> (f64, f64) {
+    let (lo, hi) = if lo == hi {
+        (lo / 2.0, hi * 2.0)
+    } else {
+        (lo, hi)
+    };
+    // A little room on both sides, in log space.
+    let f = (hi / lo).powf(0.05).max(1.2);
+    (lo / f, hi * f)
+}
+
+fn header<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    subtitle: &str,
+) -> DrawResult<DrawingArea<DB, Shift>> {
+    root.fill(&WHITE).map_err(err)?;
+    let (head, body) = root.split_vertically(70);
+    head.draw(&Text::new(
+        title.to_string(),
+        (20, 10),
+        (FAMILY, 26).into_font().style(FontStyle::Bold),
+    ))
+    .map_err(err)?;
+    head.draw(&Text::new(
+        subtitle.to_string(),
+        (20, 44),
+        (FAMILY, 18).into_font().color(&RGBColor(70, 70, 70)),
+    ))
+    .map_err(err)?;
+    Ok(body)
+}
+
+/// Draws one group figure (one panel per method) onto `root`.
+pub fn group_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &GroupFigure,
+    context: &str,
+) -> DrawResult<()> {
+    register_font();
+    let mut subtitle =
+        format!("{context}. Line: rms over seeds; band: 5-95 % of |error| over seeds; log axes.");
+    for n in &fig.notes {
+        subtitle.push(' ');
+        subtitle.push_str(n);
+        subtitle.push('.');
+    }
+    let body = header(root, &fig.title, &subtitle)?;
+    let points = fig
+        .panels
+        .iter()
+        .flat_map(|p| &p.curves)
+        .flat_map(|c| &c.points);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for p in points {
+        x0 = x0.min(p.sigma_rad_s);
+        x1 = x1.max(p.sigma_rad_s);
+        for y in [p.rms_pct, p.p05_pct, p.p95_pct] {
+            if y > 0.0 {
+                y0 = y0.min(y);
+                y1 = y1.max(y);
+            }
+        }
+    }
+    if x0 > x1 || y0 > y1 {
+        body.draw(&Text::new(
+            "no positive values to draw on log axes".to_string(),
+            (40, 40),
+            (FAMILY, 20),
+        ))
+        .map_err(err)?;
+        return Ok(());
+    }
+    let (x0, x1) = log_range(x0, x1);
+    let (y0, y1) = log_range(y0, y1);
+    let n = fig.panels.len().max(1);
+    let areas = body.split_evenly((1, n));
+    for (panel, area) in fig.panels.iter().zip(&areas) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{} method", panel.method), (FAMILY, 22))
+            .margin(15)
+            .x_label_area_size(55)
+            .y_label_area_size(80)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("gyro noise sigma, rad/s (per sample)")
+            .y_desc("|relative error|, %")
+            .x_label_formatter(&|v| log_label(*v))
+            .y_label_formatter(&|v| log_label(*v))
+            .label_style((FAMILY, 16))
+            .axis_desc_style((FAMILY, 18))
+            .light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(200, 200, 200))
+            .draw()
+            .map_err(err)?;
+        for (i, curve) in panel.curves.iter().enumerate() {
+            let colour = COLOURS[i % COLOURS.len()];
+            // The band: p95 left to right, then p05 right to left.
+            let band: Vec<(f64, f64)> = curve
+                .points
+                .iter()
+                .map(|p| (p.sigma_rad_s, p.p95_pct.max(y0)))
+                .chain(
+                    curve
+                        .points
+                        .iter()
+                        .rev()
+                        .map(|p| (p.sigma_rad_s, p.p05_pct.max(y0))),
+                )
+                .collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    band,
+                    colour.mix(0.15).filled(),
+                )))
+                .map_err(err)?;
+            let line: Vec<(f64, f64)> = curve
+                .points
+                .iter()
+                .filter(|p| p.rms_pct > 0.0)
+                .map(|p| (p.sigma_rad_s, p.rms_pct))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(line.clone(), colour.stroke_width(3)))
+                .map_err(err)?
+                .label(curve.quantity.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3))
+                });
+            chart
+                .draw_series(line.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+                .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font((FAMILY, 18))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(150, 150, 150))
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Draws the method comparison (ratio of rms errors) onto `root`.
+pub fn ratio_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &RatioFigure,
+    context: &str,
+) -> DrawResult<()> {
+    register_font();
+    let subtitle = format!(
+        "{context}. Above 1: the {} method is more accurate; below 1: the {} method is. Log x axis.",
+        fig.reference, fig.other
+    );
+    let body = header(root, &fig.title, &subtitle)?;
+    let pts = fig.curves.iter().flat_map(|(_, p)| p);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, 1.0_f64, 1.0_f64);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if x0 > x1 {
+        body.draw(&Text::new(
+            "no noise level with both methods".to_string(),
+            (40, 40),
+            (FAMILY, 20),
+        ))
+        .map_err(err)?;
+        return Ok(());
+    }
+    let (x0, x1) = log_range(x0, x1);
+    let pad = ((y1 - y0) * 0.08).max(0.02);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    let mut chart = ChartBuilder::on(&body)
+        .margin(15)
+        .margin_right(40)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("gyro noise sigma, rad/s (per sample)")
+        .y_desc(format!("rms error {} / {}", fig.other, fig.reference))
+        .x_label_formatter(&|v| log_label(*v))
+        .y_label_formatter(&|v| format!("{v:.3}"))
+        .label_style((FAMILY, 16))
+        .axis_desc_style((FAMILY, 18))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(200, 200, 200))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            vec![(x0, 1.0), (x1, 1.0)],
+            10,
+            6,
+            BLACK.stroke_width(2),
+        ))
+        .map_err(err)?
+        .label("equal accuracy")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(2)));
+    for (i, (q, points)) in fig.curves.iter().enumerate() {
+        let colour = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(3)))
+            .map_err(err)?
+            .label(q.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3))
+            });
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FAMILY, 18))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(150, 150, 150))
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// One figure ready to be drawn: its file stem and how to draw it.
+pub enum FigureRef<'a> {
+    Group(&'a GroupFigure),
+    Ratio(&'a RatioFigure),
+}
+
+impl FigureRef<'_> {
+    pub fn stem(&self) -> &str {
+        match self {
+            Self::Group(g) => &g.stem,
+            Self::Ratio(r) => &r.stem,
+        }
+    }
+
+    pub fn title(&self) -> &str {
+        match self {
+            Self::Group(g) => &g.title,
+            Self::Ratio(r) => &r.title,
+        }
+    }
+
+    pub fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        context: &str,
+    ) -> DrawResult<()> {
+        match self {
+            Self::Group(g) => group_figure(root, g, context),
+            Self::Ratio(r) => ratio_figure(root, r, context),
+        }
+    }
+}
+
+/// Every figure of a set, in order.
+pub fn figures(set: &FigureSet) -> Vec<FigureRef<'_>> {
+    set.groups
+        .iter()
+        .map(FigureRef::Group)
+        .chain(set.ratios.iter().map(FigureRef::Ratio))
+        .collect()
+}
+
+/// Draws a figure as SVG text.
+pub fn to_svg(fig: &FigureRef<'_>, context: &str) -> DrawResult<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        fig.draw(&root, context)?;
+    }
+    Ok(svg)
+}
+
+/// Draws a figure into an RGB pixel buffer (SIZE.0 x SIZE.1 x 3 bytes).
+pub fn to_rgb(fig: &FigureRef<'_>, context: &str) -> DrawResult<Vec<u8>> {
+    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        fig.draw(&root, context)?;
+    }
+    Ok(buf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_labels_are_short() {
+        assert_eq!(log_label(10000.0), "1e4");
+        assert_eq!(log_label(1e-7), "1e-7");
+        assert_eq!(log_label(2e-8), "2e-8");
+        assert_eq!(log_label(0.01), "0.01");
+        assert_eq!(log_label(1.0), "1");
+        assert_eq!(log_label(500.0), "500");
+        assert_eq!(log_label(0.002), "0.002");
+    }
+}

@@ -1,0 +1,179 @@
+//! Rendering a [`Report`] as self-contained HTML or as Markdown.
+
+use std::fmt::Write;
+
+use super::{Block, Report};
+
+/// Escapes text for HTML element content and attribute values.
+pub fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+const STYLE: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
+h1{font-size:1.7em;border-bottom:2px solid #333;padding-bottom:.2em}\
+h2{font-size:1.35em;margin-top:1.8em;border-bottom:1px solid #bbb}\
+h3{font-size:1.05em;margin-bottom:.3em}\
+table{border-collapse:collapse;margin:.5em 0 1em;font-size:.85em}\
+th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right;white-space:nowrap}\
+th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}\
+tr:nth-child(even) td{background:#fafafa}\
+.wide{overflow-x:auto}\
+pre{background:#f6f6f6;border:1px solid #ddd;padding:.8em;font-size:.85em;overflow-x:auto}\
+figure{margin:1em 0 2em}figcaption{font-size:.9em;color:#555}\
+svg{max-width:100%;height:auto;border:1px solid #ddd}";
+
+/// The report as one HTML file: inline CSS, figures inlined as SVG, no external resources.
+pub fn to_html(report: &Report) -> String {
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
+        escape(&report.title),
+        escape(&report.title)
+    );
+    for b in &report.blocks {
+        match b {
+            Block::Heading(level, text) => {
+                let _ = writeln!(s, "<h{level}>{}</h{level}>", escape(text));
+            }
+            Block::Paragraph(text) => {
+                let _ = writeln!(s, "<p>{}</p>", escape(text));
+            }
+            Block::Table(header, rows) => {
+                s.push_str("<div class=\"wide\"><table>\n<tr>");
+                for h in header {
+                    let _ = write!(s, "<th>{}</th>", escape(h));
+                }
+                s.push_str("</tr>\n");
+                for r in rows {
+                    s.push_str("<tr>");
+                    for c in r {
+                        let _ = write!(s, "<td>{}</td>", escape(c));
+                    }
+                    s.push_str("</tr>\n");
+                }
+                s.push_str("</table></div>\n");
+            }
+            Block::Preformatted(text) => {
+                let _ = writeln!(s, "<pre>{}</pre>", escape(text));
+            }
+            Block::Figure { title, svg, .. } => {
+                // plotters' SVG has no XML prolog: it can be inlined as it is.
+                let _ = writeln!(
+                    s,
+                    "<figure>\n{svg}\n<figcaption>{}</figcaption>\n</figure>",
+                    escape(title)
+                );
+            }
+        }
+    }
+    s.push_str("</body>\n</html>\n");
+    s
+}
+
+fn md_cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// The report as Markdown; each figure is referenced as `<stem>.<extension>`, a file the
+/// caller writes beside the report.
+pub fn to_markdown(report: &Report, figure_extension: &str) -> String {
+    let mut s = format!("# {}\n\n", report.title);
+    for b in &report.blocks {
+        match b {
+            Block::Heading(level, text) => {
+                let _ = writeln!(s, "{} {text}\n", "#".repeat(usize::from(*level)));
+            }
+            Block::Paragraph(text) => {
+                let _ = writeln!(s, "{text}\n");
+            }
+            Block::Table(header, rows) => {
+                let _ = writeln!(
+                    s,
+                    "| {} |",
+                    header
+                        .iter()
+                        .map(|h| md_cell(h))
+                        .collect::<Vec<_>>()
+                        .join(" | ")
+                );
+                let _ = writeln!(
+                    s,
+                    "|{}|",
+                    header
+                        .iter()
+                        .enumerate()
+                        .map(|(i, _)| if i == 0 { "---" } else { "---:" })
+                        .collect::<Vec<_>>()
+                        .join("|")
+                );
+                for r in rows {
+                    let _ = writeln!(
+                        s,
+                        "| {} |",
+                        r.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")
+                    );
+                }
+                s.push('\n');
+            }
+            Block::Preformatted(text) => {
+                let _ = writeln!(s, "```toml\n{}\n```\n", text.trim_end());
+            }
+            Block::Figure { stem, title, .. } => {
+                let _ = writeln!(s, "![{title}]({stem}.{figure_extension})\n");
+            }
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Report {
+        Report {
+            title: "t <1>".into(),
+            blocks: vec![
+                Block::Heading(2, "H & h".into()),
+                Block::Table(
+                    vec!["a".into(), "b|c".into()],
+                    vec![vec!["1".into(), "<2>".into()]],
+                ),
+                Block::Figure {
+                    stem: "fig2".into(),
+                    title: "F".into(),
+                    svg: "<svg></svg>".into(),
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn html_escapes_text_and_inlines_svg() {
+        let h = to_html(&sample());
+        assert!(h.contains("<title>t &lt;1&gt;</title>"));
+        assert!(h.contains("<h2>H &amp; h</h2>"));
+        assert!(h.contains("<td>&lt;2&gt;</td>"));
+        assert!(h.contains("<figure>\n<svg></svg>"));
+        assert!(!h.contains("src="), "no external resources");
+    }
+
+    #[test]
+    fn markdown_references_figure_files_and_escapes_pipes() {
+        let m = to_markdown(&sample(), "png");
+        assert!(m.contains("![F](fig2.png)"));
+        assert!(m.contains("| a | b\\|c |"));
+    }
+}
