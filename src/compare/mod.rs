@@ -293,6 +293,8 @@ pub struct CompareReport {
     pub differences: Vec<Difference>,
     pub regressed: Vec<CellResult>,
     pub improved: Vec<CellResult>,
+    /// Statistical mode: every compared cell (JSON only).
+    pub cells: Vec<CellResult>,
     /// Significant, but the rms error changed by less than `min_effect`.
     pub changed_below_min_effect: usize,
     pub not_comparable: Vec<NotComparable>,
@@ -343,6 +345,7 @@ pub fn compare(
         differences: Vec::new(),
         regressed: Vec::new(),
         improved: Vec::new(),
+        cells: Vec::new(),
         changed_below_min_effect: 0,
         not_comparable: Vec::new(),
         notes,
@@ -532,18 +535,19 @@ fn statistical(
         r.q_spread = q[1];
     }
     report.cells_compared = results.len();
-    for r in results {
+    for r in &results {
         if !r.significant(opts.fdr) {
             continue;
         }
         if r.rms_change >= opts.min_effect {
-            report.regressed.push(r);
+            report.regressed.push(r.clone());
         } else if r.rms_change <= -opts.min_effect {
-            report.improved.push(r);
+            report.improved.push(r.clone());
         } else {
             report.changed_below_min_effect += 1;
         }
     }
+    report.cells = results;
     for (i, (sb, sc)) in sigma_differs {
         report.notes.push(format!(
             "noise level {i} differs: baseline sigma {sb:e} rad/s, candidate {sc:e} rad/s (cells are matched by grid index)"
