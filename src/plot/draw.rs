@@ -227,9 +227,10 @@ pub fn ratio_figure<DB: DrawingBackend>(
     let (x0, x1) = log_range(x0, x1);
     let pad = ((y1 - y0) * 0.08).max(0.02);
     let (y0, y1) = (y0 - pad, y1 + pad);
-    let mut chart = ChartBuilder::on(&body)
+    // The legend right of the chart, where it hides no line.
+    let (plot_area, legend_area) = body.split_horizontally(SIZE.0 - 190);
+    let mut chart = ChartBuilder::on(&plot_area)
         .margin(15)
-        .margin_right(40)
         .x_label_area_size(55)
         .y_label_area_size(80)
         .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
@@ -253,30 +254,34 @@ pub fn ratio_figure<DB: DrawingBackend>(
             6,
             BLACK.stroke_width(2),
         ))
-        .map_err(err)?
-        .label("equal accuracy")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(2)));
+        .map_err(err)?;
+    let mut legend: Vec<(String, RGBColor)> = vec![("equal accuracy".into(), BLACK)];
     for (i, (q, points)) in fig.curves.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         chart
             .draw_series(LineSeries::new(points.clone(), colour.stroke_width(3)))
-            .map_err(err)?
-            .label(q.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3))
-            });
+            .map_err(err)?;
         chart
             .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
             .map_err(err)?;
+        legend.push((q.clone(), colour));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, 18))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(150, 150, 150))
-        .draw()
-        .map_err(err)?;
+    for (i, (label, colour)) in legend.iter().enumerate() {
+        let y = 30 + 28 * i as i32;
+        legend_area
+            .draw(&PathElement::new(
+                vec![(10, y), (40, y)],
+                colour.stroke_width(3),
+            ))
+            .map_err(err)?;
+        legend_area
+            .draw(&Text::new(
+                label.clone(),
+                (50, y - 9),
+                (FAMILY, 18).into_font(),
+            ))
+            .map_err(err)?;
+    }
     root.present().map_err(err)?;
     Ok(())
 }

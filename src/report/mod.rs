@@ -33,8 +33,11 @@ pub use render::{to_html, to_markdown};
 pub enum Block {
     Heading(u8, String),
     Paragraph(String),
-    /// Header row, then rows; the first column is a row label.
+    /// Header row, then rows; the first column is a row label. A cell's text may hold one
+    /// line break: its second line is a detail (smaller in HTML, in parentheses in Markdown).
     Table(Vec<String>, Vec<Vec<String>>),
+    /// Label-value pairs (left-aligned text).
+    Facts(Vec<(String, String)>),
     Preformatted(String),
     /// File stem, title, and the figure as SVG text.
     Figure {
@@ -79,7 +82,7 @@ fn field(m: &serde_json::Value, key: &str) -> String {
 }
 
 fn provenance(m: &serde_json::Value) -> Block {
-    let rows: Vec<Vec<String>> = [
+    let rows: Vec<(String, String)> = [
         ("sweep", "sweep"),
         ("fogcal version", "fogcal_version"),
         ("git commit", "git_commit"),
@@ -96,7 +99,11 @@ fn provenance(m: &serde_json::Value) -> Block {
     ]
     .iter()
     .map(|(label, key)| {
-        let v = if key.is_empty() {
+        let v = if *key == "wall_time_s" {
+            m.get(key)
+                .and_then(|v| v.as_f64())
+                .map_or("-".to_string(), |t| format!("{t:.1}"))
+        } else if key.is_empty() {
             format!(
                 "{} / {} / {}",
                 field(m, "units_run"),
@@ -106,10 +113,10 @@ fn provenance(m: &serde_json::Value) -> Block {
         } else {
             field(m, key)
         };
-        vec![label.to_string(), v]
+        (label.to_string(), v)
     })
     .collect();
-    Block::Table(vec!["item".into(), "value".into()], rows)
+    Block::Facts(rows)
 }
 
 fn fmt_pct(v: Option<f64>) -> String {
@@ -222,8 +229,8 @@ fn summary_tables(rows: &[SummaryRow]) -> Vec<Block> {
         .map(|r| (r.method != "paper", r.method.as_str()))
         .collect();
     let mut blocks = vec![Block::Paragraph(format!(
-        "Pass {pass} (the last). Each cell: rms of the relative error over seeds, in %, then mean ± std. \
-         Where the truth is 0 (marked abs) the absolute error in the quantity's unit. \
+        "Pass {pass} (the last). Each cell: the rms over seeds of the relative error in %, below it the mean ± std. \
+         Where the truth is 0 (unit marked abs) the absolute error in the quantity's unit. \
          Extra sweep axes, if any, are not separated here: see the tables."
     ))];
     for solver in &solvers {
@@ -241,30 +248,40 @@ fn summary_tables(rows: &[SummaryRow]) -> Vec<Block> {
                 sel.iter().map(|r| (r.sigma_index, r.sigma_rad_s)).collect();
             sigmas.sort_by_key(|a| a.0);
             sigmas.dedup_by(|a, b| a.0 == b.0);
-            let mut header = vec!["sigma, rad/s".to_string()];
-            header.extend(quantities.iter().map(|(_, q)| q.clone()));
-            let body = sigmas
+            let mut header = vec!["quantity".to_string(), "unit".to_string()];
+            header.extend(sigmas.iter().map(|(_, s)| format!("sigma {s:.2e}")));
+            let body = quantities
                 .iter()
-                .map(|&(i, s)| {
-                    let mut row = vec![format!("{s:.3e}")];
-                    for (_, q) in &quantities {
+                .map(|(_, q)| {
+                    let relative = sel
+                        .iter()
+                        .any(|r| &r.quantity == q && r.rel_error_rms.is_some());
+                    let unit = if relative {
+                        "%".to_string()
+                    } else {
+                        let u = Quantity::ALL
+                            .iter()
+                            .find(|x| x.name() == q)
+                            .map_or("", |x| x.unit().symbol());
+                        format!("abs, {}", if u.is_empty() { "-" } else { u })
+                    };
+                    let mut row = vec![q.clone(), unit];
+                    for &(i, _) in &sigmas {
                         let cell = sel
                             .iter()
                             .find(|r| r.sigma_index == i && &r.quantity == q)
-                            .map_or("-".to_string(), |r| match r.rel_error_rms {
-                                Some(rms) => format!(
-                                    "{:.2e} ({:+.1e} ± {})",
-                                    100.0 * rms,
-                                    100.0 * r.rel_error_mean.unwrap_or(0.0),
-                                    r.rel_error_std
-                                        .map_or("-".into(), |s| format!("{:.1e}", 100.0 * s))
-                                ),
-                                None => format!(
-                                    "abs {:.2e} ({:+.1e} ± {})",
-                                    r.abs_error_rms.unwrap_or(0.0),
-                                    r.abs_error_mean.unwrap_or(0.0),
-                                    r.abs_error_std.map_or("-".into(), |s| format!("{s:.1e}"))
-                                ),
+                            .map_or("-".to_string(), |r| {
+                                let (rms, mean, std, scale) = if relative {
+                                    (r.rel_error_rms, r.rel_error_mean, r.rel_error_std, 100.0)
+                                } else {
+                                    (r.abs_error_rms, r.abs_error_mean, r.abs_error_std, 1.0)
+                                };
+                                format!(
+                                    "{}\n{} ± {}",
+                                    rms.map_or("-".into(), |v| format!("{:.2e}", scale * v)),
+                                    mean.map_or("-".into(), |v| format!("{:+.1e}", scale * v)),
+                                    std.map_or("-".into(), |v| format!("{:.1e}", scale * v)),
+                                )
                             });
                         row.push(cell);
                     }

@@ -28,6 +28,8 @@ table{border-collapse:collapse;margin:.5em 0 1em;font-size:.85em}\
 th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right;white-space:nowrap}\
 th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}\
 tr:nth-child(even) td{background:#fafafa}\
+.detail{font-size:.85em;color:#666}\
+table.facts th{text-align:left;font-weight:normal;background:#f6f6f6}table.facts td{text-align:left}\
 .wide{overflow-x:auto}\
 pre{background:#f6f6f6;border:1px solid #ddd;padding:.8em;font-size:.85em;overflow-x:auto}\
 figure{margin:1em 0 2em}figcaption{font-size:.9em;color:#555}\
@@ -59,21 +61,41 @@ pub fn to_html(report: &Report) -> String {
                 for r in rows {
                     s.push_str("<tr>");
                     for c in r {
-                        let _ = write!(s, "<td>{}</td>", escape(c));
+                        match c.split_once('\n') {
+                            Some((main, detail)) => {
+                                let _ = write!(
+                                    s,
+                                    "<td>{}<br><span class=\"detail\">{}</span></td>",
+                                    escape(main),
+                                    escape(detail)
+                                );
+                            }
+                            None => {
+                                let _ = write!(s, "<td>{}</td>", escape(c));
+                            }
+                        }
                     }
                     s.push_str("</tr>\n");
                 }
                 s.push_str("</table></div>\n");
             }
+            Block::Facts(rows) => {
+                s.push_str("<table class=\"facts\">\n");
+                for (k, v) in rows {
+                    let _ = writeln!(s, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
+                }
+                s.push_str("</table>\n");
+            }
             Block::Preformatted(text) => {
                 let _ = writeln!(s, "<pre>{}</pre>", escape(text));
             }
-            Block::Figure { title, svg, .. } => {
-                // plotters' SVG has no XML prolog: it can be inlined as it is.
+            Block::Figure { stem, svg, .. } => {
+                // plotters' SVG has no XML prolog: it can be inlined as it is. The title is
+                // drawn in the figure; the caption names the figure's file of `fogcal plot`.
                 let _ = writeln!(
                     s,
-                    "<figure>\n{svg}\n<figcaption>{}</figcaption>\n</figure>",
-                    escape(title)
+                    "<figure>\n{svg}\n<figcaption>{}.svg</figcaption>\n</figure>",
+                    escape(stem)
                 );
             }
         }
@@ -122,8 +144,21 @@ pub fn to_markdown(report: &Report, figure_extension: &str) -> String {
                     let _ = writeln!(
                         s,
                         "| {} |",
-                        r.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")
+                        r.iter()
+                            .map(|c| match c.split_once('\n') {
+                                Some((main, detail)) => md_cell(&format!("{main} ({detail})")),
+                                None => md_cell(c),
+                            })
+                            .collect::<Vec<_>>()
+                            .join(" | ")
                     );
+                }
+                s.push('\n');
+            }
+            Block::Facts(rows) => {
+                s.push_str("| | |\n|---|---|\n");
+                for (k, v) in rows {
+                    let _ = writeln!(s, "| {} | {} |", md_cell(k), md_cell(v));
                 }
                 s.push('\n');
             }
