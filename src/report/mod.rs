@@ -33,8 +33,9 @@ pub use render::{to_html, to_markdown};
 pub enum Block {
     Heading(u8, String),
     Paragraph(String),
-    /// Header row, then rows; the first column is a row label. A cell's text may hold one
-    /// line break: its second line is a detail (smaller in HTML, in parentheses in Markdown).
+    /// Header row, then rows; the first column is a row label. A cell's text may hold line
+    /// breaks: the lines after the first are details (smaller in HTML, in parentheses on the
+    /// same line in Markdown).
     Table(Vec<String>, Vec<Vec<String>>),
     /// Label-value pairs (left-aligned text).
     Facts(Vec<(String, String)>),
@@ -229,7 +230,7 @@ fn summary_tables(rows: &[SummaryRow]) -> Vec<Block> {
         .map(|r| (r.method != "paper", r.method.as_str()))
         .collect();
     let mut blocks = vec![Block::Paragraph(format!(
-        "Pass {pass} (the last). Each cell: the rms over seeds of the relative error in %, below it the mean ± std. \
+        "Pass {pass} (the last). Each cell: the rms over seeds of the relative error in %, then the mean and ± the std (below it, or in parentheses). \
          Where the truth is 0 (unit marked abs) the absolute error in the quantity's unit. \
          Extra sweep axes, if any, are not separated here: see the tables."
     ))];
@@ -249,7 +250,7 @@ fn summary_tables(rows: &[SummaryRow]) -> Vec<Block> {
             sigmas.sort_by_key(|a| a.0);
             sigmas.dedup_by(|a, b| a.0 == b.0);
             let mut header = vec!["quantity".to_string(), "unit".to_string()];
-            header.extend(sigmas.iter().map(|(_, s)| format!("sigma {s:.2e}")));
+            header.extend(sigmas.iter().map(|(_, s)| format!("sigma, rad/s\n{s:.2e}")));
             let body = quantities
                 .iter()
                 .map(|(_, q)| {
@@ -277,7 +278,7 @@ fn summary_tables(rows: &[SummaryRow]) -> Vec<Block> {
                                     (r.abs_error_rms, r.abs_error_mean, r.abs_error_std, 1.0)
                                 };
                                 format!(
-                                    "{}\n{} ± {}",
+                                    "{}\n{}\n± {}",
                                     rms.map_or("-".into(), |v| format!("{:.2e}", scale * v)),
                                     mean.map_or("-".into(), |v| format!("{:+.1e}", scale * v)),
                                     std.map_or("-".into(), |v| format!("{:.1e}", scale * v)),

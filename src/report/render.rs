@@ -55,25 +55,13 @@ pub fn to_html(report: &Report) -> String {
             Block::Table(header, rows) => {
                 s.push_str("<div class=\"wide\"><table>\n<tr>");
                 for h in header {
-                    let _ = write!(s, "<th>{}</th>", escape(h));
+                    let _ = write!(s, "<th>{}</th>", html_lines(h));
                 }
                 s.push_str("</tr>\n");
                 for r in rows {
                     s.push_str("<tr>");
                     for c in r {
-                        match c.split_once('\n') {
-                            Some((main, detail)) => {
-                                let _ = write!(
-                                    s,
-                                    "<td>{}<br><span class=\"detail\">{}</span></td>",
-                                    escape(main),
-                                    escape(detail)
-                                );
-                            }
-                            None => {
-                                let _ = write!(s, "<td>{}</td>", escape(c));
-                            }
-                        }
+                        let _ = write!(s, "<td>{}</td>", html_lines(c));
                     }
                     s.push_str("</tr>\n");
                 }
@@ -104,8 +92,27 @@ pub fn to_html(report: &Report) -> String {
     s
 }
 
+/// A cell's text in HTML: the first line as it is, the others as smaller detail lines.
+fn html_lines(text: &str) -> String {
+    let mut lines = text.split('\n');
+    let mut out = escape(lines.next().unwrap_or(""));
+    for l in lines {
+        let _ = write!(out, "<br><span class=\"detail\">{}</span>", escape(l));
+    }
+    out
+}
+
+/// A cell's text in Markdown, on one line: `first (second third ...)`.
 fn md_cell(s: &str) -> String {
-    s.replace('|', "\\|")
+    let mut lines = s.split('\n');
+    let first = lines.next().unwrap_or("").to_string();
+    let rest: Vec<&str> = lines.collect();
+    let text = if rest.is_empty() {
+        first
+    } else {
+        format!("{first} ({})", rest.join(" "))
+    };
+    text.replace('|', "\\|")
 }
 
 /// The report as Markdown; each figure is referenced as `<stem>.<extension>`, a file the
@@ -144,13 +151,7 @@ pub fn to_markdown(report: &Report, figure_extension: &str) -> String {
                     let _ = writeln!(
                         s,
                         "| {} |",
-                        r.iter()
-                            .map(|c| match c.split_once('\n') {
-                                Some((main, detail)) => md_cell(&format!("{main} ({detail})")),
-                                None => md_cell(c),
-                            })
-                            .collect::<Vec<_>>()
-                            .join(" | ")
+                        r.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")
                     );
                 }
                 s.push('\n');
@@ -184,7 +185,7 @@ mod tests {
                 Block::Heading(2, "H & h".into()),
                 Block::Table(
                     vec!["a".into(), "b|c".into()],
-                    vec![vec!["1".into(), "<2>".into()]],
+                    vec![vec!["1\n+2\n± 3".into(), "<2>".into()]],
                 ),
                 Block::Figure {
                     stem: "fig2".into(),
@@ -201,6 +202,9 @@ mod tests {
         assert!(h.contains("<title>t &lt;1&gt;</title>"));
         assert!(h.contains("<h2>H &amp; h</h2>"));
         assert!(h.contains("<td>&lt;2&gt;</td>"));
+        assert!(h.contains(
+            "<td>1<br><span class=\"detail\">+2</span><br><span class=\"detail\">± 3</span></td>"
+        ));
         assert!(h.contains("<figure>\n<svg></svg>"));
         assert!(!h.contains("src="), "no external resources");
     }
@@ -210,5 +214,6 @@ mod tests {
         let m = to_markdown(&sample(), "png");
         assert!(m.contains("![F](fig2.png)"));
         assert!(m.contains("| a | b\\|c |"));
+        assert!(m.contains("| 1 (+2 ± 3) | <2> |"));
     }
 }
