@@ -368,6 +368,132 @@ pub fn build(
 mod tests {
     use super::*;
 
+    fn summary_row(sigma_index: u32, method: &str, quantity: &str, rms: Option<f64>) -> SummaryRow {
+        SummaryRow {
+            sigma_index,
+            sigma_rad_s: 1e-8 * 10f64.powi(sigma_index as i32),
+            arw_rad_sqrt_s: 1e-9,
+            pass: 1,
+            method: method.into(),
+            solver: "closed-form".into(),
+            quantity: quantity.into(),
+            truth: if rms.is_some() { 1.0 } else { 0.0 },
+            n: 4,
+            n_total: 4,
+            rel_error_mean: rms,
+            rel_error_std: rms,
+            rel_error_sem: rms,
+            rel_error_rms: rms,
+            rel_error_min: rms,
+            rel_error_p05: rms,
+            rel_error_median: rms,
+            rel_error_p95: rms,
+            rel_error_max: rms,
+            abs_error_mean: Some(1.0),
+            abs_error_std: Some(1.0),
+            abs_error_sem: Some(1.0),
+            abs_error_rms: Some(if method == "paper" { 2.0 } else { 3.0 }),
+            abs_error_min: Some(1.0),
+            abs_error_p05: Some(1.0),
+            abs_error_median: Some(1.0),
+            abs_error_p95: Some(1.0),
+            abs_error_max: Some(1.0),
+        }
+    }
+
+    #[test]
+    fn figures_group_quantities_split_methods_and_axis_values() {
+        let mut rows = Vec::new();
+        for axis in 0..2 {
+            for s in 0..3 {
+                for m in ["traditional", "paper"] {
+                    for q in ["dk_x", "w_nx", "D_xy", "D_yz"] {
+                        let rms = (q != "D_yz").then_some(1e-3 * (1 + s + axis) as f64);
+                        rows.push(summary_row(s, m, q, rms));
+                    }
+                }
+            }
+        }
+        let n = rows.len();
+        let axes = vec![AxisColumn {
+            name: "axis_rate_hz".into(),
+            values: (0..n)
+                .map(|i| if i < n / 2 { "50" } else { "100" }.into())
+                .collect(),
+        }];
+        let sets = build(
+            &rows,
+            &axes,
+            &[],
+            &[],
+            &Selection::default(),
+            Some("closed-form"),
+        )
+        .unwrap();
+        assert_eq!(sets.len(), 2, "one set per axis value");
+        // BTreeMap order of the text values: "100" < "50".
+        assert!(
+            sets[0].context.contains("rate_hz=100"),
+            "{}",
+            sets[0].context
+        );
+        let stems: Vec<&str> = sets[1].groups.iter().map(|g| g.stem.as_str()).collect();
+        assert_eq!(
+            stems,
+            [
+                "fig2_scale_factors_rate_hz_50",
+                "fig3_biases_rate_hz_50",
+                "fig4_misalignment_differences_rate_hz_50"
+            ]
+        );
+        let fig4 = &sets[1].groups[2];
+        // Paper first; D_yz (truth 0) left out with a note.
+        assert_eq!(fig4.panels[0].method, "paper");
+        assert_eq!(fig4.panels[0].curves.len(), 1);
+        assert!(fig4.notes[0].starts_with("D_yz: truth 0"));
+        let p = fig4.panels[0].curves[0].points[2];
+        assert_eq!(p.sigma_rad_s, 1e-6);
+        assert!((p.rms_pct - 100.0 * 3e-3).abs() < 1e-12, "{p:?}");
+        // Without estimates the band collapses onto the rms line.
+        assert_eq!(p.p05_pct, p.rms_pct);
+        // The method figure: traditional / paper = 3 / 2 for every quantity, D_yz included.
+        let ratio = &sets[1].ratios[0];
+        assert_eq!(
+            (ratio.reference.as_str(), ratio.other.as_str()),
+            ("paper", "traditional")
+        );
+        assert_eq!(ratio.curves.len(), 4);
+        assert!(
+            ratio
+                .curves
+                .iter()
+                .all(|(_, pts)| pts.iter().all(|&(_, r)| r == 1.5))
+        );
+    }
+
+    #[test]
+    fn an_unknown_pass_or_solver_is_named() {
+        let rows = vec![summary_row(0, "paper", "dk_x", Some(1e-3))];
+        let e = build(
+            &rows,
+            &[],
+            &[],
+            &[],
+            &Selection {
+                pass: Some(7),
+                solver: None,
+            },
+            None,
+        );
+        assert!(e.unwrap_err().contains("no pass 7"));
+        let sel = Selection {
+            pass: None,
+            solver: Some("magic".into()),
+        };
+        let e = build(&rows, &[], &[], &[], &sel, None);
+        assert!(e.unwrap_err().contains("no solver \"magic\""));
+    }
+
     #[test]
     fn quantile_is_numpys_linear() {
         // numpy.quantile([1, 2, 3, 4, 10], [0.05, 0.5, 0.95]) = [1.2, 3.0, 8.8]

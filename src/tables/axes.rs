@@ -62,3 +62,38 @@ pub fn read_axis_columns(path: &Path) -> Result<Vec<AxisColumn>, TableError> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tables::frame::{frame, write_frame};
+
+    #[test]
+    fn axis_columns_of_any_type_are_read_as_text() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.parquet");
+        let columns = vec![
+            Column::new("sigma_index".into(), vec![0u32, 1]),
+            Column::new("axis_rate_hz".into(), vec![50.0f64, 100.0]),
+            Column::new("axis_alignment".into(), vec!["reference", "sensors"]),
+            Column::new("axis_seedless".into(), vec![Some(3u32), None]),
+        ];
+        let mut df = frame(&path, 2, columns).unwrap();
+        write_frame(&path, &mut df).unwrap();
+        let axes = read_axis_columns(&path).unwrap();
+        let by_name = |n: &str| axes.iter().find(|a| a.name == n).unwrap().values.clone();
+        assert_eq!(axes.len(), 3, "sigma_index is not an axis column");
+        assert_eq!(by_name("axis_rate_hz"), ["50.0", "100.0"]);
+        assert_eq!(by_name("axis_alignment"), ["reference", "sensors"]);
+        assert_eq!(by_name("axis_seedless"), ["3", "null"]);
+    }
+
+    #[test]
+    fn a_table_without_axes_has_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.parquet");
+        let mut df = frame(&path, 1, vec![Column::new("pass".into(), vec![0u32])]).unwrap();
+        write_frame(&path, &mut df).unwrap();
+        assert!(read_axis_columns(&path).unwrap().is_empty());
+    }
+}
