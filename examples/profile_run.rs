@@ -1,6 +1,8 @@
 //! One orientation run of the paper's experiment (600 s at 100 Hz), repeated: a target for
 //! profilers (`valgrind --tool=callgrind target/release/examples/profile_run`).
-//! Usage: `profile_run [REPEATS] [pairs]` (`pairs`: two orientations stepped together).
+//! Usage: `profile_run [REPEATS] [pairs|single] [CONFIG]` (`pairs`: two orientations stepped
+//! together; `CONFIG`: a sweep file instead of the paper's, e.g. one with colored noise, run at
+//! its first noise level).
 use fogcal::config::Config;
 use fogcal::experiment::{Estimates, Experiment, Scratch, UnitNoise};
 
@@ -9,11 +11,19 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(1);
-    let exp = Experiment::new(&Config::paper()).expect("paper config");
+    let (cfg, sigma_rad_s) = match std::env::args().nth(3) {
+        Some(path) => {
+            let cfg = Config::from_file(std::path::Path::new(&path)).expect("configuration");
+            let sigma = cfg.noise[0].sigma_rad_s;
+            (cfg, sigma)
+        }
+        None => (Config::paper(), 1e-7),
+    };
+    let exp = Experiment::new(&cfg).expect("config");
     let mut scratch = Scratch::default();
     let noise = UnitNoise {
         sigma_index: 0,
-        sigma_rad_s: 1e-7,
+        sigma_rad_s,
         seed: 0,
     };
     let pairs = std::env::args().nth(2).is_some_and(|a| a == "pairs");

@@ -15,9 +15,13 @@ use crate::alignment::Alignment;
 use crate::calibration::{self, Solver};
 use crate::coefficients::{GyroErrors, Misalignment};
 use crate::error::ConfigError;
+use crate::noise::{GaussMarkov, NoiseModel, correlation_cholesky};
 use crate::site::Site;
 use crate::table::{self, NavAxis, Orientation};
-use crate::units::{arw_to_sigma, deg_per_h_to_rad_per_s, deg_to_rad, sigma_to_arw};
+use crate::units::{
+    arcsec_to_rad, arw_deg_sqrt_h_to_rad_sqrt_s, arw_to_sigma, deg_per_h_to_rad_per_s, deg_to_rad,
+    rrw_deg_per_h_sqrt_h_to_si, sigma_to_arw,
+};
 
 /// The paper's experiment, embedded: what `fogcal verify` uses without a file.
 pub const PAPER_TOML: &str = include_str!("../sweeps/paper.toml");
@@ -217,10 +221,53 @@ pub struct RawNoise {
     /// Angle random walk, rad/sqrt(s) (IEEE Std 952); `sigma = arw sqrt(rate_hz)`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arw_rad_sqrt_s: Option<RawGrid>,
+    /// Angle random walk, deg/sqrt(h) (IEEE Std 952); `sigma = arw (pi/180)/60 sqrt(rate_hz)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arw_deg_sqrt_h: Option<RawGrid>,
     pub seeds: u32,
     pub master_seed: u64,
     #[serde(default = "yes")]
     pub common_random_numbers: bool,
+    /// Correlation matrix of the three axes' white noise (rows x, y, z); default: identity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub white_correlation: Option<[[f64; 3]; 3]>,
+    /// Bias instability as a first-order Gauss-Markov process.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_instability: Option<RawBiasInstability>,
+    /// Rate random walk K, deg/h/sqrt(h).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rrw_deg_per_h_sqrt_h: Option<PerAxis>,
+    /// Quantization noise coefficient Q, arcsec (angle quantum sqrt(12) Q).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantization_arcsec: Option<PerAxis>,
+}
+
+/// A value for every gyro axis, or one for all three.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PerAxis {
+    All(f64),
+    Each([f64; 3]),
+}
+
+impl PerAxis {
+    /// The values of axes x, y, z.
+    pub fn values(&self) -> [f64; 3] {
+        match *self {
+            Self::All(v) => [v; 3],
+            Self::Each(v) => v,
+        }
+    }
+}
+
+/// Bias instability (first-order Gauss-Markov), in IEEE Std 952 units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBiasInstability {
+    /// Stationary standard deviation, deg/h.
+    pub sigma_deg_per_h: PerAxis,
+    /// Correlation time, s.
+    pub tau_s: PerAxis,
 }
 
 /// One point of the noise grid, in both units.
@@ -253,6 +300,8 @@ pub struct Config {
     pub iterations: u32,
     pub feedback: Feedback,
     pub noise: Vec<NoiseLevel>,
+    /// The noise besides the white noise of the grid (SI units).
+    pub noise_model: NoiseModel,
     pub seeds: u32,
     pub master_seed: u64,
     pub common_random_numbers: bool,
@@ -565,21 +614,39 @@ impl Config {
         })?;
 
         let n = &raw.noise;
+        let given = [
+            n.sigma_rad_s.is_some(),
+            n.arw_rad_sqrt_s.is_some(),
+            n.arw_deg_sqrt_h.is_some(),
+        ];
+        if given.iter().filter(|&&g| g).count() > 1 {
+            return Err(err(
+                "noise.arw_rad_sqrt_s",
+                "given",
+                "give only one of noise.sigma_rad_s, noise.arw_rad_sqrt_s and noise.arw_deg_sqrt_h",
+            ));
+        }
         let noise = match (&n.sigma_rad_s, &n.arw_rad_sqrt_s) {
-            (Some(_), Some(_)) => {
-                return Err(err(
-                    "noise.arw_rad_sqrt_s",
-                    "given",
-                    "give either noise.sigma_rad_s or noise.arw_rad_sqrt_s, not both",
-                ));
-            }
-            (None, None) => {
-                return Err(err(
-                    "noise.sigma_rad_s",
-                    "missing",
-                    "give noise.sigma_rad_s or noise.arw_rad_sqrt_s",
-                ));
-            }
+            (None, None) => match &n.arw_deg_sqrt_h {
+                Some(g) => grid("noise.arw_deg_sqrt_h", g)?
+                    .into_iter()
+                    .map(|a| {
+                        let arw = arw_deg_sqrt_h_to_rad_sqrt_s(a);
+                        NoiseLevel {
+                            sigma_rad_s: arw_to_sigma(arw, rate_hz),
+                            arw_rad_sqrt_s: arw,
+                        }
+                    })
+                    .collect(),
+                None => {
+                    return Err(err(
+                        "noise.sigma_rad_s",
+                        "missing",
+                        "give noise.sigma_rad_s, noise.arw_rad_sqrt_s or noise.arw_deg_sqrt_h",
+                    ));
+                }
+            },
+            (Some(_), Some(_)) => unreachable!("refused above"),
             (Some(g), None) => grid("noise.sigma_rad_s", g)?
                 .into_iter()
                 .map(|s| NoiseLevel {
@@ -598,6 +665,7 @@ impl Config {
         if n.seeds == 0 {
             return Err(err("noise.seeds", 0, "must be at least 1"));
         }
+        let noise_model = noise_model(n)?;
 
         Ok(Self {
             name,
@@ -616,6 +684,7 @@ impl Config {
             iterations: id.iterations,
             feedback: id.feedback,
             noise,
+            noise_model,
             seeds: n.seeds,
             master_seed: n.master_seed,
             common_random_numbers: n.common_random_numbers,
@@ -632,6 +701,77 @@ impl Config {
     pub fn passes(&self) -> u32 {
         self.iterations + 1
     }
+}
+
+/// Validate the noise processes besides white noise and convert them to SI ([`crate::noise`]
+/// documents the conversions). A process whose parameters are all zero is left out, so that
+/// such a configuration runs the white-noise path.
+fn noise_model(n: &RawNoise) -> Result<NoiseModel, ConfigError> {
+    let per_axis = |key: &str, v: &PerAxis, positive_only: bool| -> Result<[f64; 3], ConfigError> {
+        let values = v.values();
+        for (i, &x) in values.iter().enumerate() {
+            let k = match v {
+                PerAxis::All(_) => key.to_string(),
+                PerAxis::Each(_) => format!("{key}[{i}]"),
+            };
+            finite(&k, x)?;
+            if positive_only && x <= 0.0 {
+                return Err(err(&k, x, "must be positive"));
+            }
+            if x < 0.0 {
+                return Err(err(&k, x, "must not be negative"));
+            }
+        }
+        Ok(values)
+    };
+    let white_cholesky = match &n.white_correlation {
+        None => None,
+        Some(r) => {
+            let l = correlation_cholesky(r).map_err(|e| {
+                err(
+                    "noise.white_correlation",
+                    format!("{r:?}"),
+                    format!("must be a correlation matrix: {e}"),
+                )
+            })?;
+            (l != nalgebra::Matrix3::identity()).then_some(l)
+        }
+    };
+    let bias_instability = match &n.bias_instability {
+        None => None,
+        Some(b) => {
+            let sigma = per_axis(
+                "noise.bias_instability.sigma_deg_per_h",
+                &b.sigma_deg_per_h,
+                false,
+            )?;
+            let tau = per_axis("noise.bias_instability.tau_s", &b.tau_s, true)?;
+            (sigma != [0.0; 3]).then(|| GaussMarkov {
+                sigma_rad_s: sigma.map(deg_per_h_to_rad_per_s),
+                tau_s: tau,
+            })
+        }
+    };
+    let rate_random_walk = match &n.rrw_deg_per_h_sqrt_h {
+        None => None,
+        Some(k) => {
+            let k = per_axis("noise.rrw_deg_per_h_sqrt_h", k, false)?;
+            (k != [0.0; 3]).then(|| k.map(rrw_deg_per_h_sqrt_h_to_si))
+        }
+    };
+    let quantization_rad = match &n.quantization_arcsec {
+        None => None,
+        Some(q) => {
+            let q = per_axis("noise.quantization_arcsec", q, false)?;
+            (q != [0.0; 3]).then(|| q.map(arcsec_to_rad))
+        }
+    };
+    Ok(NoiseModel {
+        white_cholesky,
+        bias_instability,
+        rate_random_walk,
+        quantization_rad,
+    })
 }
 
 /// Expand a grid, validating it.
@@ -854,6 +994,113 @@ mod tests {
         .unwrap();
         assert!((c.noise[0].sigma_rad_s - 1e-7).abs() < 1e-22);
         assert_eq!(c.noise[0].arw_rad_sqrt_s, 1e-8);
+    }
+
+    const COLORED: &str = "white_correlation = [[1, 0.5, 0], [0.5, 1, 0], [0, 0, 1]]
+bias_instability = { sigma_deg_per_h = [0.003, 0.004, 0.005], tau_s = 100 }
+rrw_deg_per_h_sqrt_h = 0.002
+quantization_arcsec = [0.5, 0.5, 0.1]
+";
+
+    fn paper_with_noise(extra: &str) -> Result<Config, ConfigError> {
+        Config::from_toml(&format!("{PAPER_TOML}{extra}"), "colored.toml")
+    }
+
+    #[test]
+    fn noise_models_are_parsed_and_converted_to_si_once() {
+        let c = paper_with_noise(COLORED).unwrap();
+        let m = &c.noise_model;
+        let l = m.white_cholesky.unwrap();
+        assert!(((l * l.transpose())[(0, 1)] - 0.5).abs() < 1e-15);
+        let bi = m.bias_instability.unwrap();
+        assert_eq!(bi.tau_s, [100.0; 3]);
+        assert!((bi.sigma_rad_s[1] - 0.004 * std::f64::consts::PI / 180.0 / 3600.0).abs() < 1e-22);
+        let k = m.rate_random_walk.unwrap();
+        assert!((k[2] - 0.002 * std::f64::consts::PI / 180.0 / 3600.0 / 60.0).abs() < 1e-24);
+        let q = m.quantization_rad.unwrap();
+        assert!((q[2] - 0.1 * std::f64::consts::PI / 180.0 / 3600.0).abs() < 1e-22);
+        // The paper's files have none of it, and zero parameters are no process at all.
+        assert!(Config::paper().noise_model.is_white());
+        let zero = "white_correlation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+bias_instability = { sigma_deg_per_h = 0, tau_s = 100 }
+rrw_deg_per_h_sqrt_h = [0, 0, 0]
+quantization_arcsec = 0
+";
+        assert!(paper_with_noise(zero).unwrap().noise_model.is_white());
+        // ... and the resolved configuration (hashed in the manifest) of a file without them
+        // has no trace of the new keys.
+        let text = toml::to_string(&Config::paper().raw).unwrap();
+        for key in [
+            "white_correlation",
+            "bias_instability",
+            "rrw_",
+            "quantization",
+            "arw_deg",
+        ] {
+            assert!(!text.contains(key), "{text}");
+        }
+    }
+
+    #[test]
+    fn arw_in_deg_per_sqrt_h_is_a_third_form_of_the_white_noise() {
+        let text = PAPER_TOML.replace(
+            "sigma_rad_s = { from = 1e-8, to = 1e-6, points = 9 }",
+            "arw_deg_sqrt_h = [0.002]",
+        );
+        let c = Config::from_toml(&text, "x").unwrap();
+        let arw = 0.002 * std::f64::consts::PI / 180.0 / 60.0;
+        assert!((c.noise[0].arw_rad_sqrt_s - arw).abs() < 1e-20);
+        assert!((c.noise[0].sigma_rad_s - arw * 10.0).abs() < 1e-19);
+        let both = PAPER_TOML.replace("seeds = 32", "seeds = 32\narw_deg_sqrt_h = [0.002]");
+        let e = Config::from_toml(&both, "x").unwrap_err().to_string();
+        assert!(e.contains("only one of"), "{e}");
+    }
+
+    #[test]
+    fn bad_noise_parameters_name_their_key() {
+        let cases = [
+            (
+                "bias_instability = { sigma_deg_per_h = 0.003, tau_s = 0 }",
+                "noise.bias_instability.tau_s",
+            ),
+            (
+                "bias_instability = { sigma_deg_per_h = [0.003, -1, 0], tau_s = 10 }",
+                "noise.bias_instability.sigma_deg_per_h[1]",
+            ),
+            ("rrw_deg_per_h_sqrt_h = -0.1", "noise.rrw_deg_per_h_sqrt_h"),
+            (
+                "quantization_arcsec = [0, 0, -1]",
+                "noise.quantization_arcsec[2]",
+            ),
+            (
+                "white_correlation = [[1, 0.9, 0.9], [0.9, 1, -0.9], [0.9, -0.9, 1]]",
+                "positive definite",
+            ),
+            (
+                "white_correlation = [[1, 0.5, 0], [0.4, 1, 0], [0, 0, 1]]",
+                "not symmetric",
+            ),
+            (
+                "bias_instability = { sigma_deg_per_h = 0.003, tau = 10 }",
+                "unknown field `tau`",
+            ),
+        ];
+        for (line, expected) in cases {
+            let e = paper_with_noise(&format!("{line}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(expected), "{line}: {e}");
+            if expected.contains("definite") || expected.contains("symmetric") {
+                assert!(e.contains("noise.white_correlation"), "{e}");
+            }
+        }
+        let e = paper_with_noise("rrw_deg_per_h_sqrt_h = nan\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("noise.rrw_deg_per_h_sqrt_h") && e.contains("finite"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -34,6 +34,7 @@ use crate::error_model;
 use crate::identification;
 use crate::imu::GyroRecord;
 use crate::navigator::{self, Compensation, NavPair, NavParams, NavState, SingularCompensation};
+use crate::noise::NoiseModel;
 use crate::output_errors::{self, FULL, REDUCED};
 use crate::polyfit::{ChebyshevFit, FitError};
 use crate::site::{Site, UP};
@@ -222,12 +223,18 @@ impl Keep {
 /// The IMU's affine map is folded into the compensation: with `d_omega = C + N omega_k + sigma z`,
 /// the residual drift in navigation axes is `d^n = C_t r(C + N omega_k) + sigma C_t (I + N^)^-1 z`,
 /// the same numbers as compensating each sample, at a third of the cost.
+///
+/// A record with noise beyond white ([`GyroRecord::is_white`] false) adds its other processes
+/// through `C_t (I + N^)^-1` (`colored_gain`); the white-only path is left exactly as it is.
 struct Recorder<'a, const C: usize> {
     sigma: f64,
     systematic: Vector3<f64>,
     dn0: Vector3<f64>,
     gain: Matrix3<f64>,
     z_sum: Vector3<f64>,
+    colored: bool,
+    colored_gain: Matrix3<f64>,
+    other_sum: Vector3<f64>,
     mean_x: SVector<f64, C>,
     mean_dx: SVector<f64, C>,
     buf: &'a mut Vec<[f64; C]>,
@@ -245,6 +252,9 @@ impl<'a, const C: usize> Recorder<'a, C> {
             dn0: lane.c_t * lane.paper_comp.residual(&systematic),
             gain: lane.c_t * lane.paper_comp.inverse() * sigma,
             z_sum: Vector3::zeros(),
+            colored: !lane.rec.is_white(),
+            colored_gain: lane.c_t * lane.paper_comp.inverse(),
+            other_sum: Vector3::zeros(),
             mean_x: SVector::zeros(),
             mean_dx: SVector::zeros(),
             buf,
@@ -254,12 +264,24 @@ impl<'a, const C: usize> Recorder<'a, C> {
     /// The residual drift of the next sample, navigation axes.
     #[inline(always)]
     fn drift(&mut self, rec: &mut GyroRecord) -> Vector3<f64> {
+        if self.colored {
+            return self.colored_drift(rec);
+        }
         if self.sigma == 0.0 {
             return self.dn0;
         }
         let z = rec.next_normals();
         self.z_sum += z;
         self.dn0 + self.gain * z
+    }
+
+    /// [`Self::drift`] of a record with noise beyond white.
+    #[inline(always)]
+    fn colored_drift(&mut self, rec: &mut GyroRecord) -> Vector3<f64> {
+        let n = rec.next_noise();
+        self.z_sum += n.white;
+        self.other_sum += n.other;
+        self.dn0 + self.gain * n.white + self.colored_gain * n.other
     }
 
     #[inline(always)]
@@ -273,8 +295,12 @@ impl<'a, const C: usize> Recorder<'a, C> {
     }
 
     fn finish(self, steps: usize) -> Simulated<C> {
+        let mut mean_error = self.systematic + self.z_sum * (self.sigma / steps as f64);
+        if self.colored {
+            mean_error += self.other_sum / steps as f64;
+        }
         Simulated {
-            mean_error: self.systematic + self.z_sum * (self.sigma / steps as f64),
+            mean_error,
             mean_x: self.mean_x,
             mean_dx: self.mean_dx,
         }
@@ -307,6 +333,9 @@ pub struct Experiment {
     alignment_steps: usize,
     master_seed: u64,
     common_random_numbers: bool,
+    /// The noise besides the grid's white noise.
+    noise_model: NoiseModel,
+    dt: f64,
     solver: Solver,
     solvers: Vec<Solver>,
     feedback: Feedback,
@@ -351,6 +380,8 @@ impl Experiment {
             alignment_steps: cfg.alignment_samples,
             master_seed: cfg.master_seed,
             common_random_numbers: cfg.common_random_numbers,
+            noise_model: cfg.noise_model,
+            dt: cfg.dt(),
             solver: cfg.solver,
             solvers,
             feedback: cfg.feedback,
@@ -563,11 +594,13 @@ impl Experiment {
     }
 
     fn record(&self, setup: &Setup, noise: &UnitNoise, number: u32, phase: Phase) -> GyroRecord {
-        GyroRecord::new(
+        GyroRecord::with_model(
             &self.truth,
             &setup.orientation,
             &self.site,
             noise.sigma_rad_s,
+            &self.noise_model,
+            self.dt,
             self.key(noise, number, phase),
         )
     }
@@ -772,13 +805,32 @@ impl KahanSum3 {
 mod tests {
     use super::*;
 
+    /// The paper's experiment over 60 s, with every noise model of [`crate::noise`].
+    fn colored(raw: &mut crate::config::RawConfig) {
+        let extra: crate::config::RawNoise = toml::from_str(
+            "seeds = 1
+master_seed = 4
+sigma_rad_s = [1e-6]
+white_correlation = [[1, 0.5, 0], [0.5, 1, 0], [0, 0, 1]]
+bias_instability = { sigma_deg_per_h = 0.01, tau_s = 30 }
+rrw_deg_per_h_sqrt_h = 0.01
+quantization_arcsec = 0.002
+",
+        )
+        .unwrap();
+        raw.noise = extra;
+    }
+
     #[test]
     fn pairs_equal_single_runs_bit_for_bit() {
-        for yaw_reset in [true, false] {
+        for (yaw_reset, with_colored) in [(true, false), (false, false), (true, true)] {
             let mut raw: crate::config::RawConfig =
                 toml::from_str(crate::config::PAPER_TOML).unwrap();
             raw.run.autonomous_s = 60.0;
             raw.run.yaw_reset = yaw_reset;
+            if with_colored {
+                colored(&mut raw);
+            }
             let exp = Experiment::new(&Config::validate(raw).unwrap()).unwrap();
             let noise = UnitNoise {
                 sigma_index: 0,
@@ -800,5 +852,53 @@ mod tests {
                 assert_eq!(pair, [a, b], "k = {k}, yaw_reset {yaw_reset}");
             }
         }
+    }
+
+    #[test]
+    fn colored_noise_reaches_both_methods_as_the_record_says() {
+        // Independent check of the folded hot path: the traditional drift of pass 0 (no
+        // compensation) is the mean of the record regenerated sample by sample, and the paper's
+        // drift differs from the white-only run by about the same amount.
+        let mut raw: crate::config::RawConfig = toml::from_str(crate::config::PAPER_TOML).unwrap();
+        raw.run.autonomous_s = 60.0;
+        colored(&mut raw);
+        let cfg = Config::validate(raw.clone()).unwrap();
+        let exp = Experiment::new(&cfg).unwrap();
+        let noise = UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: cfg.noise[0].sigma_rad_s,
+            seed: 0,
+        };
+        let used = Estimates::initial();
+        let mut scratch = Scratch::default();
+        let k = 2;
+        let out = exp
+            .run_orientation(k, 0, &noise, &used, &mut scratch)
+            .unwrap();
+        let mut rec = exp.record(&exp.setups[k], &noise, k as u32 + 1, Phase::Autonomous);
+        assert!(!rec.is_white());
+        let mut sum = Vector3::zeros();
+        for _ in 0..exp.steps {
+            sum += rec.next_error();
+        }
+        let mean = sum / exp.steps as f64;
+        let d = out.traditional.total_body - mean;
+        assert!(d.norm() < 1e-12 * mean.norm(), "{d} vs {mean}");
+        // Without the colored processes (same white draws) both methods move together.
+        raw.noise.white_correlation = None;
+        raw.noise.bias_instability = None;
+        raw.noise.rrw_deg_per_h_sqrt_h = None;
+        raw.noise.quantization_arcsec = None;
+        let white = Experiment::new(&Config::validate(raw).unwrap()).unwrap();
+        let w = white
+            .run_orientation(k, 0, &noise, &used, &mut scratch)
+            .unwrap();
+        let shift_trad = out.traditional.total_body - w.traditional.total_body;
+        let shift_paper = out.paper.total_body - w.paper.total_body;
+        assert!(shift_trad.norm() > 1e-9, "{shift_trad}");
+        assert!(
+            (shift_paper - shift_trad).norm() < shift_trad.norm(),
+            "{shift_paper} vs {shift_trad}"
+        );
     }
 }

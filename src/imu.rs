@@ -12,13 +12,14 @@
 //! the small errors free of the round-off of the large rate. Draws are consumed x, y, z per sample,
 //! in sample order.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::coefficients::GyroErrors;
+use crate::noise::{GaussMarkovProcess, NoiseModel, Quantizer, RandomWalk};
 use crate::site::Site;
-use crate::streams::StreamKey;
+use crate::streams::{Process, StreamKey};
 use crate::table::Orientation;
 
 /// The ideal accelerometer output of a resting body: `f^b = C_n^b (0, g, 0)`, m/s^2.
@@ -32,6 +33,29 @@ pub struct GyroRecord {
     systematic: Vector3<f64>,
     sigma_rad_s: f64,
     rng: Xoshiro256PlusPlus,
+    /// The processes besides independent white noise; `None` for the paper's model.
+    colored: Option<Box<Colored>>,
+}
+
+/// The noise processes of a record beyond independent white noise.
+#[derive(Debug, Clone)]
+struct Colored {
+    /// The true rate `omega_k`, body axes (quantization acts on the full output).
+    omega_k: Vector3<f64>,
+    white_cholesky: Option<Matrix3<f64>>,
+    bias_instability: Option<GaussMarkovProcess<Xoshiro256PlusPlus>>,
+    rate_random_walk: Option<RandomWalk<Xoshiro256PlusPlus>>,
+    quantizer: Option<Quantizer>,
+}
+
+/// The noise of one sample beyond the systematic error:
+/// `d_omega = systematic + sigma * white + other`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseSample {
+    /// The white noise's unit normals, correlated across axes where configured.
+    pub white: Vector3<f64>,
+    /// Bias instability + rate random walk + quantization error, rad/s.
+    pub other: Vector3<f64>,
 }
 
 impl GyroRecord {
@@ -48,7 +72,75 @@ impl GyroRecord {
             systematic: truth.systematic_error(&orientation.earth_rate_body(site)),
             sigma_rad_s,
             rng: key.rng(),
+            colored: None,
         }
+    }
+
+    /// The record of [`Self::new`] with the noise processes of `model` added, at sample
+    /// interval `dt` (s). With the white model it is the record of [`Self::new`].
+    pub fn with_model(
+        truth: &GyroErrors,
+        orientation: &Orientation,
+        site: &Site,
+        sigma_rad_s: f64,
+        model: &NoiseModel,
+        dt: f64,
+        key: StreamKey,
+    ) -> Self {
+        let mut rec = Self::new(truth, orientation, site, sigma_rad_s, key);
+        if !model.is_white() {
+            rec.colored = Some(Box::new(Colored {
+                omega_k: orientation.earth_rate_body(site),
+                white_cholesky: model.white_cholesky,
+                bias_instability: model.bias_instability.as_ref().map(|p| {
+                    GaussMarkovProcess::new(p, dt, key.process_rng(Process::BiasInstability))
+                }),
+                rate_random_walk: model
+                    .rate_random_walk
+                    .as_ref()
+                    .map(|k| RandomWalk::new(k, dt, key.process_rng(Process::RateRandomWalk))),
+                quantizer: model
+                    .quantization_rad
+                    .as_ref()
+                    .map(|q| Quantizer::new(q, dt, &mut key.process_rng(Process::Quantization))),
+            }));
+        }
+        rec
+    }
+
+    /// Whether the record is white noise only (independent axes): then
+    /// [`Self::next_normals`] gives all of its noise.
+    pub fn is_white(&self) -> bool {
+        self.colored.is_none()
+    }
+
+    /// The noise of the next sample, in parts (for records that are not white; for white ones
+    /// `other` is zero and `white` the draws of [`Self::next_normals`]).
+    #[inline(always)]
+    pub fn next_noise(&mut self) -> NoiseSample {
+        let z = self.next_normals();
+        let Some(c) = self.colored.as_deref_mut() else {
+            return NoiseSample {
+                white: z,
+                other: Vector3::zeros(),
+            };
+        };
+        let white = match &c.white_cholesky {
+            Some(l) => l * z,
+            None => z,
+        };
+        let mut other = Vector3::zeros();
+        if let Some(b) = &mut c.bias_instability {
+            other += b.sample();
+        }
+        if let Some(r) = &mut c.rate_random_walk {
+            other += r.sample();
+        }
+        if let Some(q) = &mut c.quantizer {
+            let rate = c.omega_k + self.systematic + white * self.sigma_rad_s + other;
+            other += q.error(&rate);
+        }
+        NoiseSample { white, other }
     }
 
     /// `C_d + N_d omega_k`: the error without noise, rad/s, body axes.
@@ -75,6 +167,10 @@ impl GyroRecord {
     /// The next sample's error `d_omega`, rad/s, body axes.
     #[inline(always)]
     pub fn next_error(&mut self) -> Vector3<f64> {
+        if self.colored.is_some() {
+            let n = self.next_noise();
+            return self.systematic + n.white * self.sigma_rad_s + n.other;
+        }
         if self.sigma_rad_s == 0.0 {
             return self.systematic;
         }

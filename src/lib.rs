@@ -21,6 +21,7 @@ pub mod identification;
 pub mod imu;
 pub mod memory;
 pub mod navigator;
+pub mod noise;
 pub mod output_errors;
 pub mod polyfit;
 pub mod progress;

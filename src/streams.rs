@@ -9,6 +9,14 @@
 //! `h = mix((h + 0x9e3779b97f4a7c15) ^ w_i)` with `mix` the SplitMix64 output function; then four successive SplitMix64 outputs from state `h` fill the
 //! 256-bit Xoshiro256++ seed (little-endian words). `sigma_slot` is `u64::MAX` under common random
 //! numbers (the same draws serve every sigma of a seed) and the sigma index otherwise.
+//!
+//! That stream is the white noise's. The other noise processes of a record ([`crate::noise`])
+//! each draw from a stream of their own, derived from the same key by absorbing one more word,
+//! the process number `p` ([`Process`]: 1 bias instability, 2 rate random walk, 3 quantization):
+//! `h' = mix((h + 0x9e3779b97f4a7c15) ^ p)`, then the same seed expansion. So adding a noise
+//! process to a configuration leaves the white-noise draws (and the tables of white-only
+//! configurations) unchanged, and under common random numbers every noise level and model of a
+//! seed sees the same white draws.
 
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -33,6 +41,14 @@ pub struct StreamKey {
     pub phase: Phase,
     /// `None` under common random numbers, else the index of the sigma in the noise grid.
     pub sigma_index: Option<u32>,
+}
+
+/// A noise process other than the white noise, with its own stream (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Process {
+    BiasInstability = 1,
+    RateRandomWalk = 2,
+    Quantization = 3,
 }
 
 const DOMAIN: u64 = 0x6a09_e667_f3bc_c908;
@@ -65,15 +81,25 @@ impl StreamKey {
             .fold(DOMAIN, |h, &w| mix(h.wrapping_add(GOLDEN) ^ w))
     }
 
-    /// The generator of this key's record.
+    /// The generator of this key's record (its white noise).
     pub fn rng(&self) -> Xoshiro256PlusPlus {
-        let mut state = self.digest();
-        let mut seed = [0u8; 32];
-        for chunk in seed.chunks_exact_mut(8) {
-            chunk.copy_from_slice(&splitmix64(&mut state).to_le_bytes());
-        }
-        Xoshiro256PlusPlus::from_seed(seed)
+        expand(self.digest())
     }
+
+    /// The generator of another noise process of this key's record.
+    pub fn process_rng(&self, process: Process) -> Xoshiro256PlusPlus {
+        expand(mix(self.digest().wrapping_add(GOLDEN) ^ process as u64))
+    }
+}
+
+/// Four SplitMix64 outputs from `digest` as a Xoshiro256++ seed.
+fn expand(digest: u64) -> Xoshiro256PlusPlus {
+    let mut state = digest;
+    let mut seed = [0u8; 32];
+    for chunk in seed.chunks_exact_mut(8) {
+        chunk.copy_from_slice(&splitmix64(&mut state).to_le_bytes());
+    }
+    Xoshiro256PlusPlus::from_seed(seed)
 }
 
 #[cfg(test)]
@@ -105,6 +131,29 @@ mod tests {
             key().digest()
         );
     }
+
+    #[test]
+    fn process_streams_are_pinned_and_distinct() {
+        // A change here changes every table with colored noise: update only on purpose.
+        let mut white = key().rng();
+        let first = white.next_u64();
+        let mut seen = vec![first];
+        for p in [
+            Process::BiasInstability,
+            Process::RateRandomWalk,
+            Process::Quantization,
+        ] {
+            let x = key().process_rng(p).next_u64();
+            assert!(!seen.contains(&x), "{p:?}");
+            seen.push(x);
+        }
+        assert_eq!(
+            key().process_rng(Process::BiasInstability).next_u64(),
+            PINNED_BIAS_INSTABILITY_FIRST,
+        );
+    }
+
+    const PINNED_BIAS_INSTABILITY_FIRST: u64 = 0x7903_1563_5a7f_41a7;
 
     #[test]
     fn every_key_word_matters() {

@@ -41,6 +41,22 @@ pub fn arw_to_sigma(arw_rad_sqrt_s: f64, rate_hz: f64) -> f64 {
     arw_rad_sqrt_s * rate_hz.sqrt()
 }
 
+/// Angle random walk, deg/sqrt(h) (IEEE Std 952) to rad/sqrt(s): `x (pi/180) / 60`, since
+/// sqrt(h) = 60 sqrt(s).
+pub fn arw_deg_sqrt_h_to_rad_sqrt_s(arw: f64) -> f64 {
+    arw * RAD_PER_DEG / S_PER_H.sqrt()
+}
+
+/// Rate random walk, deg/h/sqrt(h) (IEEE Std 952) to rad/s/sqrt(s): `x (pi/180) / 3600 / 60`.
+pub fn rrw_deg_per_h_sqrt_h_to_si(k: f64) -> f64 {
+    deg_per_h_to_rad_per_s(k) / S_PER_H.sqrt()
+}
+
+/// Arc seconds to radians: `x (pi/180) / 3600`.
+pub fn arcsec_to_rad(arcsec: f64) -> f64 {
+    arcsec * RAD_PER_DEG / S_PER_H
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -53,6 +69,18 @@ mod tests {
             assert!((r - x).abs() <= 1e-14 * x.abs().max(1.0));
         }
         assert!((arw_to_sigma(sigma_to_arw(1e-7, 100.0), 100.0) - 1e-7).abs() < 1e-22);
+    }
+
+    #[test]
+    fn ieee_952_units_in_si() {
+        // 1 deg/sqrt(h) = 2.909e-4 rad/sqrt(s); 1 deg/h/sqrt(h) = 8.081e-8 rad/s/sqrt(s);
+        // 1 arcsec = 4.848e-6 rad.
+        assert!((arw_deg_sqrt_h_to_rad_sqrt_s(1.0) - 2.908_882e-4).abs() < 1e-9);
+        assert!((rrw_deg_per_h_sqrt_h_to_si(1.0) - 8.080_228e-8).abs() < 1e-13);
+        assert!((arcsec_to_rad(1.0) - 4.848_137e-6).abs() < 1e-12);
+        // A white noise of ARW N has angle variance N^2 t: 1 deg/sqrt(h) over 1 h is 1 deg.
+        let n = arw_deg_sqrt_h_to_rad_sqrt_s(1.0);
+        assert!((n * S_PER_H.sqrt() - RAD_PER_DEG).abs() < 1e-15);
     }
 
     #[test]
