@@ -45,6 +45,21 @@ enum Command {
     /// Run a Monte Carlo noise sweep into Parquet tables (the default command, on the embedded
     /// sweeps/default.toml).
     Run(RunArgs),
+    /// Simulate the configured gyro noise and write its Allan deviation (allan.parquet) and a
+    /// log-log figure (allan.svg), with the theory of each noise model.
+    Allan {
+        /// Sweep/configuration file.
+        config: PathBuf,
+        /// Output folder (default: results/<sweep name>-allan/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Length of the simulated record, s.
+        #[arg(long, default_value_t = 3600.0)]
+        duration_s: f64,
+        /// Index of the noise-grid point whose white noise is used.
+        #[arg(long, default_value_t = 0)]
+        point: usize,
+    },
     /// Print a readable table of a finished run.
     Summary {
         /// The run's output folder.
@@ -174,6 +189,21 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
             }
         }
         Some(Command::Run(args)) => run_command(args),
+        Some(Command::Allan {
+            config,
+            out,
+            duration_s,
+            point,
+        }) => {
+            let cfg = Config::from_file(&config)?;
+            let out =
+                out.unwrap_or_else(|| PathBuf::from("results").join(format!("{}-allan", cfg.name)));
+            print!(
+                "{}",
+                crate::allan_report::write(&cfg, &out, point, duration_s)?
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         // `fogcal` alone (what `cargo run --release` runs): the embedded default sweep; run again,
         // it finishes or reuses its own earlier run in results/default/ (same configuration hash)
         // instead of refusing the folder.

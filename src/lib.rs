@@ -10,6 +10,8 @@
 //! triad; errors = computed - true; radians and rad/s inside, degrees and deg/h at the edges.
 
 pub mod alignment;
+pub mod allan;
+pub mod allan_report;
 pub mod calibration;
 pub mod cli;
 pub mod coefficients;
@@ -23,6 +25,7 @@ pub mod memory;
 pub mod navigator;
 pub mod noise;
 pub mod output_errors;
+pub mod plot;
 pub mod polyfit;
 pub mod progress;
 pub mod run;

@@ -23,7 +23,7 @@
 //!   `Cov(b_k, b_{k+j}) = sigma^2 exp(-j dt/tau)`. Its Allan deviation at averaging time `T` rises as
 //!   `sigma sqrt(2 T / (3 tau))` (a rate random walk at `T << tau`), peaks at `0.617 sigma` near
 //!   `T = 1.89 tau` and falls as `sigma sqrt(2 tau / T)` (white noise at `T >> tau`)
-//!   (`allan::theory`); a GM with `sigma = 1.076 B` peaks at the
+//!   ([`crate::allan::theory`]); a GM with `sigma = 1.076 B` peaks at the
 //!   `0.664 B` floor of flicker bias instability B.
 //! - **Rate random walk** `r`: `r_{k+1} = r_k + K sqrt(dt) w_k`, `r_0 = 0` (the turn-on bias is the
 //!   truth's `C_d`); each sample is the walk after its step.

@@ -60,6 +60,7 @@
 //! [`merge_parquet`] concatenates the partial files of each table into one file sorted by its keys,
 //! and [`write_summary`] computes the summary from the merged estimates.
 
+mod allan;
 mod atomic;
 mod error;
 mod estimates;
@@ -68,6 +69,7 @@ mod merge;
 mod runs;
 mod summary;
 
+pub use allan::{ALLAN_MODELS, AllanRow, read_allan, write_allan};
 pub use atomic::{write_atomic, write_bytes_atomic};
 pub use error::TableError;
 pub use estimates::{ESTIMATES_KEY, EstimateRow, read_estimates, write_estimates};
