@@ -59,7 +59,7 @@ pub fn analyse(cfg: &Config, point: usize, duration_s: f64) -> Result<Vec<AllanR
         &cfg.orientations[0],
         &cfg.site,
         level.sigma_rad_s,
-        &cfg.noise_model,
+        &cfg.noise_models[point],
         dt,
         key,
     );
@@ -77,7 +77,7 @@ pub fn analyse(cfg: &Config, point: usize, duration_s: f64) -> Result<Vec<AllanR
     }
     let ms = cluster_sizes(n, TauSpacing::PerDecade(TAUS_PER_DECADE));
     let curves: Vec<_> = axes.iter().map(|y| overlapping_adev(y, dt, &ms)).collect();
-    let model = &cfg.noise_model;
+    let model = &cfg.noise_models[point];
     Ok((0..curves[0].len())
         .map(|j| {
             let p = curves[0][j];

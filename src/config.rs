@@ -41,6 +41,36 @@ pub struct RawConfig {
     pub run: RawRun,
     pub identification: RawIdentification,
     pub noise: RawNoise,
+    /// Extra sweep axes (`[[axis]]`): the grid is the product of the sigma grid and these.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub axis: Vec<RawAxis>,
+}
+
+/// One sweep axis beyond sigma: every key gets each value in turn.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAxis {
+    /// Names the table column `axis_<name>`.
+    pub name: String,
+    /// Dotted paths of numeric `noise.*` parameters present in the file (array elements by
+    /// index: `noise.white_correlation.0.1`); all receive the same value.
+    pub keys: Vec<String>,
+    pub values: Vec<f64>,
+}
+
+/// A validated sweep axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub name: String,
+    pub keys: Vec<String>,
+    pub values: Vec<f64>,
+}
+
+impl Axis {
+    /// The table column of this axis.
+    pub fn column(&self) -> String {
+        format!("axis_{}", self.name)
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -299,9 +329,15 @@ pub struct Config {
     /// Feedback passes after the first: passes are numbered `0..=iterations`.
     pub iterations: u32,
     pub feedback: Feedback,
+    /// The grid points: sigma levels (slowest) x the combinations of [`Self::axes`] (first axis
+    /// slowest); `sigma_index` in the tables and units indexes this list.
     pub noise: Vec<NoiseLevel>,
-    /// The noise besides the white noise of the grid (SI units).
-    pub noise_model: NoiseModel,
+    /// The noise besides white noise at each grid point (SI units).
+    pub noise_models: Vec<NoiseModel>,
+    /// The sweep axes beyond sigma (none: the grid is the sigma grid).
+    pub axes: Vec<Axis>,
+    /// The value of each axis at each grid point.
+    pub axis_values: Vec<Vec<f64>>,
     pub seeds: u32,
     pub master_seed: u64,
     pub common_random_numbers: bool,
@@ -626,7 +662,7 @@ impl Config {
                 "give only one of noise.sigma_rad_s, noise.arw_rad_sqrt_s and noise.arw_deg_sqrt_h",
             ));
         }
-        let noise = match (&n.sigma_rad_s, &n.arw_rad_sqrt_s) {
+        let noise: Vec<NoiseLevel> = match (&n.sigma_rad_s, &n.arw_rad_sqrt_s) {
             (None, None) => match &n.arw_deg_sqrt_h {
                 Some(g) => grid("noise.arw_deg_sqrt_h", g)?
                     .into_iter()
@@ -665,7 +701,23 @@ impl Config {
         if n.seeds == 0 {
             return Err(err("noise.seeds", 0, "must be at least 1"));
         }
-        let noise_model = noise_model(n)?;
+        let axes = validate_axes(&raw.axis)?;
+        let combos = axis_combinations(&axes);
+        let combo_models = combos
+            .iter()
+            .map(|values| model_at(n, &axes, values))
+            .collect::<Result<Vec<_>, _>>()?;
+        let levels = noise;
+        let mut noise = Vec::with_capacity(levels.len() * combos.len());
+        let mut noise_models = Vec::with_capacity(noise.capacity());
+        let mut axis_values = Vec::with_capacity(noise.capacity());
+        for level in levels {
+            for (values, model) in combos.iter().zip(&combo_models) {
+                noise.push(level);
+                noise_models.push(*model);
+                axis_values.push(values.clone());
+            }
+        }
 
         Ok(Self {
             name,
@@ -684,7 +736,9 @@ impl Config {
             iterations: id.iterations,
             feedback: id.feedback,
             noise,
-            noise_model,
+            noise_models,
+            axes,
+            axis_values,
             seeds: n.seeds,
             master_seed: n.master_seed,
             common_random_numbers: n.common_random_numbers,
@@ -701,6 +755,155 @@ impl Config {
     pub fn passes(&self) -> u32 {
         self.iterations + 1
     }
+
+    /// The `axis_<name>` columns and values of grid point `point` (empty without axes).
+    pub fn axis_columns(&self, point: usize) -> Vec<(String, f64)> {
+        self.axes
+            .iter()
+            .zip(&self.axis_values[point])
+            .map(|(a, &v)| (a.column(), v))
+            .collect()
+    }
+}
+
+/// Keys no axis may set: the sigma grid is the sigma axis, and seeds are not a parameter.
+const NOT_AN_AXIS: [&str; 6] = [
+    "noise.sigma_rad_s",
+    "noise.arw_rad_sqrt_s",
+    "noise.arw_deg_sqrt_h",
+    "noise.seeds",
+    "noise.master_seed",
+    "noise.common_random_numbers",
+];
+
+fn validate_axes(raw: &[RawAxis]) -> Result<Vec<Axis>, ConfigError> {
+    let mut out: Vec<Axis> = Vec::with_capacity(raw.len());
+    for (i, a) in raw.iter().enumerate() {
+        let key = |field: &str| format!("axis[{i}].{field}");
+        let valid = !a.name.is_empty()
+            && a.name.len() <= 40
+            && a.name
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+        if !valid {
+            return Err(err(
+                &key("name"),
+                format!("{:?}", a.name),
+                "must be 1 to 40 characters of a-z, 0-9, '_' (it names the column axis_<name>)",
+            ));
+        }
+        if out.iter().any(|b| b.name == a.name) {
+            return Err(err(&key("name"), &a.name, "two axes have this name"));
+        }
+        if a.keys.is_empty() {
+            return Err(err(
+                &key("keys"),
+                "[]",
+                "name at least one noise.* parameter",
+            ));
+        }
+        for k in &a.keys {
+            if !k.starts_with("noise.") || NOT_AN_AXIS.iter().any(|n| k.starts_with(n)) {
+                return Err(err(
+                    &key("keys"),
+                    k,
+                    "an axis sets a noise model parameter (noise.bias_instability.*, noise.rrw_deg_per_h_sqrt_h, noise.quantization_arcsec, noise.white_correlation.I.J); the white noise is the sigma grid, and seeds are not an axis",
+                ));
+            }
+        }
+        if a.values.is_empty() {
+            return Err(err(&key("values"), "[]", "the list must not be empty"));
+        }
+        for (j, &v) in a.values.iter().enumerate() {
+            finite(&format!("axis[{i}].values[{j}]"), v)?;
+        }
+        out.push(Axis {
+            name: a.name.clone(),
+            keys: a.keys.clone(),
+            values: a.values.clone(),
+        });
+    }
+    Ok(out)
+}
+
+/// Every combination of the axes' values, the first axis slowest (one empty one without axes).
+fn axis_combinations(axes: &[Axis]) -> Vec<Vec<f64>> {
+    let mut combos = vec![Vec::new()];
+    for a in axes {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                a.values.iter().map(move |&v| {
+                    let mut c = c.clone();
+                    c.push(v);
+                    c
+                })
+            })
+            .collect();
+    }
+    combos
+}
+
+/// The noise model with the axes' values set into the `[noise]` table.
+fn model_at(n: &RawNoise, axes: &[Axis], values: &[f64]) -> Result<NoiseModel, ConfigError> {
+    if axes.is_empty() {
+        return noise_model(n);
+    }
+    let mut table = toml::Value::try_from(n).expect("the noise table serialises");
+    let at = values
+        .iter()
+        .zip(axes)
+        .map(|(v, a)| format!("axis `{}` = {v}", a.name))
+        .collect::<Vec<_>>()
+        .join(", ");
+    for (a, &v) in axes.iter().zip(values) {
+        for k in &a.keys {
+            let mut node = &mut table;
+            for part in k.split('.').skip(1) {
+                let next = match node {
+                    toml::Value::Table(t) => t.get_mut(part),
+                    toml::Value::Array(xs) => {
+                        part.parse::<usize>().ok().and_then(|i| xs.get_mut(i))
+                    }
+                    _ => None,
+                };
+                node = next.ok_or_else(|| {
+                    err(
+                        k,
+                        "missing",
+                        format!(
+                            "axis `{}` sets it, so the file must give it (the axis replaces its value; name array elements by index, e.g. .0)",
+                            a.name
+                        ),
+                    )
+                })?;
+            }
+            match node {
+                toml::Value::Float(_) | toml::Value::Integer(_) => *node = toml::Value::Float(v),
+                other => {
+                    return Err(err(
+                        k,
+                        other.to_string(),
+                        format!(
+                            "axis `{}` must set a number (name an array element by index, e.g. {k}.0)",
+                            a.name
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    let n: RawNoise = table.try_into().map_err(|e: toml::de::Error| {
+        err("axis", &at, format!("the noise table does not parse: {e}"))
+    })?;
+    noise_model(&n).map_err(|e| match e {
+        ConfigError::Invalid { key, value, reason } => ConfigError::Invalid {
+            key,
+            value,
+            reason: format!("{reason} (at {at})"),
+        },
+        other => other,
+    })
 }
 
 /// Validate the noise processes besides white noise and convert them to SI ([`crate::noise`]
@@ -1009,7 +1212,7 @@ quantization_arcsec = [0.5, 0.5, 0.1]
     #[test]
     fn noise_models_are_parsed_and_converted_to_si_once() {
         let c = paper_with_noise(COLORED).unwrap();
-        let m = &c.noise_model;
+        let m = &c.noise_models[0];
         let l = m.white_cholesky.unwrap();
         assert!(((l * l.transpose())[(0, 1)] - 0.5).abs() < 1e-15);
         let bi = m.bias_instability.unwrap();
@@ -1020,13 +1223,13 @@ quantization_arcsec = [0.5, 0.5, 0.1]
         let q = m.quantization_rad.unwrap();
         assert!((q[2] - 0.1 * std::f64::consts::PI / 180.0 / 3600.0).abs() < 1e-22);
         // The paper's files have none of it, and zero parameters are no process at all.
-        assert!(Config::paper().noise_model.is_white());
+        assert!(Config::paper().noise_models[0].is_white());
         let zero = "white_correlation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
 bias_instability = { sigma_deg_per_h = 0, tau_s = 100 }
 rrw_deg_per_h_sqrt_h = [0, 0, 0]
 quantization_arcsec = 0
 ";
-        assert!(paper_with_noise(zero).unwrap().noise_model.is_white());
+        assert!(paper_with_noise(zero).unwrap().noise_models[0].is_white());
         // ... and the resolved configuration (hashed in the manifest) of a file without them
         // has no trace of the new keys.
         let text = toml::to_string(&Config::paper().raw).unwrap();
@@ -1100,6 +1303,32 @@ quantization_arcsec = 0
         assert!(
             e.contains("noise.rrw_deg_per_h_sqrt_h") && e.contains("finite"),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn axes_make_a_product_grid_sigma_slowest() {
+        let text = PAPER_TOML.replace(
+            "sigma_rad_s = { from = 1e-8, to = 1e-6, points = 9 }",
+            "sigma_rad_s = [1e-8, 1e-7]\nbias_instability = { sigma_deg_per_h = [0.0, 0.0, 0.0], tau_s = 50 }\nquantization_arcsec = 0",
+        ) + "[[axis]]\nname = \"bi_y\"\nkeys = [\"noise.bias_instability.sigma_deg_per_h.1\"]\nvalues = [0, 0.01, 0.02]\n[[axis]]\nname = \"q\"\nkeys = [\"noise.quantization_arcsec\"]\nvalues = [0, 0.5]\n";
+        let c = Config::from_toml(&text, "axes.toml").unwrap();
+        assert_eq!(c.noise.len(), 2 * 3 * 2);
+        assert_eq!(c.axis_values[0], [0.0, 0.0]);
+        assert_eq!(c.axis_values[1], [0.0, 0.5]);
+        assert_eq!(c.axis_values[2], [0.01, 0.0]);
+        assert_eq!(c.axis_values[6], [0.0, 0.0]);
+        assert_eq!(c.noise[5].sigma_rad_s, 1e-8);
+        assert_eq!(c.noise[6].sigma_rad_s, 1e-7);
+        assert!(c.noise_models[0].is_white() && c.noise_models[6].is_white());
+        let m = c.noise_models[5];
+        let bi = m.bias_instability.unwrap();
+        assert_eq!(bi.sigma_rad_s[0], 0.0);
+        assert!((bi.sigma_rad_s[1] - deg_per_h_to_rad_per_s(0.02)).abs() < 1e-22);
+        assert!(m.quantization_rad.is_some());
+        assert_eq!(
+            c.axis_columns(5),
+            [("axis_bi_y".to_string(), 0.02), ("axis_q".to_string(), 0.5)]
         );
     }
 

@@ -333,8 +333,8 @@ pub struct Experiment {
     alignment_steps: usize,
     master_seed: u64,
     common_random_numbers: bool,
-    /// The noise besides the grid's white noise.
-    noise_model: NoiseModel,
+    /// The noise besides white noise at each grid point.
+    noise_models: Vec<NoiseModel>,
     dt: f64,
     solver: Solver,
     solvers: Vec<Solver>,
@@ -380,7 +380,7 @@ impl Experiment {
             alignment_steps: cfg.alignment_samples,
             master_seed: cfg.master_seed,
             common_random_numbers: cfg.common_random_numbers,
-            noise_model: cfg.noise_model,
+            noise_models: cfg.noise_models.clone(),
             dt: cfg.dt(),
             solver: cfg.solver,
             solvers,
@@ -599,7 +599,10 @@ impl Experiment {
             &setup.orientation,
             &self.site,
             noise.sigma_rad_s,
-            &self.noise_model,
+            // A unit outside the grid (none is scheduled) would get white noise only.
+            self.noise_models
+                .get(noise.sigma_index as usize)
+                .unwrap_or(&NoiseModel::white()),
             self.dt,
             self.key(noise, number, phase),
         )

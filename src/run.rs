@@ -50,10 +50,13 @@ pub struct RunOptions {
     pub only: Vec<UnitSelector>,
 }
 
-/// A unit named on the command line: `sigma=1e-7,seed=3` (the form failed units are reported in).
+/// A unit named on the command line: `sigma=1e-7,seed=3` (the form failed units are reported in),
+/// or `point=4,seed=3` by its grid point (`sigma_index`; the form of sweeps with axes, where a
+/// sigma names several grid points).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnitSelector {
-    pub sigma_rad_s: f64,
+    pub sigma_rad_s: Option<f64>,
+    pub point: Option<u32>,
     pub seed: u32,
 }
 
@@ -61,22 +64,33 @@ impl std::str::FromStr for UnitSelector {
     type Err = String;
 
     fn from_str(text: &str) -> Result<Self, String> {
-        let (mut sigma, mut seed) = (None, None);
+        let (mut sigma, mut point, mut seed) = (None, None, None);
         for part in text.split(',') {
             match part.trim().split_once('=') {
                 Some(("sigma", v)) => {
                     sigma = Some(v.parse::<f64>().map_err(|e| format!("sigma {v:?}: {e}"))?)
                 }
+                Some(("point", v)) => {
+                    point = Some(v.parse::<u32>().map_err(|e| format!("point {v:?}: {e}"))?)
+                }
                 Some(("seed", v)) => {
                     seed = Some(v.parse::<u32>().map_err(|e| format!("seed {v:?}: {e}"))?)
                 }
-                _ => return Err(format!("{part:?}: expected sigma=<rad/s>,seed=<index>")),
+                _ => {
+                    return Err(format!(
+                        "{part:?}: expected sigma=<rad/s>,seed=<index> or point=<grid point>,seed=<index>"
+                    ));
+                }
             }
         }
-        match (sigma, seed) {
-            (Some(sigma_rad_s), Some(seed)) => Ok(Self { sigma_rad_s, seed }),
+        match (sigma.is_some() || point.is_some(), seed) {
+            (true, Some(seed)) => Ok(Self {
+                sigma_rad_s: sigma,
+                point,
+                seed,
+            }),
             _ => Err(format!(
-                "{text:?}: give both sigma=<rad/s> and seed=<index>"
+                "{text:?}: give sigma=<rad/s> (or point=<grid point>) and seed=<index>"
             )),
         }
     }
@@ -85,12 +99,32 @@ impl std::str::FromStr for UnitSelector {
 impl UnitSelector {
     fn matches(&self, u: &UnitNoise) -> bool {
         self.seed == u.seed
-            && (self.sigma_rad_s - u.sigma_rad_s).abs() <= 1e-9 * u.sigma_rad_s.abs()
+            && self.point.is_none_or(|p| p == u.sigma_index)
+            && self
+                .sigma_rad_s
+                .is_none_or(|s| (s - u.sigma_rad_s).abs() <= 1e-9 * u.sigma_rad_s.abs())
     }
 
-    /// The selector of a unit, as printed for reruns.
-    pub fn key(sigma_rad_s: f64, seed: u32) -> String {
-        format!("sigma={sigma_rad_s:e},seed={seed}")
+    /// The selector of a unit, as printed for reruns: by sigma, or by grid point in a sweep with
+    /// axes.
+    pub fn key_of(cfg: &Config, u: &UnitNoise) -> String {
+        if cfg.axes.is_empty() {
+            format!("sigma={:e},seed={}", u.sigma_rad_s, u.seed)
+        } else {
+            format!("point={},seed={}", u.sigma_index, u.seed)
+        }
+    }
+
+    fn describe(&self) -> String {
+        let mut parts = Vec::new();
+        if let Some(s) = self.sigma_rad_s {
+            parts.push(format!("sigma={s:e}"));
+        }
+        if let Some(p) = self.point {
+            parts.push(format!("point={p}"));
+        }
+        parts.push(format!("seed={}", self.seed));
+        parts.join(",")
     }
 }
 
@@ -407,9 +441,10 @@ pub fn run_units(
         for sel in &opts.only {
             if !units.iter().any(|u| sel.matches(u)) {
                 return Err(Error::Other(format!(
-                    "--only {}: the sweep has no such unit (noise levels {:?} rad/s, seeds 0..{}){}",
-                    UnitSelector::key(sel.sigma_rad_s, sel.seed),
+                    "--only {}: the sweep has no such unit (noise levels {:?} rad/s, grid points 0..{}, seeds 0..{}){}",
+                    sel.describe(),
                     cfg.noise.iter().map(|n| n.sigma_rad_s).collect::<Vec<_>>(),
+                    cfg.noise.len(),
                     cfg.seeds,
                     if units.len() < sweep::plan(cfg).len() {
                         " in this shard"
@@ -710,7 +745,7 @@ fn checkpoint(
                         sigma_rad_s: result.noise.sigma_rad_s,
                         seed: result.noise.seed,
                         error: format!("non-finite result: {e}"),
-                        only: UnitSelector::key(result.noise.sigma_rad_s, result.noise.seed),
+                        only: UnitSelector::key_of(cfg, &result.noise),
                     });
                 }
                 Err(e) => return Err(err(e)),
@@ -721,7 +756,7 @@ fn checkpoint(
             sigma_rad_s: result.noise.sigma_rad_s,
             seed: result.noise.seed,
             error: msg.clone(),
-            only: UnitSelector::key(result.noise.sigma_rad_s, result.noise.seed),
+            only: UnitSelector::key_of(cfg, &result.noise),
         }),
     }
     Ok(())
@@ -752,6 +787,7 @@ mod tests {
             fit_rms_dr_n_m: None,
             fit_rms_dr_e_m: None,
             fit_rms_att_up_rad: None,
+            axes: Vec::new(),
         }
     }
 

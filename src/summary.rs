@@ -35,6 +35,9 @@ fn cell(mean: Option<f64>, std: Option<f64>, scale: f64) -> String {
 }
 
 /// Render `rows` as text; an error message when the filter leaves nothing.
+/// The sweep-axis values of a grid point: `(axis_<name>, value)`.
+type AxisValues = [(String, f64)];
+
 pub fn render(rows: &[SummaryRow], filter: &Filter) -> Result<String, String> {
     let last_pass = rows
         .iter()
@@ -93,9 +96,10 @@ pub fn render(rows: &[SummaryRow], filter: &Filter) -> Result<String, String> {
             .into_iter()
             .collect();
         quantities.sort_by_key(|q| quantity_order(q));
-        let mut sigmas: Vec<(u32, f64)> = block
+        // One line per grid point (sigma and the sweep axes, if any).
+        let mut sigmas: Vec<(u32, f64, &AxisValues)> = block
             .iter()
-            .map(|r| (r.sigma_index, r.sigma_rad_s))
+            .map(|r| (r.sigma_index, r.sigma_rad_s, r.axes.as_slice()))
             .collect();
         sigmas.sort_by_key(|s| s.0);
         sigmas.dedup_by_key(|s| s.0);
@@ -105,12 +109,22 @@ pub fn render(rows: &[SummaryRow], filter: &Filter) -> Result<String, String> {
             "\nmethod {method}, solver {solver}, pass {pass}: relative error, % -- mean (std) over {n} seeds"
         );
         let _ = write!(out, "{:>11}", "sigma rad/s");
+        let axis_names: Vec<&str> = sigmas
+            .first()
+            .map(|s| s.2.iter().map(|(n, _)| n.as_str()).collect())
+            .unwrap_or_default();
+        for a in &axis_names {
+            let _ = write!(out, " {a:>12}");
+        }
         for q in &quantities {
             let _ = write!(out, " {:>19}", q);
         }
         let _ = writeln!(out);
-        for (si, sigma) in sigmas {
+        for (si, sigma, axes) in sigmas {
             let _ = write!(out, "{sigma:>11.3e}");
+            for (_, v) in axes {
+                let _ = write!(out, " {v:>12.4e}");
+            }
             for q in &quantities {
                 let r = block
                     .iter()

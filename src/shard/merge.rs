@@ -336,7 +336,10 @@ pub fn merge(dir: &Path) -> Result<MergeReport, Error> {
                         count: m.shard_count,
                     }
                     .block(units.len());
-                    let keys: Vec<String> = units[block.clone()].iter().map(unit_key).collect();
+                    let keys: Vec<String> = units[block.clone()]
+                        .iter()
+                        .map(|u| unit_key(&c, u))
+                        .collect();
                     if m.sweep_units != units.len()
                         || (m.unit_start, m.unit_end) != (block.start, block.end)
                         || m.units != keys

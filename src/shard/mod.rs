@@ -258,9 +258,9 @@ pub fn table_file(dir: &Path, name: &str) -> Result<TableFile, String> {
     })
 }
 
-/// The key of a unit, as `--only` takes it.
-pub fn unit_key(u: &UnitNoise) -> String {
-    run::UnitSelector::key(u.sigma_rad_s, u.seed)
+/// The key of a unit, as `--only` takes it (by grid point in a sweep with axes).
+pub fn unit_key(cfg: &crate::config::Config, u: &UnitNoise) -> String {
+    run::UnitSelector::key_of(cfg, u)
 }
 
 fn hostname() -> String {
@@ -348,7 +348,7 @@ pub fn run_shard(
             sweep_units: all.len(),
             unit_start: block.start,
             unit_end: block.end,
-            units: units.iter().map(unit_key).collect(),
+            units: units.iter().map(|u| unit_key(cfg, u)).collect(),
             tables,
             host: hostname(),
             slurm_job_id: env("SLURM_JOB_ID"),

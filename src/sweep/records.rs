@@ -19,6 +19,7 @@ pub fn rows(
     passes: &[PassOutcome],
 ) -> (Vec<RunRow>, Vec<EstimateRow>) {
     let level = cfg.noise[u.sigma_index as usize];
+    let axes = cfg.axis_columns(u.sigma_index as usize);
     let mut runs = Vec::new();
     let mut estimates = Vec::new();
     let truth = exp.truth();
@@ -50,6 +51,7 @@ pub fn rows(
                     fit_rms_dr_n_m: fit.map(|f| f[4]),
                     fit_rms_dr_e_m: fit.map(|f| f[5]),
                     fit_rms_att_up_rad: fit.filter(|_| !cfg.yaw_reset).map(|f| f[6]),
+                    axes: axes.clone(),
                 });
             }
             for est in &mp.estimates {
@@ -71,6 +73,7 @@ pub fn rows(
                         estimate: e,
                         abs_error: e - t,
                         rel_error: (t != 0.0).then(|| (e - t) / t),
+                        axes: axes.clone(),
                     });
                 }
             }

@@ -5,7 +5,9 @@ use std::path::Path;
 use polars::prelude::*;
 
 use super::TableError;
-use super::frame::{ColumnSpec, Columns, Kind, column_of, frame, read_frame, write_frame};
+use super::frame::{
+    ColumnSpec, Columns, Kind, axis_columns, column_of, frame, read_axes, read_frame, write_frame,
+};
 
 /// One estimated calibration quantity compared with its truth.
 ///
@@ -36,6 +38,8 @@ pub struct EstimateRow {
     pub abs_error: f64,
     /// (estimate - truth) / truth (signed fraction, not %); `None` where truth == 0.
     pub rel_error: Option<f64>,
+    /// The sweep axes beyond sigma at this grid point: `(axis_<name>, value)`, one column each.
+    pub axes: Vec<(String, f64)>,
 }
 
 /// Key columns of the `estimates` table (unique per row), the natural sort order of merged
@@ -67,7 +71,7 @@ pub(crate) const SPEC: &[ColumnSpec] = &[
 /// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite
 /// (`rel_error` may be `None`, stored as null).
 pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableError> {
-    let columns = vec![
+    let mut columns = vec![
         Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
         Column::new("sigma_rad_s".into(), column_of(rows, |r| r.sigma_rad_s)),
         Column::new(
@@ -84,6 +88,7 @@ pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableErr
         Column::new("abs_error".into(), column_of(rows, |r| r.abs_error)),
         Column::new("rel_error".into(), column_of(rows, |r| r.rel_error)),
     ];
+    columns.extend(axis_columns(rows, |r| &r.axes));
     let mut df = frame(path, rows.len(), columns)?;
     write_frame(path, &mut df)
 }
@@ -105,6 +110,7 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>, TableError> {
     let estimate = c.f64("estimate")?;
     let abs_error = c.f64("abs_error")?;
     let rel_error = c.opt_f64("rel_error")?;
+    let mut axes = read_axes(&c)?.into_iter();
     Ok(method
         .into_iter()
         .zip(solver)
@@ -123,6 +129,7 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>, TableError> {
             estimate: estimate[i],
             abs_error: abs_error[i],
             rel_error: rel_error[i],
+            axes: axes.next().unwrap_or_default(),
         })
         .collect())
 }

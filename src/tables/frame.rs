@@ -169,7 +169,12 @@ pub(crate) fn read_frame(
     let (footer, reader) = open_footer(path)?;
     // Check the schema before decoding, so that a foreign file gets a schema error.
     validate_schema(path, table, &footer.schema, spec)?;
-    let columns: Vec<String> = spec.iter().map(|(n, _)| n.to_string()).collect();
+    // The sweep-axis columns (issue 7) are decoded too: they are part of the content checksum.
+    let columns: Vec<String> = spec
+        .iter()
+        .map(|(n, _)| n.to_string())
+        .chain(axis_names(&footer.schema))
+        .collect();
     let df = guarded(path, || reader.with_columns(Some(columns)).finish())?;
     validate_schema(path, table, df.schema(), spec)?;
     if df.height() != footer.rows {
@@ -233,6 +238,54 @@ pub(crate) fn verify_streaming(path: &Path, columns: &[&str]) -> Result<(), Tabl
 
 /// Writes a frame to `path` atomically as zstd-compressed Parquet with its content checksum,
 /// after checking that every float column is finite (or null).
+/// Prefix of the sweep-axis columns, `axis_<name>` (Float64), one per axis beyond sigma.
+pub(crate) const AXIS_PREFIX: &str = "axis_";
+
+/// The sweep-axis columns of a schema, in file order.
+pub(crate) fn axis_names(schema: &Schema) -> Vec<String> {
+    schema
+        .iter_names()
+        .filter(|n| n.starts_with(AXIS_PREFIX))
+        .map(|n| n.to_string())
+        .collect()
+}
+
+/// The sweep-axis columns of `rows`: the names of the first row, in its order (every row of a
+/// table has the same axes).
+pub(crate) fn axis_columns<R>(rows: &[R], axes: impl Fn(&R) -> &[(String, f64)]) -> Vec<Column> {
+    let Some(first) = rows.first() else {
+        return Vec::new();
+    };
+    axes(first)
+        .iter()
+        .enumerate()
+        .map(|(i, (name, _))| {
+            Column::new(
+                name.as_str().into(),
+                rows.iter().map(|r| axes(r)[i].1).collect::<Vec<f64>>(),
+            )
+        })
+        .collect()
+}
+
+/// The sweep-axis values of every row of a frame read by [`read_frame`].
+pub(crate) fn read_axes(c: &Columns<'_>) -> Result<Vec<Vec<(String, f64)>>, TableError> {
+    let names = axis_names(c.df.schema());
+    let values = names
+        .iter()
+        .map(|n| c.f64(n))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((0..c.df.height())
+        .map(|i| {
+            names
+                .iter()
+                .zip(&values)
+                .map(|(n, v)| (n.clone(), v[i]))
+                .collect()
+        })
+        .collect())
+}
+
 /// One column's values, taken from every row.
 pub(crate) fn column_of<'a, R, T>(rows: &'a [R], f: impl Fn(&'a R) -> T) -> Vec<T> {
     rows.iter().map(f).collect()

@@ -9,7 +9,10 @@
 //! Column names are the field names of the row structs. Types: `u32` = UInt32, `f64` = Float64,
 //! `String` = String (UTF-8), `Option<f64>` = nullable Float64. Files are zstd-compressed.
 //! Floats are always finite: writers reject NaN and infinities, readers reject them too.
-//! Readers ignore extra columns.
+//! Readers ignore extra columns, except the sweep-axis columns `axis_<name>` (Float64, issue 7):
+//! a sweep with axes beyond sigma adds one to `runs`, `estimates` and `summary` (after the
+//! documented columns), and the row structs carry them in `axes`. `sigma_index` is the index of
+//! the whole grid point (sigma and axis values); the summary groups by it.
 //!
 //! # `runs` ([`RunRow`]): one row per (sigma, seed, pass, orientation, method)
 //!

@@ -5,7 +5,9 @@ use std::path::Path;
 use polars::prelude::*;
 
 use super::TableError;
-use super::frame::{ColumnSpec, Columns, Kind, column_of, frame, read_frame, write_frame};
+use super::frame::{
+    ColumnSpec, Columns, Kind, axis_columns, column_of, frame, read_axes, read_frame, write_frame,
+};
 
 /// One identification of the gyro drift at one orientation.
 ///
@@ -48,6 +50,8 @@ pub struct RunRow {
     pub fit_rms_dr_e_m: Option<f64>,
     /// Polynomial-fit residual RMS of the azimuth error, rad (full model only); null for `"traditional"`.
     pub fit_rms_att_up_rad: Option<f64>,
+    /// The sweep axes beyond sigma at this grid point: `(axis_<name>, value)`, one column each.
+    pub axes: Vec<(String, f64)>,
 }
 
 /// Key columns of the `runs` table (unique per row), the natural sort order of merged files.
@@ -76,7 +80,7 @@ const SPEC: &[ColumnSpec] = &[
 
 /// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite.
 pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
-    let columns = vec![
+    let mut columns = vec![
         Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
         Column::new("sigma_rad_s".into(), column_of(rows, |r| r.sigma_rad_s)),
         Column::new(
@@ -123,6 +127,7 @@ pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
             column_of(rows, |r| r.fit_rms_att_up_rad),
         ),
     ];
+    columns.extend(axis_columns(rows, |r| &r.axes));
     let mut df = frame(path, rows.len(), columns)?;
     write_frame(path, &mut df)
 }
@@ -149,6 +154,7 @@ pub fn read_runs(path: &Path) -> Result<Vec<RunRow>, TableError> {
     let fit_rms_dr_n_m = c.opt_f64("fit_rms_dr_n_m")?;
     let fit_rms_dr_e_m = c.opt_f64("fit_rms_dr_e_m")?;
     let fit_rms_att_up_rad = c.opt_f64("fit_rms_att_up_rad")?;
+    let mut axes = read_axes(&c)?.into_iter();
     Ok(method
         .into_iter()
         .enumerate()
@@ -171,6 +177,7 @@ pub fn read_runs(path: &Path) -> Result<Vec<RunRow>, TableError> {
             fit_rms_dr_n_m: fit_rms_dr_n_m[i],
             fit_rms_dr_e_m: fit_rms_dr_e_m[i],
             fit_rms_att_up_rad: fit_rms_att_up_rad[i],
+            axes: axes.next().unwrap_or_default(),
         })
         .collect())
 }

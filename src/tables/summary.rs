@@ -10,8 +10,8 @@ use polars::prelude::*;
 use super::TableError;
 use super::estimates::SPEC as ESTIMATES_SPEC;
 use super::frame::{
-    ColumnSpec, Columns, Kind, column_of, frame, panic_message, read_footer, read_frame,
-    validate_schema, verify_streaming, write_frame,
+    ColumnSpec, Columns, Kind, axis_columns, axis_names, column_of, frame, panic_message,
+    read_axes, read_footer, read_frame, validate_schema, verify_streaming, write_frame,
 };
 
 /// One group of the `summary` table: statistics over seeds of the errors of one quantity.
@@ -66,6 +66,8 @@ pub struct SummaryRow {
     pub abs_error_median: Option<f64>,
     pub abs_error_p95: Option<f64>,
     pub abs_error_max: Option<f64>,
+    /// The sweep axes beyond sigma of the group's grid point: `(axis_<name>, value)`.
+    pub axes: Vec<(String, f64)>,
 }
 
 /// Group keys of the `summary` table, which is sorted by them (in this order).
@@ -184,10 +186,21 @@ fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, T
     let footer = read_footer(estimates)?;
     validate_schema(estimates, "estimates", &footer.schema, ESTIMATES_SPEC)?;
     // The lazy scan below does not see the content checksum: verify it first (streaming).
-    let spec_columns: Vec<&str> = ESTIMATES_SPEC.iter().map(|(n, _)| *n).collect();
+    // The sweep-axis columns are functions of sigma_index (the grid point): grouping by them too
+    // changes no group and carries them into the summary.
+    let axes = axis_names(&footer.schema);
+    let spec_columns: Vec<&str> = ESTIMATES_SPEC
+        .iter()
+        .map(|(n, _)| *n)
+        .chain(axes.iter().map(String::as_str))
+        .collect();
     verify_streaming(estimates, &spec_columns)?;
 
-    let keys: Vec<Expr> = SUMMARY_KEY.iter().map(|k| col(*k)).collect();
+    let keys: Vec<Expr> = SUMMARY_KEY
+        .iter()
+        .map(|k| col(*k))
+        .chain(axes.iter().map(|a| col(a.as_str())))
+        .collect();
     let mut aggs = vec![
         col("truth").first().alias("truth"),
         col("rel_error").count().cast(DataType::UInt32).alias("n"),
@@ -224,6 +237,7 @@ fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, T
                     .iter()
                     .chain(&["truth", "abs_error", "rel_error"])
                     .map(|k| col(*k))
+                    .chain(axes.iter().map(|a| col(a.as_str())))
                     .collect::<Vec<_>>(),
             )
             .group_by(keys)
@@ -263,6 +277,7 @@ fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, T
     let truth = c.raw_f64("truth")?;
     let n = c.u32("n")?;
     let n_total = c.u32("n_total")?;
+    let mut axis_values = read_axes(&c)?.into_iter();
     let mut stats: Vec<Vec<Stats>> = Vec::new();
     for name in ERROR_COLUMNS {
         let get = |s: &str| c.raw_f64(&format!("{name}__{s}"));
@@ -327,6 +342,7 @@ fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, T
                 abs_error_median: a[6],
                 abs_error_p95: a[7],
                 abs_error_max: a[8],
+                axes: axis_values.next().unwrap_or_default(),
             }
         })
         .collect();
@@ -380,6 +396,7 @@ pub fn write_summary_rows(path: &Path, rows: &[SummaryRow]) -> Result<(), TableE
             columns.push(Column::new((*name).into(), values));
         }
     }
+    columns.extend(axis_columns(rows, |r| &r.axes));
     let mut df = frame(path, h, columns)?;
     write_frame(path, &mut df)
 }
@@ -399,6 +416,7 @@ pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, TableError> {
     let truth = c.f64("truth")?;
     let n = c.u32("n")?;
     let n_total = c.u32("n_total")?;
+    let mut axes = read_axes(&c)?.into_iter();
     let mut stats: Vec<Vec<Vec<Option<f64>>>> = Vec::new();
     for names in STAT_COLUMNS {
         let mut per_stat = Vec::new();
@@ -442,6 +460,7 @@ pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, TableError> {
             abs_error_median: s(1, 6, i),
             abs_error_p95: s(1, 7, i),
             abs_error_max: s(1, 8, i),
+            axes: axes.next().unwrap_or_default(),
         })
         .collect())
 }

@@ -55,6 +55,7 @@ fn run_rows(n: usize, rng: &mut Lcg) -> Vec<RunRow> {
                 fit_rms_dr_n_m: Some(rng.f64()),
                 fit_rms_dr_e_m: Some(rng.f64()),
                 fit_rms_att_up_rad: None,
+                axes: Vec::new(),
             }
         })
         .collect()
@@ -79,6 +80,7 @@ fn estimate_row(key: EstKey, truth: f64, estimate: f64) -> EstimateRow {
         estimate,
         abs_error,
         rel_error: (truth != 0.0).then(|| abs_error / truth.abs()),
+        axes: Vec::new(),
     }
 }
 
@@ -804,4 +806,59 @@ fn missing_file_is_an_io_error() {
     let e = read_runs(&p).unwrap_err();
     assert!(matches!(e, TableError::Io { .. }));
     assert!(e.to_string().contains("nope.parquet"));
+}
+
+/// Issue 7: the `axis_<name>` columns of a sweep with axes go through writing, reading, merging
+/// and the summary, which groups by grid point and carries each group's axis values.
+#[test]
+fn axis_columns_round_trip_and_reach_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Lcg(11);
+    let with_axes = |si: u32| {
+        vec![
+            ("axis_bi".to_string(), 0.001 * f64::from(si % 3)),
+            ("axis_rho".to_string(), if si >= 3 { 0.5 } else { 0.0 }),
+        ]
+    };
+    let mut rows = estimate_rows(&mut rng);
+    for r in &mut rows {
+        r.axes = with_axes(r.sigma_index);
+    }
+    let path = dir.path().join("e.parquet");
+    write_estimates(&path, &rows).unwrap();
+    assert_eq!(read_estimates(&path).unwrap(), rows);
+    let merged = dir.path().join("m.parquet");
+    merge_parquet(&[path.clone(), path.clone()], &merged, ESTIMATES_KEY).unwrap();
+    assert!(
+        read_estimates(&merged)
+            .unwrap()
+            .iter()
+            .all(|r| r.axes == with_axes(r.sigma_index))
+    );
+    let summary = dir.path().join("s.parquet");
+    write_summary(&path, &summary).unwrap();
+    let s = read_summary(&summary).unwrap();
+    assert!(!s.is_empty());
+    for row in &s {
+        assert_eq!(row.axes, with_axes(row.sigma_index), "{row:?}");
+    }
+    // The same groups as without the axis columns.
+    let plain: Vec<_> = rows
+        .iter()
+        .cloned()
+        .map(|mut r| {
+            r.axes.clear();
+            r
+        })
+        .collect();
+    let (p, ps) = (dir.path().join("p.parquet"), dir.path().join("ps.parquet"));
+    write_estimates(&p, &plain).unwrap();
+    write_summary(&p, &ps).unwrap();
+    let plain_summary: Vec<_> = read_summary(&ps).unwrap();
+    assert_eq!(plain_summary.len(), s.len());
+    for (a, b) in plain_summary.iter().zip(&s) {
+        let mut b = b.clone();
+        b.axes.clear();
+        assert_eq!(a, &b);
+    }
 }
