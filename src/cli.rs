@@ -111,8 +111,9 @@ struct RunArgs {
     /// Run a sweep even when it is estimated to take longer than --max-minutes.
     #[arg(long)]
     yes: bool,
-    /// Run only this unit, `sigma=<rad/s>,seed=<index>` (repeatable), e.g. to rerun a failed
-    /// one; the tables are written once every unit of the sweep has its checkpoint.
+    /// Run only this unit, `sigma=<rad/s>,seed=<index>` or `point=<grid point>,seed=<index>`
+    /// (repeatable), e.g. to rerun a failed one; the tables are written once every unit of the
+    /// sweep has its checkpoint.
     #[arg(long, value_name = "sigma=S,seed=N")]
     only: Vec<crate::run::UnitSelector>,
     /// Run only shard I of N of the sweep's units, into OUT/shards/I-of-N/ (`I/N`, I from 0 to

@@ -462,10 +462,15 @@ pub fn run_units(
 
     if !opts.quiet {
         eprintln!(
-            "fogcal: sweep {:?}: {} units ({} noise levels x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, estimated {:.1} s{}",
+            "fogcal: sweep {:?}: {} units ({} {} x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, estimated {:.1} s{}",
             cfg.name,
             units.len(),
             cfg.noise.len(),
+            if cfg.axes.is_empty() {
+                "noise levels"
+            } else {
+                "grid points"
+            },
             cfg.seeds,
             tasks_total,
             (tasks_total as f64) * exp.steps_per_run() as f64,

@@ -48,9 +48,14 @@ pub struct QuantityReport {
     pub rel_error_pct: Option<f64>,
 }
 
-/// Run the noiseless chain of `cfg` with its configured solver.
+/// Run the noiseless chain of `cfg` with its configured solver (no white noise and none of the
+/// configured noise models).
 pub fn verify(cfg: &Config) -> Result<VerifyReport, RunError> {
-    let exp = Experiment::new(cfg)?;
+    let mut noiseless = cfg.clone();
+    for m in &mut noiseless.noise_models {
+        *m = crate::noise::NoiseModel::white();
+    }
+    let exp = Experiment::new(&noiseless)?;
     let passes = exp.run_unit(&UnitNoise {
         sigma_index: 0,
         sigma_rad_s: 0.0,
@@ -208,4 +213,23 @@ fn group_scale(qs: &[QuantityReport], name: &str) -> f64 {
         .filter(|q| group(q.name) == g)
         .map(|q| q.truth.abs())
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn verify_ignores_the_noise_models() {
+        let plain = Config::paper();
+        let text = format!(
+            "{}bias_instability = {{ sigma_deg_per_h = 0.01, tau_s = 30 }}\nrrw_deg_per_h_sqrt_h = 0.01\n",
+            crate::config::PAPER_TOML
+        );
+        let colored = Config::from_toml(&text, "colored").unwrap();
+        assert!(!colored.noise_models[0].is_white());
+        let a = serde_json::to_string(&verify(&plain).unwrap()).unwrap();
+        let b = serde_json::to_string(&verify(&colored).unwrap()).unwrap();
+        assert_eq!(a, b);
+    }
 }
