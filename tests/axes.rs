@@ -180,3 +180,31 @@ fn issue7_bad_axes_are_refused_naming_the_key() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn issue7_shards_of_an_axis_grid_merge_to_the_unsharded_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = write(dir.path(), "axes.toml", &smoke_with(AXES));
+    let whole = dir.path().join("whole");
+    run(&cfg, &whole, &["--quiet"]);
+    let sharded = dir.path().join("sharded");
+    for i in 0..3 {
+        run(&cfg, &sharded, &["--quiet", "--shard", &format!("{i}/3")]);
+    }
+    let o = fogcal().arg("merge").arg(&sharded).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let est = read_estimates(&sharded.join("estimates.parquet")).unwrap();
+    assert_eq!(
+        est,
+        read_estimates(&whole.join("estimates.parquet")).unwrap()
+    );
+    assert!(est.iter().any(|r| r.axes[0].1 == 0.01));
+    assert_eq!(
+        read_summary(&sharded.join("summary.parquet")).unwrap(),
+        read_summary(&whole.join("summary.parquet")).unwrap()
+    );
+    assert_eq!(
+        read_runs(&sharded.join("runs.parquet")).unwrap(),
+        read_runs(&whole.join("runs.parquet")).unwrap()
+    );
+}
