@@ -45,6 +45,21 @@ enum Command {
     /// Run a Monte Carlo noise sweep into Parquet tables (the default command, on the embedded
     /// sweeps/default.toml).
     Run(RunArgs),
+    /// Simulate the configured gyro noise and write its Allan deviation (allan.parquet) and a
+    /// log-log figure (allan.svg), with the theory of each noise model.
+    Allan {
+        /// Sweep/configuration file.
+        config: PathBuf,
+        /// Output folder (default: results/<sweep name>-allan/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Length of the simulated record, s.
+        #[arg(long, default_value_t = 3600.0)]
+        duration_s: f64,
+        /// Index of the noise-grid point whose white noise is used.
+        #[arg(long, default_value_t = 0)]
+        point: usize,
+    },
     /// Print a readable table of a finished run.
     Summary {
         /// The run's output folder.
@@ -105,8 +120,9 @@ struct RunArgs {
     /// Run a sweep even when it is estimated to take longer than --max-minutes.
     #[arg(long)]
     yes: bool,
-    /// Run only this unit, `sigma=<rad/s>,seed=<index>` (repeatable), e.g. to rerun a failed
-    /// one; the tables are written once every unit of the sweep has its checkpoint.
+    /// Run only this unit, `sigma=<rad/s>,seed=<index>` or `point=<grid point>,seed=<index>`
+    /// (repeatable), e.g. to rerun a failed one; the tables are written once every unit of the
+    /// sweep has its checkpoint.
     #[arg(long, value_name = "sigma=S,seed=N")]
     only: Vec<crate::run::UnitSelector>,
     /// Run only shard I of N of the sweep's units, into OUT/shards/I-of-N/ (`I/N`, I from 0 to
@@ -186,6 +202,21 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         Some(Command::Compare(args)) => crate::compare::cli::run(&args),
         Some(Command::Plot(args)) => crate::plot::cli::run(&args),
         Some(Command::Report(args)) => crate::report::cli::run(&args),
+        Some(Command::Allan {
+            config,
+            out,
+            duration_s,
+            point,
+        }) => {
+            let cfg = Config::from_file(&config)?;
+            let out =
+                out.unwrap_or_else(|| PathBuf::from("results").join(format!("{}-allan", cfg.name)));
+            print!(
+                "{}",
+                crate::allan_report::write(&cfg, &out, point, duration_s)?
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         // `fogcal` alone (what `cargo run --release` runs): the embedded default sweep; run again,
         // it finishes or reuses its own earlier run in results/default/ (same configuration hash)
         // instead of refusing the folder.

@@ -749,6 +749,7 @@ mod tests {
             estimate,
             abs_error: estimate - truth,
             rel_error: (truth != 0.0).then(|| (estimate - truth) / truth),
+            axes: Vec::new(),
         }
     }
 

@@ -5,6 +5,7 @@
 //! of |error| over seeds, one panel per method); [`draw`] draws them with plotters as SVG or PNG;
 //! [`font`] ships the font. This module reads the run folder and writes the files, atomically.
 
+pub mod allan;
 pub mod cli;
 pub mod data;
 pub mod draw;
