@@ -8,7 +8,10 @@ use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use fogcal::tables::{EstimateRow, RunRow, SummaryRow, read_estimates, read_runs, read_summary};
+mod common;
+
+use common::{assert_same_tables, manifest, tables, text};
+use fogcal::tables::read_runs;
 
 const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml");
 
@@ -24,10 +27,6 @@ fn fogcal() -> Command {
         c.env_remove(var);
     }
     c
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 fn run<I, S>(args: I) -> Output
@@ -101,45 +100,6 @@ fn run_shards_concurrently(sweep: &Path, out: &Path, n: usize) {
 
 fn merge(dir: &Path) -> Output {
     run([OsStr::new("merge"), dir.as_os_str()])
-}
-
-#[derive(Debug, PartialEq)]
-struct Tables {
-    runs: Vec<RunRow>,
-    estimates: Vec<EstimateRow>,
-    summary: Vec<SummaryRow>,
-}
-
-fn tables(dir: &Path) -> Tables {
-    let p = |name: &str| dir.join(format!("{name}.parquet"));
-    Tables {
-        runs: read_runs(&p("runs")).unwrap_or_else(|e| panic!("{e}")),
-        estimates: read_estimates(&p("estimates")).unwrap_or_else(|e| panic!("{e}")),
-        summary: read_summary(&p("summary")).unwrap_or_else(|e| panic!("{e}")),
-    }
-}
-
-/// Equal decoded tables, bit for bit: `{:?}` prints every f64 with all its digits (and the sign
-/// of zero), so equal texts are equal bits.
-fn assert_same_tables(a: &Tables, b: &Tables, what: &str) {
-    fn same<T: std::fmt::Debug>(a: &[T], b: &[T], table: &str, what: &str) {
-        assert_eq!(a.len(), b.len(), "{what}: {table} row counts differ");
-        assert!(!a.is_empty(), "{what}: {table} is empty");
-        for (i, (x, y)) in a.iter().zip(b).enumerate() {
-            assert_eq!(
-                format!("{x:?}"),
-                format!("{y:?}"),
-                "{what}: {table} row {i} differs"
-            );
-        }
-    }
-    same(&a.runs, &b.runs, "runs", what);
-    same(&a.estimates, &b.estimates, "estimates", what);
-    same(&a.summary, &b.summary, "summary", what);
-}
-
-fn manifest(dir: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap()
 }
 
 const OUTPUTS: [&str; 4] = [

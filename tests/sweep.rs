@@ -13,16 +13,15 @@ use std::time::{Duration, Instant, SystemTime};
 
 use fogcal::config::Config;
 use fogcal::experiment::Experiment;
-use fogcal::tables::{EstimateRow, RunRow, SummaryRow, read_estimates, read_runs, read_summary};
+mod common;
+
+use common::{Tables, assert_same_tables, manifest, tables, text};
+use fogcal::tables::{EstimateRow, SummaryRow, read_estimates, read_runs, read_summary};
 
 const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml");
 
 fn fogcal() -> Command {
     Command::new(env!("CARGO_BIN_EXE_fogcal"))
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 /// Runs `fogcal ARGS`, whatever its exit status.
@@ -95,41 +94,6 @@ fn smoke_with(dir: &Path, file: &str, edits: &[(&str, &str)]) -> PathBuf {
     let path = dir.join(file);
     std::fs::write(&path, toml).unwrap();
     path
-}
-
-/// The three tables of a finished run, as read back by the library.
-#[derive(Debug, PartialEq)]
-struct Tables {
-    runs: Vec<RunRow>,
-    estimates: Vec<EstimateRow>,
-    summary: Vec<SummaryRow>,
-}
-
-fn tables(dir: &Path) -> Tables {
-    let read = |name: &str| dir.join(format!("{name}.parquet"));
-    Tables {
-        runs: read_runs(&read("runs")).unwrap_or_else(|e| panic!("{e}")),
-        estimates: read_estimates(&read("estimates")).unwrap_or_else(|e| panic!("{e}")),
-        summary: read_summary(&read("summary")).unwrap_or_else(|e| panic!("{e}")),
-    }
-}
-
-/// Asserts equal tables, naming the first row that differs.
-fn assert_same_tables(a: &Tables, b: &Tables, what: &str) {
-    fn same<T: PartialEq + std::fmt::Debug>(a: &[T], b: &[T], table: &str, what: &str) {
-        assert_eq!(a.len(), b.len(), "{what}: {table} row counts differ");
-        if let Some(i) = (0..a.len()).find(|&i| a[i] != b[i]) {
-            panic!("{what}: {table} row {i} differs:\n{:?}\n{:?}", a[i], b[i]);
-        }
-    }
-    same(&a.runs, &b.runs, "runs", what);
-    same(&a.estimates, &b.estimates, "estimates", what);
-    same(&a.summary, &b.summary, "summary", what);
-}
-
-fn manifest(dir: &Path) -> serde_json::Value {
-    let bytes = std::fs::read(dir.join("manifest.json")).expect("manifest.json exists");
-    serde_json::from_slice(&bytes).expect("manifest.json is JSON")
 }
 
 fn u64_field(m: &serde_json::Value, key: &str) -> u64 {
