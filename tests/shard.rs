@@ -62,6 +62,18 @@ fn sweep(dir: &Path, file: &str, edits: &[(&str, &str)]) -> PathBuf {
     path
 }
 
+/// `fogcal run SWEEP --out OUT --quiet`, which must succeed: the reference of a sharded run.
+fn run_unsharded(sweep: &Path, out: &Path) {
+    let o = run([
+        OsStr::new("run"),
+        sweep.as_os_str(),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--quiet"),
+    ]);
+    ok(o, "unsharded run");
+}
+
 fn run_shard(sweep: &Path, out: &Path, shard: &str) -> Output {
     let o = run([
         OsStr::new("run"),
@@ -126,16 +138,7 @@ fn issue5_shards_for_1_2_3_7_merge_to_exactly_the_unsharded_tables() {
     let work = tempfile::tempdir().unwrap();
     let sweep = sweep(work.path(), "smoke.toml", &[]);
     let single = work.path().join("single");
-    ok(
-        run([
-            OsStr::new("run"),
-            sweep.as_os_str(),
-            OsStr::new("--out"),
-            single.as_os_str(),
-            OsStr::new("--quiet"),
-        ]),
-        "unsharded run",
-    );
+    run_unsharded(&sweep, &single);
     let expected = tables(&single);
     let single_manifest = manifest(&single);
     for n in [1usize, 2, 3, 7] {
@@ -478,16 +481,7 @@ fn issue5_slurm_scripts_run_the_shards_and_the_merge_without_slurm() {
     let work = tempfile::tempdir().unwrap();
     let sweep = sweep(work.path(), "smoke.toml", &[]);
     let single = work.path().join("single");
-    ok(
-        run([
-            OsStr::new("run"),
-            sweep.as_os_str(),
-            OsStr::new("--out"),
-            single.as_os_str(),
-            OsStr::new("--quiet"),
-        ]),
-        "unsharded run",
-    );
+    run_unsharded(&sweep, &single);
     let out = work.path().join("cluster");
     let o = ok(
         run([
