@@ -38,7 +38,7 @@ pub fn run(args: &PlotArgs) -> Result<ExitCode, Error> {
         },
     )?;
     let out = args.out.clone().unwrap_or_else(|| args.dir.join("figures"));
-    let total: usize = sets.iter().map(|s| s.groups.len() + s.ratios.len()).sum();
+    let total: usize = sets.iter().map(|s| super::draw::figures(s).len()).sum();
     let mut progress = Reporter::new(total as u64, 0, args.quiet);
     let mut done = 0;
     let written = write_figures(&sets, &out, args.format, |_| {

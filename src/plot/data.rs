@@ -63,13 +63,66 @@ pub struct RatioFigure {
     pub curves: Vec<(String, Vec<(f64, f64)>)>,
 }
 
-/// Every figure of one combination of the extra sweep axes (the only one for a sigma sweep).
+/// One method's value of one quantity at one grid point: rms, p05 and p95 of |relative error|
+/// over seeds, in % (the same definitions as [`Point`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridValue {
+    /// Index into [`GridFigure::points`].
+    pub point: usize,
+    /// Index into [`GridFigure::quantities`].
+    pub quantity: usize,
+    /// Index into [`GridFigure::methods`].
+    pub method: usize,
+    pub rms_pct: f64,
+    pub p05_pct: f64,
+    pub p95_pct: f64,
+}
+
+/// A figure of one group of coefficients at one noise level of a sweep with extra axes: one
+/// row per grid point (labelled by its axis values), one panel per quantity, the methods side
+/// by side in each row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridFigure {
+    /// File name without extension, e.g. `fig2_scale_factors_grid_sigma0`.
+    pub stem: String,
+    pub title: String,
+    /// Row labels, in grid order, e.g. `bi 0.01, rrw 0, quantization 0.1, white 0.8`.
+    pub points: Vec<String>,
+    pub quantities: Vec<String>,
+    /// Paper first.
+    pub methods: Vec<String>,
+    pub values: Vec<GridValue>,
+    pub notes: Vec<String>,
+}
+
+/// The ratio of the rms errors of `other` to `reference` per grid point and quantity (the
+/// method figure of a sweep with extra axes), at one noise level; one panel per group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridRatioFigure {
+    pub stem: String,
+    pub title: String,
+    pub reference: String,
+    pub other: String,
+    /// Row labels, in grid order.
+    pub points: Vec<String>,
+    /// (group title, [(quantity, [(point index, ratio)])])
+    pub panels: Vec<(String, Vec<RatioRow>)>,
+}
+
+/// One quantity of a [`GridRatioFigure`] panel: (quantity, [(point index, ratio)]).
+pub type RatioRow = (String, Vec<(usize, f64)>);
+
+/// Every figure of one combination of the extra sweep axes (the only one for a sigma sweep),
+/// or, for a sweep with extra axes, the figures across its grid at one noise level.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FigureSet {
-    /// `pass P, solver S, N seeds` and the axis values: the subtitle of every figure.
+    /// `pass P, solver S, N seeds` and the axis values (or the noise level): the subtitle of
+    /// every figure.
     pub context: String,
     pub groups: Vec<GroupFigure>,
     pub ratios: Vec<RatioFigure>,
+    pub grids: Vec<GridFigure>,
+    pub grid_ratios: Vec<GridRatioFigure>,
 }
 
 /// Which pass and solver to draw (default: the last pass, the configured solver).
@@ -80,7 +133,7 @@ pub struct Selection {
 }
 
 /// The quantity groups: name prefix, file stem, title.
-const GROUPS: [(&str, &str, &str); 4] = [
+pub(crate) const GROUPS: [(&str, &str, &str); 4] = [
     ("dk_", "fig2_scale_factors", "Scale factors dk"),
     ("w_n", "fig3_biases", "Biases w_n"),
     (
@@ -95,7 +148,7 @@ const GROUPS: [(&str, &str, &str); 4] = [
     ),
 ];
 
-fn quantity_order(name: &str) -> (usize, String) {
+pub(crate) fn quantity_order(name: &str) -> (usize, String) {
     (
         Quantity::ALL
             .iter()
@@ -105,20 +158,20 @@ fn quantity_order(name: &str) -> (usize, String) {
     )
 }
 
-fn method_order(name: &str) -> (usize, String) {
+pub(crate) fn method_order(name: &str) -> (usize, String) {
     // The paper's method first, then the rest by name.
     (usize::from(name != "paper"), name.to_string())
 }
 
 /// Linear-interpolation quantile of sorted `x` (numpy's default).
-fn quantile(x: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(x: &[f64], q: f64) -> f64 {
     let h = q * (x.len() - 1) as f64;
     let lo = h.floor() as usize;
     let hi = (lo + 1).min(x.len() - 1);
     x[lo] + (h - lo as f64) * (x[hi] - x[lo])
 }
 
-fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
+pub(crate) fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
     let mut k: Vec<(String, String)> = axes
         .iter()
         .map(|a| (a.name.clone(), a.values[row].clone()))
@@ -127,7 +180,7 @@ fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
     k
 }
 
-type CellKey = (Vec<(String, String)>, u32, u32, String, String, String);
+pub(crate) type CellKey = (Vec<(String, String)>, u32, u32, String, String, String);
 
 /// Builds the figures. `summary_axes`/`estimates_axes` are the tables' `axis_*` columns. The
 /// solver defaults to `default_solver` when it is in the tables, else to the first one.
@@ -359,7 +412,22 @@ pub fn build(
             context,
             groups,
             ratios,
+            grids: Vec::new(),
+            grid_ratios: Vec::new(),
         });
+    }
+    if several {
+        let grid_sets = super::grid::build(summary, summary_axes, &magnitudes, pass, &solver);
+        // Against sigma, a single noise level is one dot per coefficient: leave those out.
+        let levels: BTreeSet<u64> = summary
+            .iter()
+            .filter(|r| r.pass == pass && r.solver == solver && r.sigma_rad_s > 0.0)
+            .map(|r| r.sigma_rad_s.to_bits())
+            .collect();
+        if levels.len() < 2 {
+            sets.clear();
+        }
+        sets.extend(grid_sets);
     }
     Ok(sets)
 }

@@ -3,14 +3,15 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::data::{FigureSet, GroupFigure, RatioFigure};
+use super::data::{FigureSet, GridFigure, GridRatioFigure, GroupFigure, RatioFigure};
+use super::draw_grid;
 use super::font::{FAMILY, register_font};
 
 /// Size of every figure, pixels.
 pub const SIZE: (u32, u32) = (1400, 640);
 
 /// Distinct colours (matplotlib's tab10), one per coefficient of a figure.
-const COLOURS: [RGBColor; 10] = [
+pub(crate) const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -290,6 +291,8 @@ pub fn ratio_figure<DB: DrawingBackend>(
 pub enum FigureRef<'a> {
     Group(&'a GroupFigure),
     Ratio(&'a RatioFigure),
+    Grid(&'a GridFigure),
+    GridRatio(&'a GridRatioFigure),
 }
 
 impl FigureRef<'_> {
@@ -297,6 +300,17 @@ impl FigureRef<'_> {
         match self {
             Self::Group(g) => &g.stem,
             Self::Ratio(r) => &r.stem,
+            Self::Grid(g) => &g.stem,
+            Self::GridRatio(r) => &r.stem,
+        }
+    }
+
+    /// Size in pixels: [`SIZE`], or larger for a grid of many points.
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            Self::Group(_) | Self::Ratio(_) => SIZE,
+            Self::Grid(g) => draw_grid::size(g.points.len(), g.quantities.len()),
+            Self::GridRatio(r) => draw_grid::size(r.points.len(), r.panels.len()),
         }
     }
 
@@ -304,6 +318,8 @@ impl FigureRef<'_> {
         match self {
             Self::Group(g) => &g.title,
             Self::Ratio(r) => &r.title,
+            Self::Grid(g) => &g.title,
+            Self::GridRatio(r) => &r.title,
         }
     }
 
@@ -315,6 +331,8 @@ impl FigureRef<'_> {
         match self {
             Self::Group(g) => group_figure(root, g, context),
             Self::Ratio(r) => ratio_figure(root, r, context),
+            Self::Grid(g) => draw_grid::grid_figure(root, g, context),
+            Self::GridRatio(r) => draw_grid::grid_ratio_figure(root, r, context),
         }
     }
 }
@@ -325,6 +343,8 @@ pub fn figures(set: &FigureSet) -> Vec<FigureRef<'_>> {
         .iter()
         .map(FigureRef::Group)
         .chain(set.ratios.iter().map(FigureRef::Ratio))
+        .chain(set.grids.iter().map(FigureRef::Grid))
+        .chain(set.grid_ratios.iter().map(FigureRef::GridRatio))
         .collect()
 }
 
@@ -332,17 +352,18 @@ pub fn figures(set: &FigureSet) -> Vec<FigureRef<'_>> {
 pub fn to_svg(fig: &FigureRef<'_>, context: &str) -> DrawResult<String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
         fig.draw(&root, context)?;
     }
     Ok(svg)
 }
 
-/// Draws a figure into an RGB pixel buffer (SIZE.0 x SIZE.1 x 3 bytes).
+/// Draws a figure into an RGB pixel buffer (width x height x 3 bytes of [`FigureRef::size`]).
 pub fn to_rgb(fig: &FigureRef<'_>, context: &str) -> DrawResult<Vec<u8>> {
-    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    let size = fig.size();
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
         fig.draw(&root, context)?;
     }
     Ok(buf)

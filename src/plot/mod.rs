@@ -9,7 +9,9 @@ pub mod allan;
 pub mod cli;
 pub mod data;
 pub mod draw;
+pub mod draw_grid;
 pub mod font;
+pub mod grid;
 
 pub use font::register_font;
 
@@ -91,7 +93,7 @@ fn png_bytes(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
 pub fn render(fig: &draw::FigureRef<'_>, context: &str, format: Format) -> Result<Vec<u8>, String> {
     match format {
         Format::Svg => draw::to_svg(fig, context).map(String::into_bytes),
-        Format::Png => png_bytes(&draw::to_rgb(fig, context)?, draw::SIZE),
+        Format::Png => png_bytes(&draw::to_rgb(fig, context)?, fig.size()),
     }
 }
 
