@@ -499,7 +499,14 @@ mod tests {
             Some("closed-form"),
         )
         .unwrap();
-        assert_eq!(sets.len(), 2, "one set per axis value");
+        // One set per axis value against sigma, then one across the grid per noise level.
+        assert_eq!(sets.len(), 2 + 3);
+        assert!(sets[..2].iter().all(|s| s.grids.is_empty()));
+        assert!(
+            sets[2..]
+                .iter()
+                .all(|s| s.groups.is_empty() && s.grids.len() == 3)
+        );
         // BTreeMap order of the text values: "100" < "50".
         assert!(
             sets[0].context.contains("rate_hz=100"),
@@ -538,6 +545,162 @@ mod tests {
                 .iter()
                 .all(|(_, pts)| pts.iter().all(|&(_, r)| r == 1.5))
         );
+    }
+
+    #[test]
+    fn an_axis_grid_at_one_noise_level_gets_grid_figures_and_none_against_sigma() {
+        // Two axes (bi: 3 values, corr: 2) x one sigma; units numbered over the grid, as a run
+        // numbers them; rms depends on the grid point and the method.
+        let mut rows = Vec::new();
+        let (mut bi, mut corr) = (Vec::new(), Vec::new());
+        let mut estimates = Vec::new();
+        let (mut ebi, mut ecorr) = (Vec::new(), Vec::new());
+        for (b, bv) in ["0.0", "0.003", "0.01"].iter().enumerate() {
+            for (c, cv) in ["0.0", "0.8"].iter().enumerate() {
+                let unit = (2 * b + c) as u32;
+                for m in ["traditional", "paper"] {
+                    for q in ["dk_x", "w_nx", "D_xy", "D_yz"] {
+                        let rms = (q != "D_yz").then_some(1e-3 * (1 + unit) as f64);
+                        let mut r = summary_row(unit, m, q, rms);
+                        r.sigma_rad_s = 5.8e-6;
+                        rows.push(r);
+                        bi.push(bv.to_string());
+                        corr.push(cv.to_string());
+                        // Seeds' errors 1..=5 times 1e-3 (sign alternating): p05/p95 of |e|.
+                        for k in 1..=5 {
+                            let e = 1e-3 * k as f64 * if k % 2 == 0 { -1.0 } else { 1.0 };
+                            estimates.push(EstimateRow {
+                                sigma_index: unit,
+                                sigma_rad_s: 5.8e-6,
+                                arw_rad_sqrt_s: 1e-9,
+                                seed: k,
+                                pass: 1,
+                                method: m.into(),
+                                solver: "closed-form".into(),
+                                quantity: q.into(),
+                                truth: 1.0,
+                                estimate: 1.0 + e,
+                                abs_error: e,
+                                rel_error: (q != "D_yz").then_some(e),
+                                axes: Vec::new(),
+                            });
+                            ebi.push(bv.to_string());
+                            ecorr.push(cv.to_string());
+                        }
+                    }
+                }
+            }
+        }
+        let col = |name: &str, values: Vec<String>| AxisColumn {
+            name: name.into(),
+            values,
+        };
+        let axes = vec![
+            col("axis_bi_deg_per_h", bi),
+            col("axis_white_correlation", corr),
+        ];
+        let eaxes = vec![
+            col("axis_bi_deg_per_h", ebi),
+            col("axis_white_correlation", ecorr),
+        ];
+        let sets = build(
+            &rows,
+            &axes,
+            &estimates,
+            &eaxes,
+            &Selection::default(),
+            None,
+        )
+        .unwrap();
+        assert_eq!(sets.len(), 1, "one set for the one noise level: {sets:#?}");
+        let set = &sets[0];
+        assert!(
+            set.groups.is_empty() && set.ratios.is_empty(),
+            "nothing against sigma"
+        );
+        assert!(set.context.contains("5.80e-6 rad/s"), "{}", set.context);
+        let stems: Vec<&str> = set.grids.iter().map(|g| g.stem.as_str()).collect();
+        assert_eq!(
+            stems,
+            [
+                "fig2_scale_factors_grid",
+                "fig3_biases_grid",
+                "fig4_misalignment_differences_grid"
+            ]
+        );
+        let fig4 = &set.grids[2];
+        assert_eq!(fig4.methods, ["paper", "traditional"]);
+        // Grid order: axes in column order, values numerically; short readable labels.
+        assert_eq!(
+            fig4.points,
+            [
+                "bi 0, white 0",
+                "bi 0, white 0.8",
+                "bi 0.003, white 0",
+                "bi 0.003, white 0.8",
+                "bi 0.01, white 0",
+                "bi 0.01, white 0.8"
+            ]
+        );
+        assert!(
+            fig4.notes
+                .iter()
+                .any(|n| n == "Rows: bi = bi_deg_per_h, white = white_correlation")
+        );
+        // D_yz has no relative error: left out with a note, as in the figures against sigma.
+        assert_eq!(fig4.quantities, ["D_xy"]);
+        assert!(fig4.notes[0].starts_with("D_yz: truth 0"));
+        assert_eq!(fig4.values.len(), 6 * 2);
+        // The value is the summary's rms of its own cell; the band the quantiles of |error|.
+        for v in &fig4.values {
+            let unit = v.point as f64;
+            assert!(
+                (v.rms_pct - 100.0 * 1e-3 * (1.0 + unit)).abs() < 1e-12,
+                "{v:?}"
+            );
+            // numpy.quantile([1, 2, 3, 4, 5], [0.05, 0.95]) = [1.2, 4.8]
+            assert!((v.p05_pct - 0.12).abs() < 1e-12, "{v:?}");
+            assert!((v.p95_pct - 0.48).abs() < 1e-12, "{v:?}");
+        }
+        // The ratio figure: one panel per group, D_yz included (absolute errors), 3 / 2.
+        let ratio = &set.grid_ratios[0];
+        assert_eq!(ratio.stem, "fig5_methods_traditional_vs_paper_grid");
+        assert_eq!(ratio.panels.len(), 3);
+        let (title, curves) = &ratio.panels[2];
+        assert!(title.starts_with("Misalignment differences"));
+        assert_eq!(curves.len(), 2, "D_xy and D_yz");
+        assert!(
+            curves
+                .iter()
+                .all(|(_, p)| p.len() == 6 && p.iter().all(|&(_, r)| r == 1.5))
+        );
+    }
+
+    #[test]
+    fn an_axis_grid_at_two_noise_levels_keeps_the_figures_against_sigma() {
+        let mut rows = Vec::new();
+        let mut values = Vec::new();
+        for (a, av) in ["50", "100"].iter().enumerate() {
+            for s in 0..2 {
+                for m in ["traditional", "paper"] {
+                    rows.push(summary_row((2 * a + s) as u32, m, "dk_x", Some(1e-3)));
+                    rows.last_mut().unwrap().sigma_rad_s = [1e-7, 1e-6][s];
+                    values.push(av.to_string());
+                }
+            }
+        }
+        let axes = vec![AxisColumn {
+            name: "axis_rate_hz".into(),
+            values,
+        }];
+        let sets = build(&rows, &axes, &[], &[], &Selection::default(), None).unwrap();
+        // Two sets against sigma (one per rate), then one grid set per noise level.
+        assert_eq!(sets.len(), 4);
+        assert_eq!(sets[0].groups[0].stem, "fig2_scale_factors_rate_hz_100");
+        assert_eq!(sets[2].grids[0].stem, "fig2_scale_factors_grid_sigma0");
+        assert_eq!(sets[3].grids[0].stem, "fig2_scale_factors_grid_sigma1");
+        // Numeric order: 50 before 100.
+        assert_eq!(sets[2].grids[0].points, ["rate 50", "rate 100"]);
     }
 
     #[test]
