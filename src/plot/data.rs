@@ -13,6 +13,10 @@
 //! The method figure divides, per quantity and noise level, the rms error of each other method
 //! by that of the paper method (`abs_error_rms`, so D_yz is included): above 1 the paper method
 //! is the more accurate.
+//!
+//! A sweep with extra axes also gets, per noise level, the figures across its grid (built in
+//! [`super::grid`]: one row per grid point, the methods side by side); with a single noise level
+//! the per-grid-point figures against sigma are left out (one dot per coefficient).
 
 use std::collections::{BTreeMap, BTreeSet};
 

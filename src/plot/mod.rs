@@ -2,7 +2,8 @@
 //!
 //! [`data`] turns the `summary` and `estimates` tables into what each figure shows (its doc
 //! states the choices: |relative error| in % on log axes, line = rms over seeds, band = 5-95 %
-//! of |error| over seeds, one panel per method); [`draw`] draws them with plotters as SVG or PNG;
+//! of |error| over seeds, one panel per method); [`grid`] the figures across the grid of a sweep
+//! with extra axes; [`draw`] and [`draw_grid`] draw them with plotters as SVG or PNG;
 //! [`font`] ships the font. This module reads the run folder and writes the files, atomically.
 
 pub mod allan;
