@@ -13,6 +13,10 @@
 //! The method figure divides, per quantity and noise level, the rms error of each other method
 //! by that of the paper method (`abs_error_rms`, so D_yz is included): above 1 the paper method
 //! is the more accurate.
+//!
+//! A sweep with extra axes also gets, per noise level, the figures across its grid (built in
+//! [`super::grid`]: one row per grid point, the methods side by side); with a single noise level
+//! the per-grid-point figures against sigma are left out (one dot per coefficient).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -63,13 +67,66 @@ pub struct RatioFigure {
     pub curves: Vec<(String, Vec<(f64, f64)>)>,
 }
 
-/// Every figure of one combination of the extra sweep axes (the only one for a sigma sweep).
+/// One method's value of one quantity at one grid point: rms, p05 and p95 of |relative error|
+/// over seeds, in % (the same definitions as [`Point`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridValue {
+    /// Index into [`GridFigure::points`].
+    pub point: usize,
+    /// Index into [`GridFigure::quantities`].
+    pub quantity: usize,
+    /// Index into [`GridFigure::methods`].
+    pub method: usize,
+    pub rms_pct: f64,
+    pub p05_pct: f64,
+    pub p95_pct: f64,
+}
+
+/// A figure of one group of coefficients at one noise level of a sweep with extra axes: one
+/// row per grid point (labelled by its axis values), one panel per quantity, the methods side
+/// by side in each row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridFigure {
+    /// File name without extension, e.g. `fig2_scale_factors_grid_sigma0`.
+    pub stem: String,
+    pub title: String,
+    /// Row labels, in grid order, e.g. `bi 0.01, rrw 0, quantization 0.1, white 0.8`.
+    pub points: Vec<String>,
+    pub quantities: Vec<String>,
+    /// Paper first.
+    pub methods: Vec<String>,
+    pub values: Vec<GridValue>,
+    pub notes: Vec<String>,
+}
+
+/// The ratio of the rms errors of `other` to `reference` per grid point and quantity (the
+/// method figure of a sweep with extra axes), at one noise level; one panel per group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridRatioFigure {
+    pub stem: String,
+    pub title: String,
+    pub reference: String,
+    pub other: String,
+    /// Row labels, in grid order.
+    pub points: Vec<String>,
+    /// (group title, [(quantity, [(point index, ratio)])])
+    pub panels: Vec<(String, Vec<RatioRow>)>,
+}
+
+/// One quantity of a [`GridRatioFigure`] panel: (quantity, [(point index, ratio)]).
+pub type RatioRow = (String, Vec<(usize, f64)>);
+
+/// Every figure of one combination of the extra sweep axes (the only one for a sigma sweep),
+/// or, for a sweep with extra axes, the figures across its grid at one noise level.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FigureSet {
-    /// `pass P, solver S, N seeds` and the axis values: the subtitle of every figure.
+    /// `pass P, solver S, N seeds` and the axis values (or the noise level): the subtitle of
+    /// every figure.
     pub context: String,
     pub groups: Vec<GroupFigure>,
     pub ratios: Vec<RatioFigure>,
+    pub grids: Vec<GridFigure>,
+    pub grid_ratios: Vec<GridRatioFigure>,
 }
 
 /// Which pass and solver to draw (default: the last pass, the configured solver).
@@ -80,7 +137,7 @@ pub struct Selection {
 }
 
 /// The quantity groups: name prefix, file stem, title.
-const GROUPS: [(&str, &str, &str); 4] = [
+pub(crate) const GROUPS: [(&str, &str, &str); 4] = [
     ("dk_", "fig2_scale_factors", "Scale factors dk"),
     ("w_n", "fig3_biases", "Biases w_n"),
     (
@@ -95,7 +152,7 @@ const GROUPS: [(&str, &str, &str); 4] = [
     ),
 ];
 
-fn quantity_order(name: &str) -> (usize, String) {
+pub(crate) fn quantity_order(name: &str) -> (usize, String) {
     (
         Quantity::ALL
             .iter()
@@ -105,20 +162,20 @@ fn quantity_order(name: &str) -> (usize, String) {
     )
 }
 
-fn method_order(name: &str) -> (usize, String) {
+pub(crate) fn method_order(name: &str) -> (usize, String) {
     // The paper's method first, then the rest by name.
     (usize::from(name != "paper"), name.to_string())
 }
 
 /// Linear-interpolation quantile of sorted `x` (numpy's default).
-fn quantile(x: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(x: &[f64], q: f64) -> f64 {
     let h = q * (x.len() - 1) as f64;
     let lo = h.floor() as usize;
     let hi = (lo + 1).min(x.len() - 1);
     x[lo] + (h - lo as f64) * (x[hi] - x[lo])
 }
 
-fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
+pub(crate) fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
     let mut k: Vec<(String, String)> = axes
         .iter()
         .map(|a| (a.name.clone(), a.values[row].clone()))
@@ -127,7 +184,7 @@ fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
     k
 }
 
-type CellKey = (Vec<(String, String)>, u32, u32, String, String, String);
+pub(crate) type CellKey = (Vec<(String, String)>, u32, u32, String, String, String);
 
 /// Builds the figures. `summary_axes`/`estimates_axes` are the tables' `axis_*` columns. The
 /// solver defaults to `default_solver` when it is in the tables, else to the first one.
@@ -359,7 +416,22 @@ pub fn build(
             context,
             groups,
             ratios,
+            grids: Vec::new(),
+            grid_ratios: Vec::new(),
         });
+    }
+    if several {
+        let grid_sets = super::grid::build(summary, summary_axes, &magnitudes, pass, &solver);
+        // Against sigma, a single noise level is one dot per coefficient: leave those out.
+        let levels: BTreeSet<u64> = summary
+            .iter()
+            .filter(|r| r.pass == pass && r.solver == solver && r.sigma_rad_s > 0.0)
+            .map(|r| r.sigma_rad_s.to_bits())
+            .collect();
+        if levels.len() < 2 {
+            sets.clear();
+        }
+        sets.extend(grid_sets);
     }
     Ok(sets)
 }
@@ -431,7 +503,14 @@ mod tests {
             Some("closed-form"),
         )
         .unwrap();
-        assert_eq!(sets.len(), 2, "one set per axis value");
+        // One set per axis value against sigma, then one across the grid per noise level.
+        assert_eq!(sets.len(), 2 + 3);
+        assert!(sets[..2].iter().all(|s| s.grids.is_empty()));
+        assert!(
+            sets[2..]
+                .iter()
+                .all(|s| s.groups.is_empty() && s.grids.len() == 3)
+        );
         // BTreeMap order of the text values: "100" < "50".
         assert!(
             sets[0].context.contains("rate_hz=100"),
@@ -470,6 +549,162 @@ mod tests {
                 .iter()
                 .all(|(_, pts)| pts.iter().all(|&(_, r)| r == 1.5))
         );
+    }
+
+    #[test]
+    fn an_axis_grid_at_one_noise_level_gets_grid_figures_and_none_against_sigma() {
+        // Two axes (bi: 3 values, corr: 2) x one sigma; units numbered over the grid, as a run
+        // numbers them; rms depends on the grid point and the method.
+        let mut rows = Vec::new();
+        let (mut bi, mut corr) = (Vec::new(), Vec::new());
+        let mut estimates = Vec::new();
+        let (mut ebi, mut ecorr) = (Vec::new(), Vec::new());
+        for (b, bv) in ["0.0", "0.003", "0.01"].iter().enumerate() {
+            for (c, cv) in ["0.0", "0.8"].iter().enumerate() {
+                let unit = (2 * b + c) as u32;
+                for m in ["traditional", "paper"] {
+                    for q in ["dk_x", "w_nx", "D_xy", "D_yz"] {
+                        let rms = (q != "D_yz").then_some(1e-3 * (1 + unit) as f64);
+                        let mut r = summary_row(unit, m, q, rms);
+                        r.sigma_rad_s = 5.8e-6;
+                        rows.push(r);
+                        bi.push(bv.to_string());
+                        corr.push(cv.to_string());
+                        // Seeds' errors 1..=5 times 1e-3 (sign alternating): p05/p95 of |e|.
+                        for k in 1..=5 {
+                            let e = 1e-3 * k as f64 * if k % 2 == 0 { -1.0 } else { 1.0 };
+                            estimates.push(EstimateRow {
+                                sigma_index: unit,
+                                sigma_rad_s: 5.8e-6,
+                                arw_rad_sqrt_s: 1e-9,
+                                seed: k,
+                                pass: 1,
+                                method: m.into(),
+                                solver: "closed-form".into(),
+                                quantity: q.into(),
+                                truth: 1.0,
+                                estimate: 1.0 + e,
+                                abs_error: e,
+                                rel_error: (q != "D_yz").then_some(e),
+                                axes: Vec::new(),
+                            });
+                            ebi.push(bv.to_string());
+                            ecorr.push(cv.to_string());
+                        }
+                    }
+                }
+            }
+        }
+        let col = |name: &str, values: Vec<String>| AxisColumn {
+            name: name.into(),
+            values,
+        };
+        let axes = vec![
+            col("axis_bi_deg_per_h", bi),
+            col("axis_white_correlation", corr),
+        ];
+        let eaxes = vec![
+            col("axis_bi_deg_per_h", ebi),
+            col("axis_white_correlation", ecorr),
+        ];
+        let sets = build(
+            &rows,
+            &axes,
+            &estimates,
+            &eaxes,
+            &Selection::default(),
+            None,
+        )
+        .unwrap();
+        assert_eq!(sets.len(), 1, "one set for the one noise level: {sets:#?}");
+        let set = &sets[0];
+        assert!(
+            set.groups.is_empty() && set.ratios.is_empty(),
+            "nothing against sigma"
+        );
+        assert!(set.context.contains("5.80e-6 rad/s"), "{}", set.context);
+        let stems: Vec<&str> = set.grids.iter().map(|g| g.stem.as_str()).collect();
+        assert_eq!(
+            stems,
+            [
+                "fig2_scale_factors_grid",
+                "fig3_biases_grid",
+                "fig4_misalignment_differences_grid"
+            ]
+        );
+        let fig4 = &set.grids[2];
+        assert_eq!(fig4.methods, ["paper", "traditional"]);
+        // Grid order: axes in column order, values numerically; short readable labels.
+        assert_eq!(
+            fig4.points,
+            [
+                "bi 0, white 0",
+                "bi 0, white 0.8",
+                "bi 0.003, white 0",
+                "bi 0.003, white 0.8",
+                "bi 0.01, white 0",
+                "bi 0.01, white 0.8"
+            ]
+        );
+        assert!(
+            fig4.notes
+                .iter()
+                .any(|n| n == "Rows: bi = bi_deg_per_h, white = white_correlation")
+        );
+        // D_yz has no relative error: left out with a note, as in the figures against sigma.
+        assert_eq!(fig4.quantities, ["D_xy"]);
+        assert!(fig4.notes[0].starts_with("D_yz: truth 0"));
+        assert_eq!(fig4.values.len(), 6 * 2);
+        // The value is the summary's rms of its own cell; the band the quantiles of |error|.
+        for v in &fig4.values {
+            let unit = v.point as f64;
+            assert!(
+                (v.rms_pct - 100.0 * 1e-3 * (1.0 + unit)).abs() < 1e-12,
+                "{v:?}"
+            );
+            // numpy.quantile([1, 2, 3, 4, 5], [0.05, 0.95]) = [1.2, 4.8]
+            assert!((v.p05_pct - 0.12).abs() < 1e-12, "{v:?}");
+            assert!((v.p95_pct - 0.48).abs() < 1e-12, "{v:?}");
+        }
+        // The ratio figure: one panel per group, D_yz included (absolute errors), 3 / 2.
+        let ratio = &set.grid_ratios[0];
+        assert_eq!(ratio.stem, "fig5_methods_traditional_vs_paper_grid");
+        assert_eq!(ratio.panels.len(), 3);
+        let (title, curves) = &ratio.panels[2];
+        assert!(title.starts_with("Misalignment differences"));
+        assert_eq!(curves.len(), 2, "D_xy and D_yz");
+        assert!(
+            curves
+                .iter()
+                .all(|(_, p)| p.len() == 6 && p.iter().all(|&(_, r)| r == 1.5))
+        );
+    }
+
+    #[test]
+    fn an_axis_grid_at_two_noise_levels_keeps_the_figures_against_sigma() {
+        let mut rows = Vec::new();
+        let mut values = Vec::new();
+        for (a, av) in ["50", "100"].iter().enumerate() {
+            for s in 0..2 {
+                for m in ["traditional", "paper"] {
+                    rows.push(summary_row((2 * a + s) as u32, m, "dk_x", Some(1e-3)));
+                    rows.last_mut().unwrap().sigma_rad_s = [1e-7, 1e-6][s];
+                    values.push(av.to_string());
+                }
+            }
+        }
+        let axes = vec![AxisColumn {
+            name: "axis_rate_hz".into(),
+            values,
+        }];
+        let sets = build(&rows, &axes, &[], &[], &Selection::default(), None).unwrap();
+        // Two sets against sigma (one per rate), then one grid set per noise level.
+        assert_eq!(sets.len(), 4);
+        assert_eq!(sets[0].groups[0].stem, "fig2_scale_factors_rate_hz_100");
+        assert_eq!(sets[2].grids[0].stem, "fig2_scale_factors_grid_sigma0");
+        assert_eq!(sets[3].grids[0].stem, "fig2_scale_factors_grid_sigma1");
+        // Numeric order: 50 before 100.
+        assert_eq!(sets[2].grids[0].points, ["rate 50", "rate 100"]);
     }
 
     #[test]

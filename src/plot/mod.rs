@@ -2,14 +2,17 @@
 //!
 //! [`data`] turns the `summary` and `estimates` tables into what each figure shows (its doc
 //! states the choices: |relative error| in % on log axes, line = rms over seeds, band = 5-95 %
-//! of |error| over seeds, one panel per method); [`draw`] draws them with plotters as SVG or PNG;
+//! of |error| over seeds, one panel per method); [`grid`] the figures across the grid of a sweep
+//! with extra axes; [`draw`] and [`draw_grid`] draw them with plotters as SVG or PNG;
 //! [`font`] ships the font. This module reads the run folder and writes the files, atomically.
 
 pub mod allan;
 pub mod cli;
 pub mod data;
 pub mod draw;
+pub mod draw_grid;
 pub mod font;
+pub mod grid;
 
 pub use font::register_font;
 
@@ -91,7 +94,7 @@ fn png_bytes(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
 pub fn render(fig: &draw::FigureRef<'_>, context: &str, format: Format) -> Result<Vec<u8>, String> {
     match format {
         Format::Svg => draw::to_svg(fig, context).map(String::into_bytes),
-        Format::Png => png_bytes(&draw::to_rgb(fig, context)?, draw::SIZE),
+        Format::Png => png_bytes(&draw::to_rgb(fig, context)?, fig.size()),
     }
 }
 
