@@ -95,7 +95,9 @@ enum Command {
     Report(crate::report::cli::ReportArgs),
 }
 
-#[derive(Debug, clap::Args, Default)]
+// No `Default`: a derived one would not be clap's defaults (it gave `--max-minutes 0`); the
+// defaults are those of `fogcal run` as parsed.
+#[derive(Debug, clap::Args)]
 struct RunArgs {
     /// Sweep file (default: the embedded sweeps/default.toml).
     sweep: Option<PathBuf>,
@@ -220,10 +222,13 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         // `fogcal` alone (what `cargo run --release` runs): the embedded default sweep; run again,
         // it finishes or reuses its own earlier run in results/default/ (same configuration hash)
         // instead of refusing the folder.
-        None => run_command(RunArgs {
-            resume: PathBuf::from("results/default/sweep.json").exists(),
-            ..RunArgs::default()
-        }),
+        None => {
+            let Some(Command::Run(mut args)) = Cli::parse_from(["fogcal", "run"]).command else {
+                unreachable!("`fogcal run` parses as the run command")
+            };
+            args.resume = PathBuf::from("results/default/sweep.json").exists();
+            run_command(args)
+        }
         Some(Command::Summary {
             dir,
             method,

@@ -1423,3 +1423,39 @@ fn issue_6_a_full_disk_keeps_the_checkpoints_and_resume_finishes_the_run() {
         }
     }
 }
+
+#[test]
+fn issue_3_bare_fogcal_runs_the_default_sweep_then_reuses_it() {
+    // `cargo run --release` with no arguments, README's first set-up command: the embedded
+    // default sweep into results/default/ of the working folder, with `fogcal run`'s defaults.
+    let cwd = tempfile::tempdir().unwrap();
+    let bare = || {
+        fogcal()
+            .current_dir(cwd.path())
+            .output()
+            .expect("fogcal starts")
+    };
+    let first = bare();
+    assert!(first.status.success(), "fogcal: {}", text(&first.stderr));
+    let out = cwd.path().join("results/default");
+    let m = manifest(&out);
+    assert_eq!(m["sweep"], "default");
+    assert_eq!(m["units_failed"], 0);
+    assert!(
+        text(&first.stdout).contains("sigma rad/s"),
+        "prints the summary"
+    );
+    let expected = tables(&out);
+    // Run again, it reuses its own run instead of refusing the folder.
+    let second = bare();
+    assert!(
+        second.status.success(),
+        "fogcal again: {}",
+        text(&second.stderr)
+    );
+    assert_eq!(
+        u64_field(&manifest(&out), "units_resumed"),
+        u64_field(&m, "units_total")
+    );
+    assert_same_tables(&tables(&out), &expected, "bare fogcal, run again");
+}
