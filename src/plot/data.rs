@@ -137,7 +137,7 @@ pub struct Selection {
 }
 
 /// The quantity groups: name prefix, file stem, title.
-pub(crate) const GROUPS: [(&str, &str, &str); 4] = [
+const GROUPS: [(&str, &str, &str); 4] = [
     ("dk_", "fig2_scale_factors", "Scale factors dk"),
     ("w_n", "fig3_biases", "Biases w_n"),
     (
@@ -151,6 +151,28 @@ pub(crate) const GROUPS: [(&str, &str, &str); 4] = [
         "Misalignment angles v (vector solver)",
     ),
 ];
+
+/// The figures' groups of `quantities` (taken in the order given): `(file stem, title, members)`
+/// for every group with members. A quantity goes to the first group of [`GROUPS`] whose prefix it
+/// starts with; quantities of no known group get a figure of their own ("other").
+pub(crate) fn quantity_groups<'q>(
+    quantities: impl Iterator<Item = &'q String> + Clone,
+) -> Vec<(&'static str, &'static str, Vec<&'q String>)> {
+    const OTHER: (&str, &str, &str) = ("", "fig_other", "Other quantities");
+    let mut grouped: BTreeSet<&String> = BTreeSet::new();
+    let mut groups = Vec::new();
+    for &(prefix, stem, title) in GROUPS.iter().chain([&OTHER]) {
+        let members: Vec<&String> = quantities
+            .clone()
+            .filter(|q| !grouped.contains(q) && q.starts_with(prefix))
+            .collect();
+        if !members.is_empty() {
+            grouped.extend(members.iter().copied());
+            groups.push((stem, title, members));
+        }
+    }
+    groups
+}
 
 pub(crate) fn quantity_order(name: &str) -> (usize, String) {
     (
@@ -286,23 +308,7 @@ pub fn build(
         let quantities: BTreeSet<(usize, String)> =
             rows.iter().map(|r| quantity_order(&r.quantity)).collect();
         let mut groups = Vec::new();
-        let mut grouped = BTreeSet::new();
-        let mut group_defs: Vec<(String, String, String)> = GROUPS
-            .iter()
-            .map(|(p, s, t)| (p.to_string(), s.to_string(), t.to_string()))
-            .collect();
-        // Quantities of no known group get a figure of their own ("other").
-        group_defs.push((String::new(), "fig_other".into(), "Other quantities".into()));
-        for (prefix, stem, title) in group_defs {
-            let members: Vec<&String> = quantities
-                .iter()
-                .map(|(_, q)| q)
-                .filter(|q| !grouped.contains(*q) && q.starts_with(&prefix))
-                .collect();
-            if members.is_empty() {
-                continue;
-            }
-            grouped.extend(members.iter().map(|q| (*q).clone()));
+        for (stem, title, members) in quantity_groups(quantities.iter().map(|(_, q)| q)) {
             let mut notes = Vec::new();
             let mut panels = Vec::new();
             for (_, method) in &methods {

@@ -17,8 +17,8 @@ use std::cmp::Ordering;
 use std::collections::{BTreeMap, BTreeSet};
 
 use super::data::{
-    CellKey, FigureSet, GROUPS, GridFigure, GridRatioFigure, GridValue, method_order, quantile,
-    quantity_order,
+    CellKey, FigureSet, GridFigure, GridRatioFigure, GridValue, method_order, quantile,
+    quantity_groups, quantity_order,
 };
 use crate::tables::{AXIS_PREFIX, AxisColumn, SummaryRow};
 
@@ -157,21 +157,7 @@ pub fn build(
         };
         let mut grids = Vec::new();
         let mut ratio_panels = Vec::new();
-        let mut grouped = BTreeSet::new();
-        let mut defs: Vec<(String, String, String)> = GROUPS
-            .iter()
-            .map(|(p, s, t)| (p.to_string(), s.to_string(), t.to_string()))
-            .collect();
-        defs.push((String::new(), "fig_other".into(), "Other quantities".into()));
-        for (prefix, stem, title) in defs {
-            let members: Vec<&String> = quantities
-                .iter()
-                .filter(|q| !grouped.contains(*q) && q.starts_with(&prefix))
-                .collect();
-            if members.is_empty() {
-                continue;
-            }
-            grouped.extend(members.iter().map(|q| (*q).clone()));
+        for (stem, title, members) in quantity_groups(quantities.iter()) {
             let mut notes = Vec::new();
             let mut shown: Vec<String> = Vec::new();
             let mut values = Vec::new();
@@ -241,7 +227,7 @@ pub fn build(
                     .filter(|(_, p): &(String, Vec<_>)| !p.is_empty())
                     .collect();
                 if !curves.is_empty() {
-                    ratio_panels.push((title.clone(), curves));
+                    ratio_panels.push((title.to_string(), curves));
                 }
             }
             grids.push(GridFigure {
