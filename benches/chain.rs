@@ -1,6 +1,8 @@
-//! Benchmarks of the calibration chain (issue 3): one navigator step, one polynomial fit, one
-//! orientation run (600 s at 100 Hz, simulation + identification), two orientation runs stepped
-//! together (what the sweep runs), and a small whole sweep on 1 and 2 threads. Throughput is reported in IMU steps per second.
+//! Benchmarks of the calibration chain (issues 3 and 18): one navigator step, one polynomial fit,
+//! one orientation run (600 s at 100 Hz, simulation + identification), 2, 4 and 8 orientation runs
+//! stepped together in vector lanes (what a sweep task runs at each width; eight lanes run as two
+//! AVX2 halves on CPUs without AVX-512F), and a small whole sweep on 1 and 2 threads at the CPU's
+//! widest width. Throughput is reported in IMU steps per second.
 
 use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
@@ -9,6 +11,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use fogcal::config::{Config, PAPER_TOML, RawConfig, RawGrid};
 use fogcal::engine::scheduler::{self, Progress, SweepOptions};
 use fogcal::model::experiment::{Estimates, Experiment, Scratch, UnitNoise};
+use fogcal::model::lanes::Width;
 use fogcal::model::navigator::{self, NavParams, NavState};
 use fogcal::model::polyfit::ChebyshevFit;
 use nalgebra::Vector3;
@@ -43,20 +46,23 @@ fn orientation_run(c: &mut Criterion) {
     let mut scratch = Scratch::default();
     let used = Estimates::initial();
     let mut g = c.benchmark_group("orientation_run");
-    g.throughput(Throughput::Elements(exp.steps_per_run() as u64));
     g.sample_size(20);
     let noise = UnitNoise {
         sigma_index: 0,
         sigma_rad_s: 1e-7,
         seed: 0,
     };
-    g.throughput(Throughput::Elements(2 * exp.steps_per_run() as u64));
-    g.bench_function("pair_600s_100Hz_sigma1e-7", |b| {
-        b.iter(|| {
-            exp.run_orientation_pair(0, 0, &noise, &used, &mut scratch)
-                .unwrap()
-        })
-    });
+    // One orientation run per lane, stepped together (what a sweep task runs at that width).
+    for width in Width::ALL {
+        let n = width.lanes();
+        g.throughput(Throughput::Elements((n * exp.steps_per_run()) as u64));
+        g.bench_function(format!("lanes{n}_600s_100Hz_sigma1e-7"), |b| {
+            b.iter(|| {
+                exp.run_orientations(0, n, width, 0, &noise, &used, &mut scratch)
+                    .unwrap()
+            })
+        });
+    }
     g.throughput(Throughput::Elements(exp.steps_per_run() as u64));
     for sigma in [0.0, 1e-7] {
         let noise = UnitNoise {
@@ -96,6 +102,7 @@ fn small_sweep(c: &mut Criterion) {
                 let opts = SweepOptions {
                     threads,
                     max_units_in_flight: 0,
+                    lanes: Width::detect(),
                 };
                 scheduler::run(
                     &exps,

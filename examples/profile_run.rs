@@ -1,16 +1,25 @@
-//! One orientation run of the paper's experiment (600 s at 100 Hz), repeated: a target for
-//! profilers (`valgrind --tool=callgrind target/release/examples/profile_run`).
-//! Usage: `profile_run [REPEATS] [pairs|single] [CONFIG]` (`pairs`: two orientations stepped
-//! together; `CONFIG`: a sweep file instead of the paper's, e.g. one with colored noise, run at
-//! its first noise level).
+//! Orientation runs of the paper's experiment (600 s at 100 Hz), repeated: a target for
+//! profilers (`valgrind --tool=callgrind target/release/examples/profile_run`) and a quick
+//! timing of each vector width.
+//! Usage: `profile_run [REPEATS] [LANES] [CONFIG]`: `LANES` is 1 (`single`, one orientation run
+//! at a time), 2 (`pairs`), 4 or 8 (that many runs stepped together; default: the CPU's widest);
+//! `CONFIG`: a sweep file instead of the paper's, e.g. one with colored noise, run at its first
+//! noise level.
 use fogcal::config::Config;
 use fogcal::model::experiment::{Estimates, Experiment, Scratch, UnitNoise};
+use fogcal::model::lanes::Width;
 
 fn main() {
     let repeats: usize = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(1);
+    let lanes = match std::env::args().nth(2).as_deref() {
+        None => Width::detect().lanes(),
+        Some("single") => 1,
+        Some("pairs") => 2,
+        Some(n) => n.parse().expect("LANES: 1, 2, 4 or 8"),
+    };
     let (cfg, sigma_rad_s) = match std::env::args().nth(3) {
         Some(path) => {
             let cfg = Config::from_file(std::path::Path::new(&path)).expect("configuration");
@@ -26,19 +35,23 @@ fn main() {
         sigma_rad_s,
         seed: 0,
     };
-    let pairs = std::env::args().nth(2).is_some_and(|a| a == "pairs");
     let used = Estimates::initial();
     let start = std::time::Instant::now();
     for _ in 0..repeats {
-        if pairs {
-            let o = exp.run_orientation_pair(0, 0, &noise, &used, &mut scratch);
+        if lanes == 1 {
+            let o = exp.run_orientation(0, 0, &noise, &used, &mut scratch);
             std::hint::black_box(o.expect("run"));
         } else {
-            let o = exp.run_orientation(0, 0, &noise, &used, &mut scratch);
+            let width = Width::from_lanes(lanes).expect("LANES: 1, 2, 4 or 8");
+            let o = exp.run_orientations(0, lanes, width, 0, &noise, &used, &mut scratch);
             std::hint::black_box(o.expect("run"));
         }
     }
-    let runs = if pairs { 2 * repeats } else { repeats };
+    let runs = lanes * repeats;
     let per_step = start.elapsed().as_secs_f64() / (runs * exp.steps_per_run()) as f64;
-    println!("{:.1} ns per IMU step", per_step * 1e9);
+    let how = Width::from_lanes(lanes).map_or("scalar", |w| w.implementation());
+    println!(
+        "{lanes} lanes ({how}): {:.1} ns per IMU step",
+        per_step * 1e9
+    );
 }

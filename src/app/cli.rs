@@ -12,6 +12,7 @@ use crate::app::commands::run::{RunOptions, run_sweep};
 use crate::config::{Config, DEFAULT_TOML, PAPER_TOML, RawConfig};
 use crate::error::Error;
 use crate::model::calibration::Solver;
+use crate::model::lanes::Width;
 use crate::report::text as summary;
 use crate::store::tables;
 
@@ -108,6 +109,11 @@ struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Vector lanes of the simulation kernels, 2, 4 or 8: orientation runs stepped together per
+    /// task (default: the environment variable FOGCAL_LANES, else the CPU's widest: 8 with
+    /// AVX-512F, 4 with AVX2, else 2). The tables are the same bits at every width.
+    #[arg(long, value_parser = parse_lanes)]
+    lanes: Option<Width>,
     /// Finish an interrupted run in the output folder.
     #[arg(long, conflicts_with = "force")]
     resume: bool,
@@ -133,6 +139,27 @@ struct RunArgs {
     /// Merge the shards with `fogcal merge OUT`.
     #[arg(long, value_name = "I/N|slurm|slurm/N")]
     shard: Option<crate::store::shard::ShardSpec>,
+}
+
+fn parse_lanes(s: &str) -> Result<Width, String> {
+    s.trim()
+        .parse::<usize>()
+        .ok()
+        .and_then(Width::from_lanes)
+        .ok_or_else(|| format!("{s:?}: vector lanes are 2, 4 or 8"))
+}
+
+/// The kernels' width: `--lanes`, else `FOGCAL_LANES`, else the CPU's widest.
+fn lanes(flag: Option<Width>) -> Result<Width, Error> {
+    if let Some(w) = flag {
+        return Ok(w);
+    }
+    match std::env::var("FOGCAL_LANES") {
+        Ok(v) if !v.trim().is_empty() => {
+            parse_lanes(&v).map_err(|e| Error::Other(format!("FOGCAL_LANES={e}")))
+        }
+        _ => Ok(Width::detect()),
+    }
 }
 
 fn parse_solver(s: &str) -> Result<Solver, String> {
@@ -282,6 +309,7 @@ fn run_command(args: RunArgs) -> Result<ExitCode, Error> {
     let opts = RunOptions {
         out,
         threads: args.threads,
+        lanes: lanes(args.lanes)?,
         resume: args.resume,
         force: args.force,
         quiet: args.quiet,

@@ -2,8 +2,9 @@
 //! independent tasks on a rayon pool.
 //!
 //! A *unit* is one (sigma, seed) pair; its *tasks* are the orientation runs of each feedback pass,
-//! two orientations per task ([`Experiment::run_orientation_pair`], stepped together for speed;
-//! progress counts orientation runs). The scheduler spawns the tasks of a unit's pass; the task
+//! as many orientations per task as the kernels have vector lanes ([`SweepOptions::lanes`],
+//! [`Experiment::run_orientations`]: stepped together for speed, with the same bits at every
+//! width; the last task of a pass takes what is left; progress counts orientation runs). The scheduler spawns the tasks of a unit's pass; the task
 //! that finishes last reduces them ([`Experiment::reduce`]) and spawns the next pass of that unit
 //! at once: there is no barrier between passes, so every core stays busy to the end. At most
 //! [`SweepOptions::max_units_in_flight`] units are open at a time (bounded memory); a finished unit
@@ -28,6 +29,7 @@ use std::sync::{Arc, Mutex};
 use crate::model::experiment::{
     Estimates, Experiment, OrientationOutcome, PassOutcome, Scratch, UnitNoise,
 };
+use crate::model::lanes::Width;
 
 /// How a unit ended.
 #[derive(Debug, Clone)]
@@ -50,6 +52,8 @@ pub struct SweepOptions {
     pub threads: usize,
     /// Units open at once; 0 picks `4 * threads`.
     pub max_units_in_flight: usize,
+    /// Vector lanes of the kernels: orientation runs per task.
+    pub lanes: Width,
 }
 
 /// Counters the caller can watch while the sweep runs.
@@ -81,6 +85,8 @@ struct Shared<'a> {
     cancel: &'a AtomicBool,
     progress: &'a Progress,
     sink: Mutex<SyncSender<UnitResult>>,
+    /// Orientation runs per task.
+    lanes: Width,
 }
 
 impl Shared<'_> {
@@ -115,6 +121,7 @@ pub fn run(
         cancel,
         progress,
         sink: Mutex::new(sink),
+        lanes: options.lanes,
     };
     pool.scope(|s| {
         for _ in 0..in_flight {
@@ -145,7 +152,7 @@ fn admit<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>) {
 
 fn spawn_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<UnitState>, pass: u32) {
     let k = shared.exp(&state.noise).orientation_count();
-    let tasks: Vec<usize> = (0..k).step_by(TASK_ORIENTATIONS).collect();
+    let tasks: Vec<usize> = (0..k).step_by(shared.lanes.lanes()).collect();
     state.remaining.store(tasks.len(), Ordering::SeqCst);
     for first in tasks {
         let state = Arc::clone(&state);
@@ -158,14 +165,11 @@ fn spawn_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<UnitS
     }
 }
 
-/// Orientations per task: two, stepped together ([`Experiment::run_orientation_pair`]); the
-/// results are the same bits as one orientation per task.
-const TASK_ORIENTATIONS: usize = 2;
-
-/// Run the orientations `first..first + TASK_ORIENTATIONS` (fewer at the end) of a pass.
+/// Run the orientations `first..first + lanes` (fewer at the end) of a pass, stepped together
+/// ([`Experiment::run_orientations`]); the results are the same bits as one orientation per task.
 fn run_task(shared: &Shared<'_>, state: &UnitState, first: usize, pass: u32) {
     let exp = shared.exp(&state.noise);
-    let count = TASK_ORIENTATIONS.min(exp.orientation_count() - first);
+    let count = shared.lanes.lanes().min(exp.orientation_count() - first);
     let skip =
         shared.cancel.load(Ordering::Relaxed) || state.failure.lock().expect("lock").is_some();
     if !skip {
@@ -175,13 +179,15 @@ fn run_task(shared: &Shared<'_>, state: &UnitState, first: usize, pass: u32) {
             tests::injected_panic(&state.noise, pass);
             SCRATCH.with(|scratch| {
                 let scratch = &mut scratch.borrow_mut();
-                if count == 2 {
-                    exp.run_orientation_pair(first, pass, &state.noise, &used, scratch)
-                        .map(Vec::from)
-                } else {
-                    exp.run_orientation(first, pass, &state.noise, &used, scratch)
-                        .map(|o| vec![o])
-                }
+                exp.run_orientations(
+                    first,
+                    count,
+                    shared.lanes,
+                    pass,
+                    &state.noise,
+                    &used,
+                    scratch,
+                )
             })
         }));
         match outcome {
@@ -306,6 +312,7 @@ mod tests {
         cfg: &Config,
         threads: usize,
         in_flight: usize,
+        lanes: Width,
     ) -> Vec<(u32, u32, Vec<PassOutcome>)> {
         let exps = experiments(cfg).unwrap();
         let (tx, rx) = std::sync::mpsc::sync_channel(1024);
@@ -317,6 +324,7 @@ mod tests {
             SweepOptions {
                 threads,
                 max_units_in_flight: in_flight,
+                lanes,
             },
             &cancel,
             &progress,
@@ -343,7 +351,7 @@ mod tests {
     fn parallel_schedule_equals_sequential_units_bit_for_bit() {
         let cfg = small();
         let exps = experiments(&cfg).unwrap();
-        let parallel = collect(&cfg, 2, 3);
+        let parallel = collect(&cfg, 2, 3, Width::Four);
         assert_eq!(parallel.len(), 6);
         for (sigma_index, seed, passes) in &parallel {
             let noise = plan(&cfg)
@@ -355,7 +363,9 @@ mod tests {
                 &exps[noise.sigma_index as usize].run_unit(&noise).unwrap()
             );
         }
-        assert_eq!(parallel, collect(&cfg, 1, 1));
+        assert_eq!(parallel, collect(&cfg, 1, 1, Width::Two));
+        // Eight lanes: one task of 8 orientations and one of the 4 left per pass.
+        assert_eq!(parallel, collect(&cfg, 2, 0, Width::Eight));
     }
 
     #[test]
@@ -368,6 +378,7 @@ mod tests {
         let options = SweepOptions {
             threads: 2,
             max_units_in_flight: 0,
+            lanes: Width::detect(),
         };
         let cancel = AtomicBool::new(false);
         run(
@@ -412,6 +423,7 @@ mod tests {
             SweepOptions {
                 threads: 2,
                 max_units_in_flight: 0,
+                lanes: Width::Two,
             },
             &cancel,
             &Progress::default(),

@@ -1,17 +1,18 @@
 //! One calibration experiment: the whole chain of fig. 1 for one noise level and one seed (a
 //! *unit*), pass by pass.
 //!
-//! A pass runs every orientation ([`Experiment::run_orientation`], or two at once with
-//! [`Experiment::run_orientation_pair`], the unit of parallel work, with the same results) with
-//! the current coefficient estimates fed back into the computer, then reduces the orientations to
-//! new estimates ([`Experiment::reduce`]). Per orientation and pass:
+//! A pass runs every orientation ([`Experiment::run_orientation`], or several at once in vector
+//! lanes with [`Experiment::run_orientations`], the unit of parallel work, with the same results)
+//! with the current coefficient estimates fed back into the computer, then reduces the
+//! orientations to new estimates ([`Experiment::reduce`]). Per orientation and pass:
 //!
 //! 1. the gyro record is regenerated from its key ([`crate::model::imu`], [`crate::model::streams`]): the same
 //!    data in every pass;
 //! 2. the computer navigates the autonomous interval on the compensated outputs
 //!    ([`crate::model::navigator`]); the output errors `X(t)` ([`crate::model::output_errors`]) are accumulated
 //!    into the least-squares means of the fitted polynomial and its derivative, and every 10th
-//!    sample is kept for the fit-residual diagnostic;
+//!    sample is kept for the fit-residual diagnostic (`experiment/batch.rs`: 1, 2, 4 or 8
+//!    orientations at once, one per vector lane, with the bits of one at a time);
 //! 3. `F = dX/dt - A X` is fitted ([`crate::model::identification`]); the residual drift in navigation
 //!    axes is `(F_1, dw_up, F_3)` with `dw_up` from the gyros (reduced model) or `F_6` (full model);
 //! 4. back in body axes, the total drift is rebuilt from the residual with the estimate in use,
@@ -24,6 +25,8 @@
 //! or the configured scalar solver's. Each method feeds back its own estimate. Pure numerics: no
 //! files, threads or progress here.
 
+mod batch;
+
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 
 use crate::model::alignment::{self, Alignment};
@@ -32,11 +35,10 @@ use crate::model::coefficients::GyroErrors;
 use crate::model::error_model;
 use crate::model::identification;
 use crate::model::imu::GyroRecord;
-use crate::model::navigator::{
-    self, Compensation, NavPair, NavParams, NavState, SingularCompensation,
-};
+use crate::model::lanes::{self, Width};
+use crate::model::navigator::{Compensation, NavParams, SingularCompensation};
 use crate::model::noise::NoiseModel;
-use crate::model::output_errors::{self, FULL, REDUCED};
+use crate::model::output_errors::{FULL, REDUCED};
 use crate::model::polyfit::{ChebyshevFit, FitError};
 use crate::model::site::{Site, UP};
 use crate::model::spec::{ExperimentSpec, Feedback, Method};
@@ -169,15 +171,14 @@ impl PassOutcome {
     }
 }
 
-/// Per-thread buffers of the output-error record, reused across runs (two for pairs).
+/// Per-thread buffer of the kept samples of the output-error record, reused across batches.
 #[derive(Debug, Default)]
 pub struct Scratch {
-    reduced: [Vec<[f64; REDUCED]>; 2],
-    full: [Vec<[f64; FULL]>; 2],
+    kept: Vec<f64>,
 }
 
-/// One orientation run in the making.
-struct Lane {
+/// One orientation run in the making: everything it needs before navigating.
+struct Prepared {
     setup: Setup,
     number: u32,
     paper_comp: Compensation,
@@ -185,128 +186,6 @@ struct Lane {
     c_t: Matrix3<f64>,
     eps0: Vector3<f64>,
     rec: GyroRecord,
-}
-
-/// Which samples the fit diagnostic keeps: every `stride`-th, up to the last multiple.
-struct Keep {
-    i: usize,
-    countdown: usize,
-    stride: usize,
-    last: usize,
-}
-
-impl Keep {
-    fn new(steps: usize, stride: usize) -> Self {
-        Self {
-            i: 0,
-            countdown: 0,
-            stride,
-            last: steps / stride * stride,
-        }
-    }
-
-    #[inline(always)]
-    fn next(&mut self) -> bool {
-        // A countdown rather than `i % stride`: no integer division per sample.
-        let keep = self.countdown == 0 && self.i <= self.last;
-        if self.countdown == 0 {
-            self.countdown = self.stride;
-        }
-        self.countdown -= 1;
-        self.i += 1;
-        keep
-    }
-}
-
-/// What an orientation run accumulates while it navigates: over every sample (t = 0 included),
-/// the means of the fitted polynomials and of their derivatives (through the fit's per-sample
-/// weights), and every `stride`-th sample of `X(t)` for the residual diagnostic.
-///
-/// The IMU's affine map is folded into the compensation: with `d_omega = C + N omega_k + sigma z`,
-/// the residual drift in navigation axes is `d^n = C_t r(C + N omega_k) + sigma C_t (I + N^)^-1 z`,
-/// the same numbers as compensating each sample, at a third of the cost.
-///
-/// A record with noise beyond white ([`GyroRecord::is_white`] false) adds its other processes
-/// through `C_t (I + N^)^-1` (`colored_gain`); the white-only path is left exactly as it is.
-struct Recorder<'a, const C: usize> {
-    sigma: f64,
-    systematic: Vector3<f64>,
-    dn0: Vector3<f64>,
-    gain: Matrix3<f64>,
-    z_sum: Vector3<f64>,
-    colored: bool,
-    colored_gain: Matrix3<f64>,
-    other_sum: Vector3<f64>,
-    mean_x: SVector<f64, C>,
-    mean_dx: SVector<f64, C>,
-    buf: &'a mut Vec<[f64; C]>,
-}
-
-impl<'a, const C: usize> Recorder<'a, C> {
-    fn new(exp: &Experiment, lane: &Lane, buf: &'a mut Vec<[f64; C]>) -> Self {
-        let sigma = lane.rec.sigma_rad_s();
-        let systematic = lane.rec.systematic();
-        buf.clear();
-        buf.reserve(exp.steps / exp.stride + 1);
-        Self {
-            sigma,
-            systematic,
-            dn0: lane.c_t * lane.paper_comp.residual(&systematic),
-            gain: lane.c_t * lane.paper_comp.inverse() * sigma,
-            z_sum: Vector3::zeros(),
-            colored: !lane.rec.is_white(),
-            colored_gain: lane.c_t * lane.paper_comp.inverse(),
-            other_sum: Vector3::zeros(),
-            mean_x: SVector::zeros(),
-            mean_dx: SVector::zeros(),
-            buf,
-        }
-    }
-
-    /// The residual drift of the next sample, navigation axes.
-    #[inline(always)]
-    fn drift(&mut self, rec: &mut GyroRecord) -> Vector3<f64> {
-        if self.colored {
-            return self.colored_drift(rec);
-        }
-        if self.sigma == 0.0 {
-            return self.dn0;
-        }
-        let z = rec.next_normals();
-        self.z_sum += z;
-        self.dn0 + self.gain * z
-    }
-
-    /// [`Self::drift`] of a record with noise beyond white.
-    #[inline(always)]
-    fn colored_drift(&mut self, rec: &mut GyroRecord) -> Vector3<f64> {
-        let n = rec.next_noise();
-        self.z_sum += n.white;
-        self.other_sum += n.other;
-        self.dn0 + self.gain * n.white + self.colored_gain * n.other
-    }
-
-    #[inline(always)]
-    fn record(&mut self, exp: &Experiment, i: usize, y: &[f64; C], keep: bool) {
-        let yv = SVector::<f64, C>::from(*y);
-        self.mean_x += yv * exp.fit.sample_value_weights()[i];
-        self.mean_dx += yv * exp.fit.sample_derivative_weights()[i];
-        if keep {
-            self.buf.push(*y);
-        }
-    }
-
-    fn finish(self, steps: usize) -> Simulated<C> {
-        let mut mean_error = self.systematic + self.z_sum * (self.sigma / steps as f64);
-        if self.colored {
-            mean_error += self.other_sum / steps as f64;
-        }
-        Simulated {
-            mean_error,
-            mean_x: self.mean_x,
-            mean_dx: self.mean_dx,
-        }
-    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -452,51 +331,78 @@ impl Experiment {
         used: &Estimates,
         scratch: &mut Scratch,
     ) -> Result<OrientationOutcome, RunError> {
-        let mut lane = self.prepare(k, pass, noise, used)?;
-        if self.nav.yaw_reset {
-            let buf = &mut scratch.reduced[0];
-            let sim = self.simulate(&mut lane, buf, output_errors::reduced_output_errors);
-            self.finish(&lane, pass, used, &sim, buf)
-        } else {
-            let buf = &mut scratch.full[0];
-            let sim = self.simulate(&mut lane, buf, output_errors::output_errors);
-            self.finish(&lane, pass, used, &sim, buf)
-        }
+        let mut out = Vec::with_capacity(1);
+        self.run_batch(k, 1, pass, noise, used, scratch, &mut out)?;
+        Ok(out.pop().expect("one run"))
     }
 
-    /// Run orientations `k` and `k + 1` of a pass together: the same results, bit for bit, as two
-    /// calls of [`Self::run_orientation`], in less time, because the two navigators are stepped
-    /// with packed arithmetic ([`navigator::NavPair`]).
-    pub fn run_orientation_pair(
+    /// Run orientations `first..first + count` (0-based) of a pass with the estimates `used`,
+    /// `width` of them at a time in vector lanes (what is left at the end, fewer: 4, 2 or 1 at a
+    /// time). The same results, bit for bit, as [`Self::run_orientation`] on each, at every width.
+    #[allow(clippy::too_many_arguments)] // the arguments of run_orientation, and two
+    pub fn run_orientations(
         &self,
-        k: usize,
+        first: usize,
+        count: usize,
+        width: Width,
         pass: u32,
         noise: &UnitNoise,
         used: &Estimates,
         scratch: &mut Scratch,
-    ) -> Result<[OrientationOutcome; 2], RunError> {
-        let mut a = self.prepare(k, pass, noise, used)?;
-        let mut b = self.prepare(k + 1, pass, noise, used)?;
-        if self.nav.yaw_reset {
-            let [ba, bb] = &mut scratch.reduced;
-            let [sa, sb] = self.simulate_pair(
-                [&mut a, &mut b],
-                [ba, bb],
-                output_errors::reduced_output_errors,
-            );
-            Ok([
-                self.finish(&a, pass, used, &sa, ba)?,
-                self.finish(&b, pass, used, &sb, bb)?,
-            ])
-        } else {
-            let [ba, bb] = &mut scratch.full;
-            let [sa, sb] =
-                self.simulate_pair([&mut a, &mut b], [ba, bb], output_errors::output_errors);
-            Ok([
-                self.finish(&a, pass, used, &sa, ba)?,
-                self.finish(&b, pass, used, &sb, bb)?,
-            ])
+    ) -> Result<Vec<OrientationOutcome>, RunError> {
+        let mut out = Vec::with_capacity(count);
+        let (mut k, end) = (first, first + count);
+        while k < end {
+            let lanes = [8, 4, 2, 1]
+                .into_iter()
+                .find(|&n| n <= width.lanes() && n <= end - k)
+                .expect("1 fits");
+            self.run_batch(k, lanes, pass, noise, used, scratch, &mut out)?;
+            k += lanes;
         }
+        Ok(out)
+    }
+
+    /// Run orientations `first..first + lanes` together, one per lane, into `out`.
+    #[allow(clippy::too_many_arguments)]
+    fn run_batch(
+        &self,
+        first: usize,
+        lanes: usize,
+        pass: u32,
+        noise: &UnitNoise,
+        used: &Estimates,
+        scratch: &mut Scratch,
+        out: &mut Vec<OrientationOutcome>,
+    ) -> Result<(), RunError> {
+        let mut runs = (first..first + lanes)
+            .map(|k| self.prepare(k, pass, noise, used))
+            .collect::<Result<Vec<_>, _>>()?;
+        if self.nav.yaw_reset {
+            self.simulate_and_finish::<REDUCED>(&mut runs, &mut scratch.kept, pass, used, out)
+        } else {
+            self.simulate_and_finish::<FULL>(&mut runs, &mut scratch.kept, pass, used, out)
+        }
+    }
+
+    fn simulate_and_finish<const C: usize>(
+        &self,
+        runs: &mut [Prepared],
+        kept: &mut Vec<f64>,
+        pass: u32,
+        used: &Estimates,
+        out: &mut Vec<OrientationOutcome>,
+    ) -> Result<(), RunError> {
+        let batch = batch::Batch::<C> {
+            exp: self,
+            runs,
+            kept,
+        };
+        let sims = lanes::dispatch(batch.runs.len(), batch);
+        for (run, sim) in runs.iter().zip(&sims) {
+            out.push(self.finish(run, pass, used, sim)?);
+        }
+        Ok(())
     }
 
     /// Everything an orientation run needs before navigating: compensations, alignment, record.
@@ -506,7 +412,7 @@ impl Experiment {
         pass: u32,
         noise: &UnitNoise,
         used: &Estimates,
-    ) -> Result<Lane, RunError> {
+    ) -> Result<Prepared, RunError> {
         let setup = self.setups[k];
         let number = k as u32 + 1;
         let comp_err = |method: Method| {
@@ -535,7 +441,7 @@ impl Experiment {
             }
         };
         let rec = self.record(&setup, noise, number, Phase::Autonomous);
-        Ok(Lane {
+        Ok(Prepared {
             setup,
             number,
             paper_comp,
@@ -549,14 +455,13 @@ impl Experiment {
     /// Identification (the fit diagnostic, `F`) and reconstruction of one simulated orientation.
     fn finish<const C: usize>(
         &self,
-        lane: &Lane,
+        lane: &Prepared,
         pass: u32,
         used: &Estimates,
         sim: &Simulated<C>,
-        record: &[[f64; C]],
     ) -> Result<OrientationOutcome, RunError> {
         let (setup, c_t, number) = (&lane.setup, &lane.c_t, lane.number);
-        let rms = self.diagnostic_fit.fit(record).residual_rms;
+        let rms = sim.fit_residual_rms;
         let a = SMatrix::<f64, C, C>::from_fn(|i, j| {
             if C == REDUCED {
                 self.a_reduced[(i, j)]
@@ -607,56 +512,6 @@ impl Experiment {
             self.dt,
             self.key(noise, number, phase),
         )
-    }
-
-    /// Navigate the autonomous interval of one orientation (see [`Recorder`] for what is kept).
-    #[inline(never)]
-    fn simulate<const C: usize>(
-        &self,
-        lane: &mut Lane,
-        buf: &mut Vec<[f64; C]>,
-        extract: impl Fn(&NavState) -> [f64; C],
-    ) -> Simulated<C> {
-        let mut r = Recorder::new(self, lane, buf);
-        let mut x = NavState::at_rest(lane.eps0);
-        let mut keep = Keep::new(self.steps, self.stride);
-        r.record(self, 0, &extract(&x), keep.next());
-        for i in 1..=self.steps {
-            let dn = r.drift(&mut lane.rec);
-            navigator::step(&self.nav, &mut x, &dn);
-            r.record(self, i, &extract(&x), keep.next());
-        }
-        r.finish(self.steps)
-    }
-
-    /// [`Self::simulate`] for two orientations at once, with their navigators stepped together.
-    #[inline(never)]
-    fn simulate_pair<const C: usize>(
-        &self,
-        lanes: [&mut Lane; 2],
-        bufs: [&mut Vec<[f64; C]>; 2],
-        extract: impl Fn(&NavState) -> [f64; C],
-    ) -> [Simulated<C>; 2] {
-        let [la, lb] = lanes;
-        let [ba, bb] = bufs;
-        let mut ra = Recorder::new(self, la, ba);
-        let mut rb = Recorder::new(self, lb, bb);
-        let mut pair = NavPair::new(&NavState::at_rest(la.eps0), &NavState::at_rest(lb.eps0));
-        let mut keep = Keep::new(self.steps, self.stride);
-        let [xa, xb] = pair.states();
-        let k = keep.next();
-        ra.record(self, 0, &extract(&xa), k);
-        rb.record(self, 0, &extract(&xb), k);
-        for i in 1..=self.steps {
-            let dn_a = ra.drift(&mut la.rec);
-            let dn_b = rb.drift(&mut lb.rec);
-            pair.step(&self.nav, &dn_a, &dn_b);
-            let [xa, xb] = pair.states();
-            let k = keep.next();
-            ra.record(self, i, &extract(&xa), k);
-            rb.record(self, i, &extract(&xb), k);
-        }
-        [ra.finish(self.steps), rb.finish(self.steps)]
     }
 
     /// Reduce the orientations of a pass to estimates and the feedback for the next pass.
@@ -716,27 +571,31 @@ impl Experiment {
         })
     }
 
-    /// Every pass of one unit, sequentially (what `verify` and the tests use; the sweep engine
-    /// schedules the same calls in parallel).
+    /// Every pass of one unit, sequentially, at the widest width this CPU has (what `verify` and
+    /// the tests use; the sweep engine schedules the same calls in parallel).
     pub fn run_unit(&self, noise: &UnitNoise) -> Result<Vec<PassOutcome>, RunError> {
+        self.run_unit_at(noise, Width::detect())
+    }
+
+    /// [`Self::run_unit`] at `width` lanes: the same results at every width.
+    pub fn run_unit_at(
+        &self,
+        noise: &UnitNoise,
+        width: Width,
+    ) -> Result<Vec<PassOutcome>, RunError> {
         let mut scratch = Scratch::default();
         let mut used = Estimates::initial();
         let mut passes = Vec::with_capacity(self.passes as usize);
         for pass in 0..self.passes {
-            let mut outcomes = Vec::with_capacity(self.setups.len());
-            for k in (0..self.setups.len()).step_by(2) {
-                if k + 1 < self.setups.len() {
-                    outcomes.extend(self.run_orientation_pair(
-                        k,
-                        pass,
-                        noise,
-                        &used,
-                        &mut scratch,
-                    )?);
-                } else {
-                    outcomes.push(self.run_orientation(k, pass, noise, &used, &mut scratch)?);
-                }
-            }
+            let outcomes = self.run_orientations(
+                0,
+                self.setups.len(),
+                width,
+                pass,
+                noise,
+                &used,
+                &mut scratch,
+            )?;
             let outcome = self.reduce(pass, used, outcomes)?;
             used = outcome.next;
             passes.push(outcome);
@@ -766,6 +625,8 @@ struct Simulated<const C: usize> {
     /// Means over the samples of the fitted polynomials and of their derivatives.
     mean_x: SVector<f64, C>,
     mean_dx: SVector<f64, C>,
+    /// The diagnostic fit's residual RMS per state.
+    fit_residual_rms: [f64; C],
 }
 
 /// The components of `F` that a consistent model gives as zero: rows dV_e, dV_n, dr_n, dr_e.
@@ -827,7 +688,7 @@ mod tests {
     }
 
     #[test]
-    fn pairs_equal_single_runs_bit_for_bit() {
+    fn every_width_gives_the_outcomes_of_single_runs() {
         for (yaw_reset, with_colored) in [(true, false), (false, false), (true, true)] {
             let mut spec = test_spec(60.0);
             spec.yaw_reset = yaw_reset;
@@ -843,17 +704,19 @@ mod tests {
             };
             let used = Estimates::initial();
             let mut scratch = Scratch::default();
-            for k in [0, 4, 10] {
-                let pair = exp
-                    .run_orientation_pair(k, 0, &noise, &used, &mut scratch)
+            let single: Vec<_> = (0..exp.orientation_count())
+                .map(|k| {
+                    exp.run_orientation(k, 0, &noise, &used, &mut scratch)
+                        .unwrap()
+                })
+                .collect();
+            // From orientation 1 on, 11 runs: at 8 lanes a batch of 8 and the rest in 2 + 1;
+            // at 4, two of 4 and 2 + 1.
+            for width in Width::ALL {
+                let batched = exp
+                    .run_orientations(1, 11, width, 0, &noise, &used, &mut scratch)
                     .unwrap();
-                let a = exp
-                    .run_orientation(k, 0, &noise, &used, &mut scratch)
-                    .unwrap();
-                let b = exp
-                    .run_orientation(k + 1, 0, &noise, &used, &mut scratch)
-                    .unwrap();
-                assert_eq!(pair, [a, b], "k = {k}, yaw_reset {yaw_reset}");
+                assert_eq!(batched, single[1..], "{width:?}, yaw_reset {yaw_reset}");
             }
         }
     }

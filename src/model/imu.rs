@@ -14,10 +14,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 use rand_distr::{Distribution, StandardNormal};
-use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::model::coefficients::GyroErrors;
 use crate::model::noise::{GaussMarkovProcess, NoiseModel, Quantizer, RandomWalk};
+use crate::model::rng::Xoshiro256pp;
 use crate::model::site::Site;
 use crate::model::streams::{Process, StreamKey};
 use crate::model::turntable::Orientation;
@@ -32,7 +32,7 @@ pub fn accelerometer(orientation: &Orientation, site: &Site) -> Vector3<f64> {
 pub struct GyroRecord {
     systematic: Vector3<f64>,
     sigma_rad_s: f64,
-    rng: Xoshiro256PlusPlus,
+    rng: Xoshiro256pp,
     /// The processes besides independent white noise; `None` for the paper's model.
     colored: Option<Box<Colored>>,
 }
@@ -43,8 +43,8 @@ struct Colored {
     /// The true rate `omega_k`, body axes (quantization acts on the full output).
     omega_k: Vector3<f64>,
     white_cholesky: Option<Matrix3<f64>>,
-    bias_instability: Option<GaussMarkovProcess<Xoshiro256PlusPlus>>,
-    rate_random_walk: Option<RandomWalk<Xoshiro256PlusPlus>>,
+    bias_instability: Option<GaussMarkovProcess<Xoshiro256pp>>,
+    rate_random_walk: Option<RandomWalk<Xoshiro256pp>>,
     quantizer: Option<Quantizer>,
 }
 
@@ -151,6 +151,17 @@ impl GyroRecord {
     /// The per-sample noise standard deviation, rad/s.
     pub fn sigma_rad_s(&self) -> f64 {
         self.sigma_rad_s
+    }
+
+    /// The white noise's generator, where the draws so far have left it (for the lane kernels,
+    /// which draw the normals of several records at once, [`crate::model::rng::normals`]).
+    pub(crate) fn generator(&self) -> &Xoshiro256pp {
+        &self.rng
+    }
+
+    /// Sets the white noise's generator to where lane draws have left it.
+    pub(crate) fn set_generator(&mut self, g: Xoshiro256pp) {
+        self.rng = g;
     }
 
     /// The standard normals `z` of the next sample (the same draws as [`Self::next_error`] would

@@ -7,6 +7,7 @@
 //! velocities in m/s, positions in m, every error = computed - true. The reduced model of eq. (6)
 //! uses the first six.
 
+use crate::model::lanes::Lanes;
 use crate::model::navigator::NavState;
 
 /// Number of states of the full error model.
@@ -18,14 +19,23 @@ pub const REDUCED: usize = 6;
 #[inline(always)]
 pub fn output_errors(x: &NavState) -> [f64; FULL] {
     let eps = x.attitude.rotation_vector();
-    [x.v_e, eps.x, x.v_n, eps.z, x.r_n, x.r_e, eps.y]
+    from_parts([eps.x, eps.y, eps.z], x.v_n, x.v_e, x.r_n, x.r_e)
 }
 
 /// `X_1(t)` of the reduced 6-state model.
 #[inline(always)]
 pub fn reduced_output_errors(x: &NavState) -> [f64; REDUCED] {
     let eps = x.attitude.rotation_vector();
-    [x.v_e, eps.x, x.v_n, eps.z, x.r_n, x.r_e]
+    from_parts([eps.x, eps.y, eps.z], x.v_n, x.v_e, x.r_n, x.r_e)
+}
+
+/// The first `C` states of `X` (`C` = [`REDUCED`] or [`FULL`]) from the attitude error's
+/// rotation vector `eps` (north, up, east), the velocities and the positions, in any lanes.
+#[inline(always)]
+pub fn from_parts<T: Lanes, const C: usize>(eps: [T; 3], v_n: T, v_e: T, r_n: T, r_e: T) -> [T; C] {
+    const { assert!(C == REDUCED || C == FULL) };
+    let full = [v_e, eps[0], v_n, eps[2], r_n, r_e, eps[1]];
+    *full.first_chunk().expect("C <= FULL")
 }
 
 #[cfg(test)]

@@ -15,6 +15,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::model::lanes::Lanes;
+
 /// Why a polynomial fit cannot be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
@@ -214,6 +216,80 @@ impl ChebyshevFit {
         }
     }
 
+    /// The residual RMS of [`Self::fit`] for `V::N` records at once, in vector lanes: the same
+    /// bits, lane by lane, as `fit(record_l).residual_rms` (the same operations in the same
+    /// order; the Chebyshev recurrence and the seminormal solves stay scalar). `samples` holds
+    /// channel `j` of sample `k` of record `l` at `(k * C + j) * V::N + l`.
+    ///
+    /// `#[inline(always)]`: it runs inside the batch kernels, compiled for their instruction set
+    /// ([`crate::model::lanes`]); no closures do lane arithmetic here for the same reason.
+    ///
+    /// # Panics
+    /// If `samples` does not hold the grid's number of samples.
+    #[inline(always)]
+    pub fn residual_rms_lanes<V: Lanes, const C: usize>(&self, samples: &[f64]) -> Vec<[f64; C]> {
+        let row = C * V::N;
+        assert_eq!(
+            samples.len(),
+            self.samples * row,
+            "record length differs from the fit grid"
+        );
+        let cols = self.degree + 1;
+        let zero = [V::splat(0.0); C];
+        let mut t = vec![0.0; cols];
+        // Phi^T y, accumulated by rows, as in `fit`.
+        let mut b = vec![zero; cols];
+        for (i, y) in samples.chunks_exact(row).enumerate() {
+            chebyshev(Self::tau(i, self.samples), &mut t);
+            let y = load_lanes::<V, C>(y);
+            for (bm, &tm) in b.iter_mut().zip(&t) {
+                let tm = V::splat(tm);
+                for j in 0..C {
+                    bm[j] = bm[j] + tm * y[j];
+                }
+            }
+        }
+        let b: Vec<[V::Array; C]> = b.iter().map(|bm| bm.map(V::to_array)).collect();
+        let mut c = vec![[[0.0; C]; 8]; cols];
+        for l in 0..V::N {
+            let bl: Vec<[f64; C]> = b
+                .iter()
+                .map(|bm| std::array::from_fn(|j| bm[j].as_ref()[l]))
+                .collect();
+            for (cm, x) in c.iter_mut().zip(seminormal_solve(&self.r, bl)) {
+                cm[l] = x;
+            }
+        }
+        let mut cv = vec![zero; cols];
+        for (cv, c) in cv.iter_mut().zip(&c) {
+            for (j, v) in cv.iter_mut().enumerate() {
+                *v = V::from_fn(|l| c[l][j]);
+            }
+        }
+        // Residuals, second pass.
+        let mut sq = zero;
+        for (i, y) in samples.chunks_exact(row).enumerate() {
+            chebyshev(Self::tau(i, self.samples), &mut t);
+            let y = load_lanes::<V, C>(y);
+            let mut fit = zero;
+            for (cm, &tm) in cv.iter().zip(&t) {
+                let tm = V::splat(tm);
+                for j in 0..C {
+                    fit[j] = fit[j] + tm * cm[j];
+                }
+            }
+            for j in 0..C {
+                let e = y[j] - fit[j];
+                sq[j] = sq[j] + e * e;
+            }
+        }
+        let n = self.samples as f64;
+        let sq = sq.map(V::to_array);
+        (0..V::N)
+            .map(|l| std::array::from_fn(|j| (sq[j].as_ref()[l] / n).sqrt()))
+            .collect()
+    }
+
     /// The design matrix, for tests.
     #[cfg(test)]
     fn design(&self) -> DMatrix<f64> {
@@ -227,6 +303,16 @@ impl ChebyshevFit {
         }
         phi
     }
+}
+
+/// `C` lanes of `V` from `y`: lane `l` of channel `j` at `y[j * V::N + l]`.
+#[inline(always)]
+fn load_lanes<V: Lanes, const C: usize>(y: &[f64]) -> [V; C] {
+    let mut v = [V::splat(0.0); C];
+    for (j, v) in v.iter_mut().enumerate() {
+        *v = V::load(&y[j * V::N..]);
+    }
+    v
 }
 
 /// Solve `R^T R c = b` for upper-triangular `R` (forward, then back substitution), for `C`
@@ -271,6 +357,68 @@ pub fn least_squares_qr(a: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::lanes::{Kernel, dispatch, dispatch_portable};
+
+    /// The residual RMS of eight records, `V::N` at a time in lanes, as bits.
+    struct Rms<'a> {
+        fit: &'a ChebyshevFit,
+        records: &'a [Vec<[f64; 3]>],
+    }
+
+    impl Kernel for &Rms<'_> {
+        type Output = Vec<[u64; 3]>;
+        #[inline(always)]
+        fn run<V: Lanes>(self) -> Vec<[u64; 3]> {
+            let mut out = Vec::new();
+            for batch in self.records.chunks(V::N) {
+                let mut samples = Vec::new();
+                for k in 0..self.fit.samples() {
+                    for j in 0..3 {
+                        samples.extend(batch.iter().map(|r| r[k][j]));
+                    }
+                }
+                let rms = self.fit.residual_rms_lanes::<V, 3>(&samples);
+                out.extend(rms.iter().map(|r| r.map(f64::to_bits)));
+            }
+            out
+        }
+    }
+
+    #[test]
+    fn residuals_in_lanes_are_the_bits_of_fit() {
+        let n = 601;
+        let fit = ChebyshevFit::new(n, 12, 60.0).unwrap();
+        let records: Vec<Vec<[f64; 3]>> = (0..8)
+            .map(|l| {
+                (0..n)
+                    .map(|k| {
+                        let t = k as f64 * 0.1 + l as f64;
+                        [
+                            1e-3 * t.sin(),
+                            2e-4 * t * t - 0.5,
+                            (3.0 * t).cos() * 1e-9 * l as f64,
+                        ]
+                    })
+                    .collect()
+            })
+            .collect();
+        let expected: Vec<[u64; 3]> = records
+            .iter()
+            .map(|r| fit.fit(r).residual_rms.map(f64::to_bits))
+            .collect();
+        let rms = Rms {
+            fit: &fit,
+            records: &records,
+        };
+        for lanes in [1, 2, 4, 8] {
+            assert_eq!(dispatch(lanes, &rms), expected, "{lanes} lanes");
+            assert_eq!(
+                dispatch_portable(lanes, &rms),
+                expected,
+                "{lanes} portable lanes"
+            );
+        }
+    }
 
     #[test]
     fn recovers_a_polynomial_exactly() {

@@ -1,4 +1,5 @@
-//! Random-number streams: one Xoshiro256++ stream per record, derived from a task key.
+//! Random-number streams: one Xoshiro256++ stream ([`crate::model::rng`]) per record, derived from
+//! a task key.
 //!
 //! The noise of a run is a pure function of its key, never of thread identity or scheduling
 //! order, so a record can be regenerated for every feedback pass and on any thread.
@@ -18,8 +19,7 @@
 //! configurations) unchanged, and under common random numbers every noise level and model of a
 //! seed sees the same white draws.
 
-use rand::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
+use crate::model::rng::Xoshiro256pp;
 
 /// Which part of an orientation's record a stream feeds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -82,24 +82,24 @@ impl StreamKey {
     }
 
     /// The generator of this key's record (its white noise).
-    pub fn rng(&self) -> Xoshiro256PlusPlus {
+    pub fn rng(&self) -> Xoshiro256pp {
         expand(self.digest())
     }
 
     /// The generator of another noise process of this key's record.
-    pub fn process_rng(&self, process: Process) -> Xoshiro256PlusPlus {
+    pub fn process_rng(&self, process: Process) -> Xoshiro256pp {
         expand(mix(self.digest().wrapping_add(GOLDEN) ^ process as u64))
     }
 }
 
 /// Four SplitMix64 outputs from `digest` as a Xoshiro256++ seed.
-fn expand(digest: u64) -> Xoshiro256PlusPlus {
+fn expand(digest: u64) -> Xoshiro256pp {
     let mut state = digest;
     let mut seed = [0u8; 32];
     for chunk in seed.chunks_exact_mut(8) {
         chunk.copy_from_slice(&splitmix64(&mut state).to_le_bytes());
     }
-    Xoshiro256PlusPlus::from_seed(seed)
+    Xoshiro256pp::from_seed(seed)
 }
 
 #[cfg(test)]

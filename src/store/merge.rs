@@ -33,6 +33,9 @@ struct ShardRun {
     fogcal_version: String,
     git_commit: String,
     threads: usize,
+    /// Absent in the manifests of shards run before the field existed: 0.
+    #[serde(default)]
+    simd_lanes: usize,
     units_resumed: usize,
     units_run: usize,
     failed_units: Vec<FailedUnit>,
@@ -48,7 +51,7 @@ struct ShardRun {
 }
 
 /// `manifest.json` of a merged run: the fields of a single run's [`Manifest`] (over all shards:
-/// counts summed, `threads` the largest of the shards, `start_time`/`end_time` the earliest start
+/// counts summed, `threads` and `simd_lanes` the largest of the shards, `start_time`/`end_time` the earliest start
 /// and the latest end, `wall_time_s` the time between them), and `shards`.
 #[derive(Debug, Clone, Serialize)]
 pub struct MergedManifest {
@@ -80,6 +83,8 @@ pub struct ShardRecord {
     pub fogcal_version: String,
     pub git_commit: String,
     pub threads: usize,
+    /// The shard's vector lanes (0: a shard from before the field).
+    pub simd_lanes: usize,
     pub start_time: String,
     pub end_time: String,
     pub wall_time_s: f64,
@@ -445,6 +450,7 @@ pub fn merge(dir: &Path) -> Result<MergeReport, Error> {
             config_toml: text,
             master_seed: cfg.master_seed,
             threads: good.iter().map(|g| g.run.threads).max().unwrap_or(0),
+            simd_lanes: good.iter().map(|g| g.run.simd_lanes).max().unwrap_or(0),
             units_total: first.manifest.sweep_units,
             units_resumed: good.iter().map(|g| g.run.units_resumed).sum(),
             units_run: good.iter().map(|g| g.run.units_run).sum(),
@@ -489,6 +495,7 @@ pub fn merge(dir: &Path) -> Result<MergeReport, Error> {
                     fogcal_version: g.run.fogcal_version.clone(),
                     git_commit: g.run.git_commit.clone(),
                     threads: g.run.threads,
+                    simd_lanes: g.run.simd_lanes,
                     start_time: g.run.start_time.clone(),
                     end_time: g.run.end_time.clone(),
                     wall_time_s: g.run.wall_time_s,

@@ -29,6 +29,7 @@ use crate::config::Config;
 use crate::engine::scheduler::{self, Progress, SweepOptions, UnitResult, UnitStatus};
 use crate::error::Error;
 use crate::model::experiment::{Experiment, UnitNoise};
+use crate::model::lanes::Width;
 use crate::store::records;
 use crate::store::tables;
 
@@ -38,6 +39,8 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// Worker threads, 0 = all cores.
     pub threads: usize,
+    /// Vector lanes of the kernels (orientation runs per task); the results do not depend on it.
+    pub lanes: Width,
     pub resume: bool,
     pub force: bool,
     pub quiet: bool,
@@ -170,6 +173,8 @@ pub struct Manifest {
     pub config_toml: String,
     pub master_seed: u64,
     pub threads: usize,
+    /// Vector lanes of the simulation kernels (`--lanes`, `FOGCAL_LANES`, else the CPU's widest).
+    pub simd_lanes: usize,
     pub units_total: usize,
     pub units_resumed: usize,
     pub units_run: usize,
@@ -464,7 +469,7 @@ pub fn run_units(
 
     if !opts.quiet {
         eprintln!(
-            "fogcal: sweep {:?}: {} units ({} {} x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, estimated {:.1} s{}",
+            "fogcal: sweep {:?}: {} units ({} {} x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, {} vector lanes ({}), estimated {:.1} s{}",
             cfg.name,
             units.len(),
             cfg.points.len(),
@@ -477,6 +482,8 @@ pub fn run_units(
             tasks_total,
             all_steps,
             threads,
+            opts.lanes.lanes(),
+            opts.lanes.implementation(),
             estimated_seconds(pending.iter().map(unit_steps).sum::<u64>() as f64, threads),
             if resumed > 0 {
                 format!("; {resumed} units resumed from checkpoints")
@@ -502,6 +509,7 @@ pub fn run_units(
                 SweepOptions {
                     threads,
                     max_units_in_flight: 0,
+                    lanes: opts.lanes,
                 },
                 cancel,
                 &progress,
@@ -611,6 +619,7 @@ pub fn run_units(
         config_toml: text,
         master_seed: cfg.master_seed,
         threads,
+        simd_lanes: opts.lanes.lanes(),
         units_total: units.len(),
         units_resumed: resumed,
         units_run: run_units,

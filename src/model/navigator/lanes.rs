@@ -1,60 +1,16 @@
-//! The hot path of [`super::step`], written once for one lane (`f64`) and for two lanes
-//! (`wide::f64x2`, two orientation runs packed in SSE2 registers).
+//! The hot path of [`super::step`], written once over [`Lanes`]: for one lane (`f64`) and for
+//! 2, 4 or 8 orientation runs stepped together in vector registers ([`crate::model::lanes`]).
 //!
-//! The step is bound by the throughput of its ~180 double-precision operations, so stepping two
-//! independent navigators with packed arithmetic nearly halves its cost. Every formula here is the
+//! The step is a chain of dependent operations, so stepping independent navigators in the lanes
+//! of one register divides its cost by nearly the number of lanes. Every formula here is the
 //! small-angle branch of the step (series that are exact to double precision in their range);
-//! [`step_series`] returns `None` when any lane leaves that range, and the caller then takes the
-//! scalar path with its exact branches for each lane. Lane arithmetic is IEEE, element by element,
-//! in the same order for `f64` and `f64x2`, so the packed path gives the same bits as the scalar
-//! one: results do not depend on how orientations are paired.
+//! [`step_series`] and [`rotation_vector_series`] return `None` when any lane leaves that range,
+//! and the caller then takes the scalar path with its exact branches for each lane. Lane
+//! arithmetic is IEEE, element by element, in the same order for `f64` and every width (the
+//! conventions of [`crate::model::lanes`]), so the vector paths give the bits of the scalar one:
+//! results do not depend on how orientations are batched.
 
-use std::ops::{Add, Mul, Neg, Sub};
-
-use wide::f64x2;
-
-/// Arithmetic on one or two lanes.
-pub(crate) trait Real:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
-{
-    fn splat(x: f64) -> Self;
-    /// Every lane is below `bound` (false for NaN).
-    fn all_below(self, bound: f64) -> bool;
-    /// Every lane is below `bound` in magnitude (false for NaN).
-    fn all_abs_below(self, bound: f64) -> bool;
-}
-
-impl Real for f64 {
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        x
-    }
-    #[inline(always)]
-    fn all_below(self, bound: f64) -> bool {
-        self < bound
-    }
-    #[inline(always)]
-    fn all_abs_below(self, bound: f64) -> bool {
-        self.abs() < bound
-    }
-}
-
-impl Real for f64x2 {
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        f64x2::splat(x)
-    }
-    #[inline(always)]
-    fn all_below(self, bound: f64) -> bool {
-        let [a, b] = self.to_array();
-        a < bound && b < bound
-    }
-    #[inline(always)]
-    fn all_abs_below(self, bound: f64) -> bool {
-        let [a, b] = self.to_array();
-        a.abs() < bound && b.abs() < bound
-    }
-}
+use crate::model::lanes::{Lanes, each3};
 
 /// A unit quaternion `(1 + s, v)` by its small parts (see [`super::DeltaQuat`]).
 #[derive(Debug, Clone, Copy)]
@@ -80,13 +36,13 @@ pub(crate) const RESET_SERIES_S: f64 = 1e-6;
 pub(crate) const RESET_SERIES_T2: f64 = 1e-8;
 
 #[inline(always)]
-fn dot<T: Real>(a: &[T; 3], b: &[T; 3]) -> T {
+fn dot<T: Lanes>(a: &[T; 3], b: &[T; 3]) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// `cos(t) - 1` and `sin(t)/t` of the half-angle, by series; `None` outside their range.
 #[inline(always)]
-pub(crate) fn quat_from_rotation_vector<T: Real>(theta: [T; 3]) -> Option<Quat<T>> {
+pub(crate) fn quat_from_rotation_vector<T: Lanes>(theta: [T; 3]) -> Option<Quat<T>> {
     let h = T::splat(0.5);
     let half = [theta[0] * h, theta[1] * h, theta[2] * h];
     let t2 = dot(&half, &half);
@@ -104,7 +60,7 @@ pub(crate) fn quat_from_rotation_vector<T: Real>(theta: [T; 3]) -> Option<Quat<T
 
 /// `a * b` on the small parts.
 #[inline(always)]
-pub(crate) fn quat_mul<T: Real>(a: &Quat<T>, b: &Quat<T>) -> Quat<T> {
+pub(crate) fn quat_mul<T: Lanes>(a: &Quat<T>, b: &Quat<T>) -> Quat<T> {
     let (x, y) = (&a.v, &b.v);
     let cross = [
         x[1] * y[2] - x[2] * y[1],
@@ -113,13 +69,13 @@ pub(crate) fn quat_mul<T: Real>(a: &Quat<T>, b: &Quat<T>) -> Quat<T> {
     ];
     Quat {
         s: a.s + b.s + a.s * b.s - dot(x, y),
-        v: std::array::from_fn(|i| x[i] + y[i] + y[i] * a.s + x[i] * b.s + cross[i]),
+        v: each3!(|i| x[i] + y[i] + y[i] * a.s + x[i] * b.s + cross[i]),
     }
 }
 
 /// Horizontal (north, east) components of `(R(q) - I) e_up`.
 #[inline(always)]
-pub(crate) fn tilt_of_up<T: Real>(q: &Quat<T>) -> (T, T) {
+pub(crate) fn tilt_of_up<T: Lanes>(q: &Quat<T>) -> (T, T) {
     let w = T::splat(1.0) + q.s;
     let [vn, vu, ve] = q.v;
     let two = T::splat(2.0);
@@ -128,7 +84,7 @@ pub(crate) fn tilt_of_up<T: Real>(q: &Quat<T>) -> (T, T) {
 
 /// The yaw reset by its series (see [`super::DeltaQuat`]); `false` outside its range.
 #[inline(always)]
-pub(crate) fn reset_yaw_series<T: Real>(q: &mut Quat<T>) -> bool {
+pub(crate) fn reset_yaw_series<T: Lanes>(q: &mut Quat<T>) -> bool {
     if !q.s.all_abs_below(RESET_SERIES_S) {
         return false;
     }
@@ -148,7 +104,7 @@ pub(crate) fn reset_yaw_series<T: Real>(q: &mut Quat<T>) -> bool {
 
 /// `q <- q_up(alpha) q` for `sin(alpha/2) = sa`, `cos(alpha/2) - 1 = sr`.
 #[inline(always)]
-pub(crate) fn apply_reset<T: Real>(q: &mut Quat<T>, sa: T, sr: T) {
+pub(crate) fn apply_reset<T: Lanes>(q: &mut Quat<T>, sa: T, sr: T) {
     let [vn, vu, ve] = q.v;
     q.s = sr + q.s + sr * q.s - sa * vu;
     q.v = [
@@ -156,6 +112,29 @@ pub(crate) fn apply_reset<T: Real>(q: &mut Quat<T>, sa: T, sr: T) {
         T::splat(0.0),
         ve + sr * ve - sa * vn,
     ];
+}
+
+/// The largest `|v|^2` and `|s|` for the series of [`rotation_vector_series`].
+pub(crate) const ROTATION_SERIES_N2: f64 = 1e-6;
+pub(crate) const ROTATION_SERIES_S: f64 = 1e-4;
+
+/// The rotation vector of `q` by its series (see [`super::DeltaQuat::rotation_vector`]); `None`
+/// outside their range.
+#[inline(always)]
+pub(crate) fn rotation_vector_series<T: Lanes>(q: &Quat<T>) -> Option<[T; 3]> {
+    let v = &q.v;
+    let n2 = dot(v, v);
+    if !n2.all_below(ROTATION_SERIES_N2) || !q.s.all_abs_below(ROTATION_SERIES_S) {
+        return None;
+    }
+    // 2 atan2(|v|, w) / |v| = (2/w) atan(x)/x with x = |v|/w, and 1/w = 1/(1 + s), both by their
+    // series (exact to double precision here: the first omitted terms are r2^3 and s^5).
+    let one = T::splat(1.0);
+    let s = q.s;
+    let inv_w = one - s * (one - s * (one - s * (one - s)));
+    let r2 = n2 * inv_w * inv_w;
+    let factor = T::splat(2.0) * inv_w * (one - r2 * (T::splat(1.0 / 3.0) - r2 / T::splat(5.0)));
+    Some([v[0] * factor, v[1] * factor, v[2] * factor])
 }
 
 /// The navigator's constants, splat to the lane type.
@@ -171,7 +150,7 @@ pub(crate) struct Constants<T> {
     pub yaw_reset: bool,
 }
 
-impl<T: Real> Constants<T> {
+impl<T: Lanes> Constants<T> {
     /// Zeros, until [`Self::new`] can read the finished parameters.
     pub fn placeholder() -> Self {
         let z = T::splat(0.0);
@@ -203,11 +182,11 @@ impl<T: Real> Constants<T> {
 
 /// One step by the small-angle formulas; `None` (state untouched) when a lane leaves their range.
 #[inline(always)]
-pub(crate) fn step_series<T: Real>(c: &Constants<T>, x: &mut State<T>, dn: [T; 3]) -> Option<()> {
+pub(crate) fn step_series<T: Lanes>(c: &Constants<T>, x: &mut State<T>, dn: [T; 3]) -> Option<()> {
     let k = c.inv_radius;
     let w_en = [x.v_e * k, x.v_e * c.tan_lat * k, -x.v_n * k];
-    let nav = quat_from_rotation_vector(std::array::from_fn(|i| -(c.u[i] + w_en[i]) * c.h))?;
-    let body = quat_from_rotation_vector(std::array::from_fn(|i| (c.u[i] + dn[i]) * c.h))?;
+    let nav = quat_from_rotation_vector(each3!(|i| -(c.u[i] + w_en[i]) * c.h))?;
+    let body = quat_from_rotation_vector(each3!(|i| (c.u[i] + dn[i]) * c.h))?;
     let old = x.q;
     // The body turn does not depend on the state: multiplying it first takes it off the
     // step-to-step dependency chain (the nav turn waits for the velocity).
@@ -221,7 +200,7 @@ pub(crate) fn step_series<T: Real>(c: &Constants<T>, x: &mut State<T>, dn: [T; 3
 
 /// The velocity and position update once the new attitude `q` is known.
 #[inline(always)]
-pub(crate) fn finish_step<T: Real>(
+pub(crate) fn finish_step<T: Lanes>(
     c: &Constants<T>,
     x: &mut State<T>,
     old: &Quat<T>,
@@ -244,34 +223,48 @@ pub(crate) fn finish_step<T: Real>(
     x.v_e = v_e;
 }
 
-/// Pack two scalar states into one two-lane state.
+/// `V::N` scalar states as one state in lanes, lane `l` from `state(l)`.
 #[inline(always)]
-pub(crate) fn pack(a: &State<f64>, b: &State<f64>) -> State<f64x2> {
-    let p = |x: f64, y: f64| f64x2::new([x, y]);
+pub(crate) fn pack<V: Lanes>(mut state: impl FnMut(usize) -> State<f64>) -> State<V> {
+    let x: [State<f64>; 8] = std::array::from_fn(|l| {
+        if l < V::N {
+            state(l)
+        } else {
+            State {
+                q: Quat {
+                    s: 0.0,
+                    v: [0.0; 3],
+                },
+                v_n: 0.0,
+                v_e: 0.0,
+                r_n: 0.0,
+                r_e: 0.0,
+            }
+        }
+    });
     State {
         q: Quat {
-            s: p(a.q.s, b.q.s),
-            v: std::array::from_fn(|i| p(a.q.v[i], b.q.v[i])),
+            s: V::from_fn(|l| x[l].q.s),
+            v: std::array::from_fn(|i| V::from_fn(|l| x[l].q.v[i])),
         },
-        v_n: p(a.v_n, b.v_n),
-        v_e: p(a.v_e, b.v_e),
-        r_n: p(a.r_n, b.r_n),
-        r_e: p(a.r_e, b.r_e),
+        v_n: V::from_fn(|l| x[l].v_n),
+        v_e: V::from_fn(|l| x[l].v_e),
+        r_n: V::from_fn(|l| x[l].r_n),
+        r_e: V::from_fn(|l| x[l].r_e),
     }
 }
 
-/// Lane `l` of a two-lane state.
+/// Lane `l` of a state in lanes.
 #[inline(always)]
-pub(crate) fn unpack(x: &State<f64x2>, l: usize) -> State<f64> {
-    let g = |v: f64x2| v.to_array()[l];
+pub(crate) fn unpack<V: Lanes>(x: &State<V>, l: usize) -> State<f64> {
     State {
         q: Quat {
-            s: g(x.q.s),
-            v: std::array::from_fn(|i| g(x.q.v[i])),
+            s: x.q.s.lane(l),
+            v: std::array::from_fn(|i| x.q.v[i].lane(l)),
         },
-        v_n: g(x.v_n),
-        v_e: g(x.v_e),
-        r_n: g(x.r_n),
-        r_e: g(x.r_e),
+        v_n: x.v_n.lane(l),
+        v_e: x.v_e.lane(l),
+        r_n: x.r_n.lane(l),
+        r_e: x.r_e.lane(l),
     }
 }

@@ -37,9 +37,8 @@ mod lanes;
 
 use nalgebra::{Matrix3, Vector3};
 
-use wide::f64x2;
-
 use crate::model::coefficients::GyroErrors;
+use crate::model::lanes::Lanes;
 use crate::model::site::Site;
 
 /// The constant parameters of the computer.
@@ -60,7 +59,6 @@ pub struct NavParams {
     /// Reset yaw to the table about Up after every step.
     pub yaw_reset: bool,
     one: lanes::Constants<f64>,
-    two: lanes::Constants<f64x2>,
 }
 
 impl NavParams {
@@ -74,10 +72,8 @@ impl NavParams {
             dt,
             yaw_reset,
             one: lanes::Constants::placeholder(),
-            two: lanes::Constants::placeholder(),
         };
         p.one = lanes::Constants::new(&p);
-        p.two = lanes::Constants::new(&p);
         p
     }
 
@@ -129,6 +125,9 @@ impl DeltaQuat {
     /// The rotation vector (rad) of the rotation.
     #[inline(always)]
     pub fn rotation_vector(&self) -> Vector3<f64> {
+        if let Some(eps) = lanes::rotation_vector_series(&self.to_lanes()) {
+            return Vector3::from(eps);
+        }
         let n2 = self.v.norm_squared();
         // 2 atan2(|v|, w) / |v| = (2/w) atan(x)/x with x = |v|/w; for small rotations
         // (|v| < 1e-3, so |s| < 1e-6) both series are exact to double precision.
@@ -321,43 +320,78 @@ fn step_lanes(p: &NavParams, x: &mut lanes::State<f64>, dn: [f64; 3]) {
     lanes::finish_step(c, x, &old, q, w_en[1]);
 }
 
-/// Two navigators stepped together with packed arithmetic (`navigator/lanes.rs`): the same results as
-/// [`step`] on each, bit for bit, in about half the time.
+/// `V::N` navigators stepped together in vector lanes (`navigator/lanes.rs`): the same results
+/// as [`step`] on each, bit for bit, in a fraction of the time.
 #[derive(Debug, Clone, Copy)]
-pub struct NavPair {
-    state: lanes::State<f64x2>,
+pub struct NavLanes<V: Lanes> {
+    c: lanes::Constants<V>,
+    state: lanes::State<V>,
 }
 
-impl NavPair {
-    pub fn new(a: &NavState, b: &NavState) -> Self {
+impl<V: Lanes> NavLanes<V> {
+    /// The navigators of lanes `0..V::N`, lane `l` in state `state(l)`.
+    #[inline(always)]
+    pub fn new(p: &NavParams, mut state: impl FnMut(usize) -> NavState) -> Self {
         Self {
-            state: lanes::pack(&a.to_lanes(), &b.to_lanes()),
+            c: lanes::Constants::new(p),
+            state: lanes::pack(|l| state(l).to_lanes()),
         }
     }
 
-    /// One step of both, with their residual drifts.
+    /// One step of every lane, with its residual drift `dn` (navigation axes, rad/s; the
+    /// components in lanes).
     #[inline(always)]
-    pub fn step(&mut self, p: &NavParams, dn_a: &Vector3<f64>, dn_b: &Vector3<f64>) {
-        let dn = [
-            f64x2::new([dn_a.x, dn_b.x]),
-            f64x2::new([dn_a.y, dn_b.y]),
-            f64x2::new([dn_a.z, dn_b.z]),
-        ];
-        if lanes::step_series(&p.two, &mut self.state, dn).is_none() {
-            let (mut a, mut b) = (lanes::unpack(&self.state, 0), lanes::unpack(&self.state, 1));
-            step_lanes(p, &mut a, [dn_a.x, dn_a.y, dn_a.z]);
-            step_lanes(p, &mut b, [dn_b.x, dn_b.y, dn_b.z]);
-            self.state = lanes::pack(&a, &b);
+    pub fn step(&mut self, p: &NavParams, dn: [V; 3]) {
+        if lanes::step_series(&self.c, &mut self.state, dn).is_none() {
+            self.step_exactly(p, dn);
         }
     }
 
-    /// The two states.
+    /// [`Self::step`] lane by lane on the scalar path, where a lane left the series' range.
+    #[cold]
+    #[inline(never)]
+    fn step_exactly(&mut self, p: &NavParams, dn: [V; 3]) {
+        let dn = dn.map(|d| d.to_array());
+        let mut x = [lanes::unpack(&self.state, 0); 8];
+        for (l, x) in x.iter_mut().enumerate().take(V::N) {
+            *x = lanes::unpack(&self.state, l);
+            step_lanes(p, x, dn.map(|d| d.as_ref()[l]));
+        }
+        self.state = lanes::pack(|l| x[l]);
+    }
+
+    /// Lane `l`'s state.
     #[inline(always)]
-    pub fn states(&self) -> [NavState; 2] {
-        [
-            NavState::from_lanes(&lanes::unpack(&self.state, 0)),
-            NavState::from_lanes(&lanes::unpack(&self.state, 1)),
-        ]
+    pub fn state(&self, l: usize) -> NavState {
+        NavState::from_lanes(&lanes::unpack(&self.state, l))
+    }
+
+    /// The horizontal velocities (north, east), m/s, and position errors (north, east), m.
+    #[inline(always)]
+    pub fn velocities_and_positions(&self) -> [V; 4] {
+        let x = &self.state;
+        [x.v_n, x.v_e, x.r_n, x.r_e]
+    }
+
+    /// The rotation vector of every lane's attitude error (navigation axes, rad), as
+    /// [`DeltaQuat::rotation_vector`] gives it.
+    #[inline(always)]
+    pub fn rotation_vectors(&self) -> [V; 3] {
+        match lanes::rotation_vector_series(&self.state.q) {
+            Some(eps) => eps,
+            None => self.rotation_vectors_exactly(),
+        }
+    }
+
+    /// [`Self::rotation_vectors`] lane by lane on the scalar path.
+    #[cold]
+    #[inline(never)]
+    fn rotation_vectors_exactly(&self) -> [V; 3] {
+        let mut eps = [Vector3::zeros(); 8];
+        for (l, e) in eps.iter_mut().enumerate().take(V::N) {
+            *e = self.state(l).attitude.rotation_vector();
+        }
+        std::array::from_fn(|i| V::from_fn(|l| eps[l][i]))
     }
 }
 
@@ -444,6 +478,7 @@ mod tests {
     use super::*;
     use crate::model::coefficients::Misalignment;
     use crate::model::error_model;
+    use crate::model::lanes::{Kernel, dispatch, dispatch_portable};
     use crate::model::output_errors::output_errors;
 
     fn site() -> Site {
@@ -554,25 +589,78 @@ mod tests {
         );
     }
 
+    /// `steps` steps of `V::N` navigators in lanes, against [`step`] on each (lane `l` of the
+    /// batch is navigator `l` of `starts`); returns the number of steps compared.
+    struct Lockstep<'a> {
+        p: &'a NavParams,
+        starts: &'a [NavState; 8],
+        steps: usize,
+    }
+
+    impl Kernel for &Lockstep<'_> {
+        type Output = usize;
+        #[inline(always)]
+        fn run<V: Lanes>(self) -> usize {
+            let drift = |l: usize, i: usize| {
+                let f = i as f64 * 1e-3 + l as f64;
+                Vector3::new(1e-6 * f.sin(), 2e-7 * (l as f64 - 3.0), -3e-6 * f.cos())
+            };
+            let mut compared = 0;
+            for base in (0..8).step_by(V::N) {
+                let mut scalar: Vec<NavState> = self.starts[base..base + V::N].to_vec();
+                let mut nav = NavLanes::<V>::new(self.p, |l| scalar[l]);
+                for i in 0..self.steps {
+                    let dn: Vec<_> = (0..V::N).map(|l| drift(base + l, i)).collect();
+                    for (x, d) in scalar.iter_mut().zip(&dn) {
+                        step(self.p, x, d);
+                    }
+                    nav.step(self.p, std::array::from_fn(|k| V::from_fn(|l| dn[l][k])));
+                    let eps = nav.rotation_vectors();
+                    let vp = nav.velocities_and_positions();
+                    for (l, x) in scalar.iter().enumerate() {
+                        assert_eq!(nav.state(l), *x, "lane {l} of {}, step {i}", V::N);
+                        let e = x.attitude.rotation_vector();
+                        assert_eq!(
+                            eps.map(|e| e.lane(l).to_bits()),
+                            [e.x, e.y, e.z].map(f64::to_bits)
+                        );
+                        assert_eq!(vp.map(|v| v.lane(l)), [x.v_n, x.v_e, x.r_n, x.r_e]);
+                    }
+                    compared += 1;
+                }
+            }
+            compared
+        }
+    }
+
     #[test]
-    fn paired_steps_equal_single_steps_bit_for_bit() {
+    fn steps_in_lanes_equal_single_steps_bit_for_bit_at_every_width() {
         let st = site();
-        // Lane b either stays in the series ranges (the packed path) or starts far outside them
-        // (|s| > 1e-6: its steps take the exact branches, and the pair must fall back to them
-        // without changing lane a).
-        for (yaw_reset, b0) in [(true, 3e-4), (false, 3e-4), (true, 1e-2), (false, 1e-2)] {
+        // Lanes 1, 2 and 6 start far outside the series ranges (|s| > 1e-6 and a rotation vector
+        // beyond 1e-3 rad): their steps take the exact branches, and the batch must fall back to
+        // them without changing the other lanes.
+        let starts: [NavState; 8] = std::array::from_fn(|l| {
+            let b = if matches!(l, 1 | 2 | 6) {
+                2e-2
+            } else {
+                1e-4 * (l as f64 + 1.0)
+            };
+            NavState::at_rest(Vector3::new(b, -0.5 * b, 0.3 * b))
+        });
+        for yaw_reset in [true, false] {
             let p = NavParams::new(&st, 0.01, yaw_reset);
-            let mut a = NavState::at_rest(Vector3::new(1e-4, 0.0, -2e-4));
-            let mut b = NavState::at_rest(Vector3::new(b0, -b0, 0.5 * b0));
-            let mut pair = NavPair::new(&a, &b);
-            for i in 0..3000 {
-                let f = i as f64 * 1e-3;
-                let dn_a = Vector3::new(1e-6 * f.sin(), 2e-7, -3e-6 * f.cos());
-                let dn_b = Vector3::new(-2e-6, 5e-7 * f.cos(), 1e-6);
-                step(&p, &mut a, &dn_a);
-                step(&p, &mut b, &dn_b);
-                pair.step(&p, &dn_a, &dn_b);
-                assert_eq!(pair.states(), [a, b], "step {i}, yaw_reset {yaw_reset}");
+            let run = Lockstep {
+                p: &p,
+                starts: &starts,
+                steps: 1500,
+            };
+            for lanes in [1, 2, 4, 8] {
+                assert_eq!(
+                    dispatch(lanes, &run),
+                    8 / lanes * 1500,
+                    "yaw_reset {yaw_reset}"
+                );
+                assert_eq!(dispatch_portable(lanes, &run), 8 / lanes * 1500);
             }
         }
     }

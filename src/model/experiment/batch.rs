@@ -1,0 +1,424 @@
+//! The simulation of a batch of orientation runs: the autonomous interval of `V::N` orientations
+//! navigated together, one per vector lane ([`crate::model::lanes`]), written once for every
+//! width.
+//!
+//! Per IMU step and lane: the residual drift `d^n = dn0 + G z` from the record's standard normals
+//! `z` (drawn in lanes, [`crate::model::rng::normals`]), one navigator step
+//! ([`crate::model::navigator::NavLanes`]), the output errors `X` (reduced or full by `C`), and
+//! their contributions to the means of the fitted polynomial and of its derivative (through the
+//! fit's per-sample weights); every `stride`-th sample of `X` is kept, lanes side by side, for the
+//! fit-residual diagnostic, which is then computed in lanes as well
+//! ([`crate::model::polyfit::ChebyshevFit::residual_rms_lanes`]). Records with noise beyond white (or none at all) take their drifts lane by lane on
+//! the scalar path ([`Drift::drift`]), everything else stays in lanes.
+//!
+//! Every operation is the one of the scalar formulation (nalgebra's `dn0 + G * z` is
+//! `dn0_i + ((G_i0 z_0 + G_i1 z_1) + G_i2 z_2)`, `mean += x * w` element by element), lane by
+//! lane, so every width gives the bits of a single run (tested against that formulation, written
+//! out in the tests).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Experiment, Prepared, Simulated};
+use crate::model::imu::GyroRecord;
+use crate::model::lanes::{Kernel, Lanes, each3};
+use crate::model::navigator::{NavLanes, NavState};
+use crate::model::output_errors;
+use crate::model::rng::normals::NormalLanes;
+
+/// One batch: `runs.len()` orientation runs (the kernel's number of lanes) and a buffer for the
+/// kept samples (reused across batches).
+pub(super) struct Batch<'a, const C: usize> {
+    pub exp: &'a Experiment,
+    pub runs: &'a mut [Prepared],
+    pub kept: &'a mut Vec<f64>,
+}
+
+impl<const C: usize> Kernel for Batch<'_, C> {
+    type Output = Vec<Simulated<C>>;
+
+    #[inline(always)]
+    fn run<V: Lanes>(self) -> Vec<Simulated<C>> {
+        simulate::<V, C>(self)
+    }
+}
+
+/// Which samples the fit diagnostic keeps: every `stride`-th, up to the last multiple.
+pub(super) struct Keep {
+    i: usize,
+    countdown: usize,
+    stride: usize,
+    last: usize,
+}
+
+impl Keep {
+    pub(super) fn new(steps: usize, stride: usize) -> Self {
+        Self {
+            i: 0,
+            countdown: 0,
+            stride,
+            last: steps / stride * stride,
+        }
+    }
+
+    #[inline(always)]
+    pub(super) fn next(&mut self) -> bool {
+        // A countdown rather than `i % stride`: no integer division per sample.
+        let keep = self.countdown == 0 && self.i <= self.last;
+        if self.countdown == 0 {
+            self.countdown = self.stride;
+        }
+        self.countdown -= 1;
+        self.i += 1;
+        keep
+    }
+}
+
+/// The residual drift of one run, sample by sample, and the sums its mean error needs.
+///
+/// The IMU's affine map is folded into the compensation: with `d_omega = C + N omega_k + sigma z`,
+/// the residual drift in navigation axes is `d^n = C_t r(C + N omega_k) + sigma C_t (I + N^)^-1 z`,
+/// the same numbers as compensating each sample, at a third of the cost.
+///
+/// A record with noise beyond white ([`GyroRecord::is_white`] false) adds its other processes
+/// through `C_t (I + N^)^-1` (`colored_gain`); the white-only path is left exactly as it is.
+pub(super) struct Drift {
+    sigma: f64,
+    systematic: Vector3<f64>,
+    dn0: Vector3<f64>,
+    gain: Matrix3<f64>,
+    z_sum: Vector3<f64>,
+    colored: bool,
+    colored_gain: Matrix3<f64>,
+    other_sum: Vector3<f64>,
+}
+
+impl Drift {
+    pub(super) fn new(run: &Prepared) -> Self {
+        let sigma = run.rec.sigma_rad_s();
+        let systematic = run.rec.systematic();
+        Self {
+            sigma,
+            systematic,
+            dn0: run.c_t * run.paper_comp.residual(&systematic),
+            gain: run.c_t * run.paper_comp.inverse() * sigma,
+            z_sum: Vector3::zeros(),
+            colored: !run.rec.is_white(),
+            colored_gain: run.c_t * run.paper_comp.inverse(),
+            other_sum: Vector3::zeros(),
+        }
+    }
+
+    /// White noise only, and some: the drift is `dn0 + G z`, and the lanes can draw `z`.
+    fn is_white_noise(&self) -> bool {
+        !self.colored && self.sigma != 0.0
+    }
+
+    /// The residual drift of the next sample, navigation axes.
+    #[inline(always)]
+    pub(super) fn drift(&mut self, rec: &mut GyroRecord) -> Vector3<f64> {
+        if self.colored {
+            return self.colored_drift(rec);
+        }
+        if self.sigma == 0.0 {
+            return self.dn0;
+        }
+        let z = rec.next_normals();
+        self.z_sum += z;
+        self.dn0 + self.gain * z
+    }
+
+    /// [`Self::drift`] of a record with noise beyond white.
+    #[inline(always)]
+    fn colored_drift(&mut self, rec: &mut GyroRecord) -> Vector3<f64> {
+        let n = rec.next_noise();
+        self.z_sum += n.white;
+        self.other_sum += n.other;
+        self.dn0 + self.gain * n.white + self.colored_gain * n.other
+    }
+
+    /// The mean raw gyro error over `steps` samples, body axes, rad/s.
+    pub(super) fn mean_error(&self, steps: usize) -> Vector3<f64> {
+        let mut mean_error = self.systematic + self.z_sum * (self.sigma / steps as f64);
+        if self.colored {
+            mean_error += self.other_sum / steps as f64;
+        }
+        mean_error
+    }
+}
+
+/// The means of `X` and of its derivative in lanes, and the kept samples: channel `j` of lane `l`
+/// of kept sample `k` at `kept[(k * C + j) * V::N + l]`.
+struct Accumulator<'a, V: Lanes, const C: usize> {
+    value_weights: &'a [f64],
+    derivative_weights: &'a [f64],
+    mean_x: [V; C],
+    mean_dx: [V; C],
+    keep: Keep,
+    kept: &'a mut Vec<f64>,
+}
+
+impl<V: Lanes, const C: usize> Accumulator<'_, V, C> {
+    /// Sample `i` of every lane.
+    #[inline(always)]
+    fn record(&mut self, i: usize, nav: &NavLanes<V>) {
+        let eps = nav.rotation_vectors();
+        let [v_n, v_e, r_n, r_e] = nav.velocities_and_positions();
+        let y: [V; C] = output_errors::from_parts(eps, v_n, v_e, r_n, r_e);
+        let (a, d) = (
+            V::splat(self.value_weights[i]),
+            V::splat(self.derivative_weights[i]),
+        );
+        for ((mx, mdx), &y) in self.mean_x.iter_mut().zip(&mut self.mean_dx).zip(&y) {
+            *mx = *mx + y * a;
+            *mdx = *mdx + y * d;
+        }
+        if self.keep.next() {
+            let at = self.kept.len();
+            self.kept.resize(at + C * V::N, 0.0);
+            for (j, y) in y.iter().enumerate() {
+                y.store(&mut self.kept[at + j * V::N..]);
+            }
+        }
+    }
+}
+
+/// Navigate the autonomous interval of the batch's runs, one per lane.
+#[inline(always)]
+fn simulate<V: Lanes, const C: usize>(batch: Batch<'_, C>) -> Vec<Simulated<C>> {
+    let Batch { exp, runs, kept } = batch;
+    assert_eq!(runs.len(), V::N, "one run per lane");
+    let mut drifts: Vec<Drift> = runs.iter().map(Drift::new).collect();
+    let white = drifts.iter().all(Drift::is_white_noise);
+    let dn0: [V; 3] = std::array::from_fn(|i| V::from_fn(|l| drifts[l].dn0[i]));
+    let gain: [[V; 3]; 3] =
+        std::array::from_fn(|r| std::array::from_fn(|c| V::from_fn(|l| drifts[l].gain[(r, c)])));
+    let mut normals = NormalLanes::<V>::new(|l| runs[l].rec.generator());
+    let mut z_sum = [V::splat(0.0); 3];
+    let mut nav = NavLanes::<V>::new(&exp.nav, |l| NavState::at_rest(runs[l].eps0));
+    kept.clear();
+    kept.reserve((exp.steps / exp.stride + 1) * C * V::N);
+    let mut acc = Accumulator {
+        value_weights: exp.fit.sample_value_weights(),
+        derivative_weights: exp.fit.sample_derivative_weights(),
+        mean_x: [V::splat(0.0); C],
+        mean_dx: [V::splat(0.0); C],
+        keep: Keep::new(exp.steps, exp.stride),
+        kept,
+    };
+    acc.record(0, &nav);
+    for i in 1..=exp.steps {
+        let dn = if white {
+            let z = normals.next3();
+            z_sum = each3!(|k| z_sum[k] + z[k]);
+            each3!(|r| dn0[r] + (gain[r][0] * z[0] + gain[r][1] * z[1] + gain[r][2] * z[2]))
+        } else {
+            scalar_drifts::<V>(&mut drifts, runs)
+        };
+        nav.step(&exp.nav, dn);
+        acc.record(i, &nav);
+    }
+    if white {
+        let z_sum = z_sum.map(|s| s.to_array());
+        for (l, (run, drift)) in runs.iter_mut().zip(&mut drifts).enumerate() {
+            run.rec.set_generator(normals.generator(l));
+            drift.z_sum = Vector3::from_fn(|i, _| z_sum[i].as_ref()[l]);
+        }
+    }
+    let (mean_x, mean_dx) = (acc.mean_x.map(V::to_array), acc.mean_dx.map(V::to_array));
+    let rms = exp.diagnostic_fit.residual_rms_lanes::<V, C>(acc.kept);
+    drifts
+        .iter()
+        .zip(rms)
+        .enumerate()
+        .map(|(l, (d, rms))| Simulated {
+            mean_error: d.mean_error(exp.steps),
+            mean_x: std::array::from_fn(|j| mean_x[j].as_ref()[l]).into(),
+            mean_dx: std::array::from_fn(|j| mean_dx[j].as_ref()[l]).into(),
+            fit_residual_rms: rms,
+        })
+        .collect()
+}
+
+/// The drifts of the next sample lane by lane on the scalar path ([`Drift::drift`]).
+#[inline(always)]
+fn scalar_drifts<V: Lanes>(drifts: &mut [Drift], runs: &mut [Prepared]) -> [V; 3] {
+    let mut d = [Vector3::zeros(); 8];
+    for ((d, drift), run) in d.iter_mut().zip(drifts.iter_mut()).zip(runs.iter_mut()) {
+        *d = drift.drift(&mut run.rec);
+    }
+    std::array::from_fn(|i| V::from_fn(|l| d[l][i]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::experiment::{Estimates, UnitNoise};
+    use crate::model::lanes::{dispatch, dispatch_portable};
+    use crate::model::navigator;
+    use crate::model::noise::{GaussMarkov, NoiseModel, correlation_cholesky};
+    use crate::model::spec::{ExperimentSpec, test_spec};
+    use crate::model::streams::Phase;
+    use crate::model::units::{arcsec_to_rad, deg_per_h_to_rad_per_s, rrw_deg_per_h_sqrt_h_to_si};
+    use nalgebra::SVector;
+
+    /// The simulation of one run written out plainly on nalgebra types: the formulation the
+    /// kernel must reproduce bit for bit (it is what the sweep ran before the kernel was
+    /// written over lanes, and what the committed baseline tables hold).
+    fn reference<const C: usize>(exp: &Experiment, run: &mut Prepared) -> Simulated<C> {
+        let mut drift = Drift::new(run);
+        let mut x = NavState::at_rest(run.eps0);
+        let mut keep = Keep::new(exp.steps, exp.stride);
+        let (mut mean_x, mut mean_dx) = (SVector::<f64, C>::zeros(), SVector::<f64, C>::zeros());
+        let mut kept = Vec::new();
+        let extract = |x: &NavState| -> [f64; C] {
+            let full = output_errors::output_errors(x);
+            std::array::from_fn(|j| full[j])
+        };
+        for i in 0..=exp.steps {
+            if i > 0 {
+                let dn = drift.drift(&mut run.rec);
+                navigator::step(&exp.nav, &mut x, &dn);
+            }
+            let y = extract(&x);
+            let yv = SVector::<f64, C>::from(y);
+            mean_x += yv * exp.fit.sample_value_weights()[i];
+            mean_dx += yv * exp.fit.sample_derivative_weights()[i];
+            if keep.next() {
+                kept.push(y);
+            }
+        }
+        Simulated {
+            mean_error: drift.mean_error(exp.steps),
+            mean_x,
+            mean_dx,
+            fit_residual_rms: exp.diagnostic_fit.fit(&kept).residual_rms,
+        }
+    }
+
+    /// Every noise model of [`crate::model::noise`] at once.
+    fn colored() -> NoiseModel {
+        let l = correlation_cholesky(&[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 1.0]]).unwrap();
+        NoiseModel {
+            white_cholesky: Some(l),
+            bias_instability: Some(GaussMarkov {
+                sigma_rad_s: [deg_per_h_to_rad_per_s(0.01); 3],
+                tau_s: [30.0; 3],
+            }),
+            rate_random_walk: Some([rrw_deg_per_h_sqrt_h_to_si(0.01); 3]),
+            quantization_rad: Some([arcsec_to_rad(0.002); 3]),
+        }
+    }
+
+    /// Simulates orientations `0..8` in batches of `lanes` (`portable`: on the portable lanes)
+    /// and returns what each leaves, as bits.
+    fn batches<const C: usize>(
+        exp: &Experiment,
+        noise: &UnitNoise,
+        used: &Estimates,
+        lanes: usize,
+        portable: bool,
+    ) -> Vec<Vec<u64>> {
+        let mut out = Vec::new();
+        let mut kept = Vec::new();
+        for first in (0..8).step_by(lanes) {
+            let mut runs: Vec<Prepared> = (first..first + lanes)
+                .map(|k| exp.prepare(k, 0, noise, used).unwrap())
+                .collect();
+            let batch = Batch::<C> {
+                exp,
+                runs: &mut runs,
+                kept: &mut kept,
+            };
+            let sims = if portable {
+                dispatch_portable(lanes, batch)
+            } else {
+                dispatch(lanes, batch)
+            };
+            out.extend(sims.iter().map(bits));
+        }
+        out
+    }
+
+    fn bits<const C: usize>(sim: &Simulated<C>) -> Vec<u64> {
+        sim.mean_error
+            .iter()
+            .chain(&sim.mean_x)
+            .chain(&sim.mean_dx)
+            .chain(&sim.fit_residual_rms)
+            .map(|x| x.to_bits())
+            .collect()
+    }
+
+    fn check<const C: usize>(spec: &ExperimentSpec, sigma: f64, what: &str) {
+        let exp = Experiment::new(spec).unwrap();
+        let noise = UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: sigma,
+            seed: 3,
+        };
+        let used = Estimates::initial();
+        let expected: Vec<_> = (0..8)
+            .map(|k| {
+                let mut run = exp.prepare(k, 0, &noise, &used).unwrap();
+                bits(&reference::<C>(&exp, &mut run))
+            })
+            .collect();
+        for lanes in [1, 2, 4, 8] {
+            assert!(
+                expected == batches::<C>(&exp, &noise, &used, lanes, false),
+                "{what}: {lanes} lanes"
+            );
+            assert!(
+                expected == batches::<C>(&exp, &noise, &used, lanes, true),
+                "{what}: {lanes} portable lanes"
+            );
+        }
+    }
+
+    #[test]
+    fn every_width_gives_the_bits_of_the_plain_formulation() {
+        let mut spec = test_spec(60.0);
+        check::<{ output_errors::REDUCED }>(&spec, 1e-7, "yaw reset");
+        check::<{ output_errors::REDUCED }>(&spec, 0.0, "no noise");
+        spec.yaw_reset = false;
+        check::<{ output_errors::FULL }>(&spec, 1e-6, "without yaw reset");
+        spec.yaw_reset = true;
+        spec.noise_model = colored();
+        spec.master_seed = 4;
+        check::<{ output_errors::REDUCED }>(&spec, 1e-7, "colored noise");
+    }
+
+    #[test]
+    fn lanes_leave_each_record_where_its_own_draws_would() {
+        let exp = Experiment::new(&test_spec(60.0)).unwrap();
+        let noise = UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: 1e-7,
+            seed: 1,
+        };
+        let used = Estimates::initial();
+        let mut runs: Vec<Prepared> = (0..4)
+            .map(|k| exp.prepare(k, 0, &noise, &used).unwrap())
+            .collect();
+        let mut kept = Vec::new();
+        dispatch(
+            4,
+            Batch::<{ output_errors::REDUCED }> {
+                exp: &exp,
+                runs: &mut runs,
+                kept: &mut kept,
+            },
+        );
+        for (k, run) in runs.iter_mut().enumerate() {
+            let mut alone = exp.record(&exp.setups[k], &noise, k as u32 + 1, Phase::Autonomous);
+            for _ in 0..exp.steps {
+                alone.next_normals();
+            }
+            assert_eq!(
+                run.rec.next_normals(),
+                alone.next_normals(),
+                "orientation {k}"
+            );
+        }
+    }
+}

@@ -1,0 +1,326 @@
+//! Four lanes in AVX2 registers (`__m256d`, `__m256i`), and eight as two such halves
+//! ([`Avx2x2`]: what eight lanes run on where the CPU has AVX2 but not AVX-512F; two independent
+//! halves also keep two dependency chains in flight).
+//!
+//! The types are made only inside [`run4`] and [`run8`], which [`super::dispatch`] calls after
+//! detecting AVX2 (module doc of [`super`]): every `unsafe` block below calls AVX/AVX2 intrinsics
+//! under that invariant, and the table loads read inside their table (see there).
+
+use std::arch::x86_64::*;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use super::{Bits, Kernel, Lanes};
+
+/// Runs `kernel` on four AVX2 lanes.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn run4<K: Kernel>(kernel: K) -> K::Output {
+    kernel.run::<Avx2>()
+}
+
+/// Runs `kernel` on eight lanes as two AVX2 halves.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn run8<K: Kernel>(kernel: K) -> K::Output {
+    kernel.run::<Avx2x2>()
+}
+
+/// Four `f64` lanes.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Avx2(__m256d);
+
+/// Four `u64` lanes.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Avx2Bits(__m256i);
+
+macro_rules! binary {
+    ($trait:ident, $method:ident, $intrinsic:ident) => {
+        impl $trait for Avx2 {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, o: Self) -> Self {
+                // SAFETY: AVX2 is present (module doc).
+                Self(unsafe { $intrinsic(self.0, o.0) })
+            }
+        }
+    };
+}
+
+binary!(Add, add, _mm256_add_pd);
+binary!(Sub, sub, _mm256_sub_pd);
+binary!(Mul, mul, _mm256_mul_pd);
+binary!(Div, div, _mm256_div_pd);
+
+impl Neg for Avx2 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        // SAFETY: AVX2 is present (module doc). The sign bit flipped, as scalar negation does.
+        Self(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+    }
+}
+
+impl Lanes for Avx2 {
+    const N: usize = 4;
+    type Array = [f64; 4];
+    type Bits = Avx2Bits;
+
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_set1_pd(x) })
+    }
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        let a: [f64; 4] = std::array::from_fn(f);
+        // SAFETY: `[f64; 4]` and `__m256d` are the same 32 bytes of plain data.
+        Self(unsafe { std::mem::transmute::<[f64; 4], __m256d>(a) })
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        // SAFETY: as in `from_fn`.
+        unsafe { std::mem::transmute::<__m256d, [f64; 4]>(self.0) }
+    }
+    #[inline(always)]
+    fn load(s: &[f64]) -> Self {
+        let a: &[f64; 4] = s.first_chunk().expect("4 values");
+        // SAFETY: AVX2 is present (module doc); `a` holds the 32 bytes read.
+        Self(unsafe { _mm256_loadu_pd(a.as_ptr()) })
+    }
+    #[inline(always)]
+    fn store(self, s: &mut [f64]) {
+        let a: &mut [f64; 4] = s.first_chunk_mut().expect("room for 4 values");
+        // SAFETY: AVX2 is present (module doc); `a` holds the 32 bytes written.
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), self.0) }
+    }
+    #[inline(always)]
+    fn below_mask(self, bound: Self) -> u32 {
+        // SAFETY: AVX2 is present (module doc). Ordered less-than: false for NaN.
+        unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(self.0, bound.0)) as u32 }
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+    }
+    #[inline(always)]
+    fn from_bits(b: Avx2Bits) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_castsi256_pd(b.0) })
+    }
+    #[inline(always)]
+    fn gather_pair_low8(table: &[f64; 257], b: Avx2Bits) -> (Self, Self) {
+        // Not two `vgatherqpd`: slow on AMD cores (many micro-ops each). Each lane's pair
+        // (x_i, x_{i+1}) is one 16-byte load instead, and two unpacks sort the four pairs into
+        // the two vectors.
+        let i = b.to_array().map(|b| (b & 0xff) as usize);
+        // SAFETY: AVX2 is present (module doc); every i is at most 255, so each 16-byte load
+        // reads table[i..=i + 1], inside the table.
+        unsafe {
+            let p = table.as_ptr();
+            let a = _mm256_insertf128_pd::<1>(
+                _mm256_castpd128_pd256(_mm_loadu_pd(p.add(i[0]))),
+                _mm_loadu_pd(p.add(i[2])),
+            );
+            let b = _mm256_insertf128_pd::<1>(
+                _mm256_castpd128_pd256(_mm_loadu_pd(p.add(i[1]))),
+                _mm_loadu_pd(p.add(i[3])),
+            );
+            // a = (x_i0, x_i0+1, x_i2, x_i2+1), b = (x_i1, x_i1+1, x_i3, x_i3+1).
+            (
+                Self(_mm256_unpacklo_pd(a, b)),
+                Self(_mm256_unpackhi_pd(a, b)),
+            )
+        }
+    }
+}
+
+impl Bits for Avx2Bits {
+    type Array = [u64; 4];
+
+    #[inline(always)]
+    fn splat(x: u64) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_set1_epi64x(x as i64) })
+    }
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> u64) -> Self {
+        let a: [u64; 4] = std::array::from_fn(f);
+        // SAFETY: `[u64; 4]` and `__m256i` are the same 32 bytes of plain data.
+        Self(unsafe { std::mem::transmute::<[u64; 4], __m256i>(a) })
+    }
+    #[inline(always)]
+    fn to_array(self) -> [u64; 4] {
+        // SAFETY: as in `from_fn`.
+        unsafe { std::mem::transmute::<__m256i, [u64; 4]>(self.0) }
+    }
+    #[inline(always)]
+    fn wrapping_add(self, o: Self) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_add_epi64(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn xor(self, o: Self) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_xor_si256(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_or_si256(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn shl<const K: i32>(self) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_slli_epi64::<K>(self.0) })
+    }
+    #[inline(always)]
+    fn shr<const K: i32>(self) -> Self {
+        // SAFETY: AVX2 is present (module doc).
+        Self(unsafe { _mm256_srli_epi64::<K>(self.0) })
+    }
+    #[inline(always)]
+    fn rotl<const K: i32>(self) -> Self {
+        // SAFETY: AVX2 is present (module doc). Counts in a register (`64 - K` cannot be an
+        // immediate of a generic K); LLVM folds the constants into immediate shifts.
+        unsafe {
+            let left = _mm256_sll_epi64(self.0, _mm_cvtsi32_si128(K));
+            let right = _mm256_srl_epi64(self.0, _mm_cvtsi32_si128(64 - K));
+            Self(_mm256_or_si256(left, right))
+        }
+    }
+}
+
+/// Eight `f64` lanes as two [`Avx2`] halves: lanes 0-3, then 4-7.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Avx2x2([Avx2; 2]);
+
+/// Eight `u64` lanes as two [`Avx2Bits`] halves.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Avx2x2Bits([Avx2Bits; 2]);
+
+macro_rules! halves {
+    ($trait:ident, $method:ident) => {
+        impl $trait for Avx2x2 {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, o: Self) -> Self {
+                let ([a, b], [c, d]) = (self.0, o.0);
+                Self([a.$method(c), b.$method(d)])
+            }
+        }
+    };
+}
+
+halves!(Add, add);
+halves!(Sub, sub);
+halves!(Mul, mul);
+halves!(Div, div);
+
+impl Neg for Avx2x2 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self([-self.0[0], -self.0[1]])
+    }
+}
+
+impl Lanes for Avx2x2 {
+    const N: usize = 8;
+    type Array = [f64; 8];
+    type Bits = Avx2x2Bits;
+
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Self([Avx2::splat(x); 2])
+    }
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        let a: [f64; 8] = std::array::from_fn(f);
+        Self([Avx2::from_fn(|l| a[l]), Avx2::from_fn(|l| a[4 + l])])
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 8] {
+        let (lo, hi) = (self.0[0].to_array(), self.0[1].to_array());
+        std::array::from_fn(|l| if l < 4 { lo[l] } else { hi[l - 4] })
+    }
+    #[inline(always)]
+    fn load(s: &[f64]) -> Self {
+        assert!(s.len() >= 8, "8 values");
+        Self([Avx2::load(s), Avx2::load(&s[4..])])
+    }
+    #[inline(always)]
+    fn store(self, s: &mut [f64]) {
+        assert!(s.len() >= 8, "room for 8 values");
+        self.0[0].store(s);
+        self.0[1].store(&mut s[4..]);
+    }
+    #[inline(always)]
+    fn below_mask(self, bound: Self) -> u32 {
+        self.0[0].below_mask(bound.0[0]) | (self.0[1].below_mask(bound.0[1]) << 4)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Self([self.0[0].abs(), self.0[1].abs()])
+    }
+    #[inline(always)]
+    fn from_bits(b: Avx2x2Bits) -> Self {
+        Self([Avx2::from_bits(b.0[0]), Avx2::from_bits(b.0[1])])
+    }
+    #[inline(always)]
+    fn gather_pair_low8(table: &[f64; 257], b: Avx2x2Bits) -> (Self, Self) {
+        let (a0, a1) = Avx2::gather_pair_low8(table, b.0[0]);
+        let (b0, b1) = Avx2::gather_pair_low8(table, b.0[1]);
+        (Self([a0, b0]), Self([a1, b1]))
+    }
+}
+
+impl Bits for Avx2x2Bits {
+    type Array = [u64; 8];
+
+    #[inline(always)]
+    fn splat(x: u64) -> Self {
+        Self([Avx2Bits::splat(x); 2])
+    }
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> u64) -> Self {
+        let a: [u64; 8] = std::array::from_fn(f);
+        Self([Avx2Bits::from_fn(|l| a[l]), Avx2Bits::from_fn(|l| a[4 + l])])
+    }
+    #[inline(always)]
+    fn to_array(self) -> [u64; 8] {
+        let (lo, hi) = (self.0[0].to_array(), self.0[1].to_array());
+        std::array::from_fn(|l| if l < 4 { lo[l] } else { hi[l - 4] })
+    }
+    #[inline(always)]
+    fn wrapping_add(self, o: Self) -> Self {
+        Self([
+            self.0[0].wrapping_add(o.0[0]),
+            self.0[1].wrapping_add(o.0[1]),
+        ])
+    }
+    #[inline(always)]
+    fn xor(self, o: Self) -> Self {
+        Self([self.0[0].xor(o.0[0]), self.0[1].xor(o.0[1])])
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        Self([self.0[0].or(o.0[0]), self.0[1].or(o.0[1])])
+    }
+    #[inline(always)]
+    fn shl<const K: i32>(self) -> Self {
+        Self([self.0[0].shl::<K>(), self.0[1].shl::<K>()])
+    }
+    #[inline(always)]
+    fn shr<const K: i32>(self) -> Self {
+        Self([self.0[0].shr::<K>(), self.0[1].shr::<K>()])
+    }
+    #[inline(always)]
+    fn rotl<const K: i32>(self) -> Self {
+        Self([self.0[0].rotl::<K>(), self.0[1].rotl::<K>()])
+    }
+}
