@@ -19,10 +19,14 @@ pub(crate) struct Quat<T> {
     pub v: [T; 3],
 }
 
-/// The navigator's state (see [`super::NavState`]).
+/// The navigator's state (see [`super::NavState`]), with `tilt = tilt_of_up(q)` kept beside
+/// `q`: each step needs it for the attitude before and after, and the one after is the next
+/// step's before (computing it once per step takes a twentieth of the step's multiplications
+/// away).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct State<T> {
     pub q: Quat<T>,
+    pub tilt: [T; 2],
     pub v_n: T,
     pub v_e: T,
     pub r_n: T,
@@ -75,11 +79,12 @@ pub(crate) fn quat_mul<T: Lanes>(a: &Quat<T>, b: &Quat<T>) -> Quat<T> {
 
 /// Horizontal (north, east) components of `(R(q) - I) e_up`.
 #[inline(always)]
-pub(crate) fn tilt_of_up<T: Lanes>(q: &Quat<T>) -> (T, T) {
+pub(crate) fn tilt_of_up<T: Lanes>(q: &Quat<T>) -> [T; 2] {
     let w = T::splat(1.0) + q.s;
     let [vn, vu, ve] = q.v;
-    let two = T::splat(2.0);
-    (two * (vu * vn - w * ve), two * (w * vn + vu * ve))
+    let (n, e) = (vu * vn - w * ve, w * vn + vu * ve);
+    // 2 x as x + x: the same bits (both exact), on an adder instead of a multiplier.
+    [n + n, e + e]
 }
 
 /// The yaw reset by its series (see [`super::DeltaQuat`]); `false` outside its range.
@@ -133,7 +138,8 @@ pub(crate) fn rotation_vector_series<T: Lanes>(q: &Quat<T>) -> Option<[T; 3]> {
     let s = q.s;
     let inv_w = one - s * (one - s * (one - s * (one - s)));
     let r2 = n2 * inv_w * inv_w;
-    let factor = T::splat(2.0) * inv_w * (one - r2 * (T::splat(1.0 / 3.0) - r2 / T::splat(5.0)));
+    // 2 inv_w as inv_w + inv_w: the same bits (both exact), on an adder.
+    let factor = (inv_w + inv_w) * (one - r2 * (T::splat(1.0 / 3.0) - r2 / T::splat(5.0)));
     Some([v[0] * factor, v[1] * factor, v[2] * factor])
 }
 
@@ -194,23 +200,18 @@ pub(crate) fn step_series<T: Lanes>(c: &Constants<T>, x: &mut State<T>, dn: [T; 
     if c.yaw_reset && !reset_yaw_series(&mut q) {
         return None;
     }
-    finish_step(c, x, &old, q, w_en[1]);
+    finish_step(c, x, q, w_en[1]);
     Some(())
 }
 
 /// The velocity and position update once the new attitude `q` is known.
 #[inline(always)]
-pub(crate) fn finish_step<T: Lanes>(
-    c: &Constants<T>,
-    x: &mut State<T>,
-    old: &Quat<T>,
-    q: Quat<T>,
-    w_en_up: T,
-) {
-    x.q = q;
+pub(crate) fn finish_step<T: Lanes>(c: &Constants<T>, x: &mut State<T>, q: Quat<T>, w_en_up: T) {
     // Specific force (E - I) f^n = g (E - I) e_up, horizontal components, averaged over the step.
-    let (fn0, fe0) = tilt_of_up(old);
-    let (fn1, fe1) = tilt_of_up(&q);
+    let [fn0, fe0] = x.tilt;
+    let [fn1, fe1] = tilt_of_up(&q);
+    x.q = q;
+    x.tilt = [fn1, fe1];
     let f_n = c.half_g * (fn0 + fn1);
     let f_e = c.half_g * (fe0 + fe1);
     // (2u + w_en) x V with V = (v_n, 0, v_e): horizontally only its Up component acts.
@@ -235,6 +236,7 @@ pub(crate) fn pack<V: Lanes>(mut state: impl FnMut(usize) -> State<f64>) -> Stat
                     s: 0.0,
                     v: [0.0; 3],
                 },
+                tilt: [0.0; 2],
                 v_n: 0.0,
                 v_e: 0.0,
                 r_n: 0.0,
@@ -247,6 +249,7 @@ pub(crate) fn pack<V: Lanes>(mut state: impl FnMut(usize) -> State<f64>) -> Stat
             s: V::from_fn(|l| x[l].q.s),
             v: std::array::from_fn(|i| V::from_fn(|l| x[l].q.v[i])),
         },
+        tilt: std::array::from_fn(|i| V::from_fn(|l| x[l].tilt[i])),
         v_n: V::from_fn(|l| x[l].v_n),
         v_e: V::from_fn(|l| x[l].v_e),
         r_n: V::from_fn(|l| x[l].r_n),
@@ -262,6 +265,7 @@ pub(crate) fn unpack<V: Lanes>(x: &State<V>, l: usize) -> State<f64> {
             s: x.q.s.lane(l),
             v: std::array::from_fn(|i| x.q.v[i].lane(l)),
         },
+        tilt: std::array::from_fn(|i| x.tilt[i].lane(l)),
         v_n: x.v_n.lane(l),
         v_e: x.v_e.lane(l),
         r_n: x.r_n.lane(l),

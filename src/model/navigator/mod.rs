@@ -150,7 +150,7 @@ impl DeltaQuat {
 
     /// The horizontal (north, east) components of `(R(q) - I) e_up`.
     #[cfg(test)]
-    fn tilt_of_up(&self) -> (f64, f64) {
+    fn tilt_of_up(&self) -> [f64; 2] {
         lanes::tilt_of_up(&self.to_lanes())
     }
 
@@ -230,8 +230,10 @@ pub struct NavState {
 
 impl NavState {
     fn to_lanes(self) -> lanes::State<f64> {
+        let q = self.attitude.to_lanes();
         lanes::State {
-            q: self.attitude.to_lanes(),
+            q,
+            tilt: lanes::tilt_of_up(&q),
             v_n: self.v_n,
             v_e: self.v_e,
             r_n: self.r_n,
@@ -317,7 +319,7 @@ fn step_lanes(p: &NavParams, x: &mut lanes::State<f64>, dn: [f64; 3]) {
     if c.yaw_reset {
         reset_yaw(&mut q);
     }
-    lanes::finish_step(c, x, &old, q, w_en[1]);
+    lanes::finish_step(c, x, q, w_en[1]);
 }
 
 /// `V::N` navigators stepped together in vector lanes (`navigator/lanes.rs`): the same results
@@ -686,7 +688,7 @@ mod tests {
         let i = Matrix3::identity();
         let m = (i + p.matrix_minus_identity()) * (i + q.matrix_minus_identity()) - i;
         assert!((p.mul(&q).matrix_minus_identity() - m).abs().max() < 1e-15);
-        let (fn_, fe) = q.tilt_of_up();
+        let [fn_, fe] = q.tilt_of_up();
         let col = q.matrix_minus_identity().column(1).into_owned();
         assert!((fn_ - col.x).abs() < 1e-16 && (fe - col.z).abs() < 1e-16);
     }
