@@ -1,6 +1,5 @@
 //! Analysis of finished runs.
 
 pub mod allan;
-pub mod allan_study;
 pub mod compare;
 pub mod verify;

@@ -46,21 +46,10 @@ enum Command {
     /// Run a Monte Carlo noise sweep into Parquet tables (the default command, on the embedded
     /// sweeps/default.toml).
     Run(RunArgs),
-    /// Simulate the configured gyro noise and write its Allan deviation (allan.parquet) and a
-    /// log-log figure (allan.svg), with the theory of each noise model.
-    Allan {
-        /// Sweep/configuration file.
-        config: PathBuf,
-        /// Output folder (default: results/<sweep name>-allan/).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Length of the simulated record, s.
-        #[arg(long, default_value_t = 3600.0)]
-        duration_s: f64,
-        /// Index of the noise-grid point whose white noise is used.
-        #[arg(long, default_value_t = 0)]
-        point: usize,
-    },
+    /// The Allan deviation of a gyro record with confidence intervals, and its noise fitted as a
+    /// sweep's [noise] block: the simulated record of a sweep (CONFIG) or a recorded one
+    /// (--input FILE); writes allan.parquet, allan.svg/png and noise.toml.
+    Allan(crate::app::commands::allan::AllanArgs),
     /// Print a readable table of a finished run.
     Summary {
         /// The run's output folder.
@@ -205,20 +194,8 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         Some(Command::Compare(args)) => crate::app::commands::compare::run(&args),
         Some(Command::Plot(args)) => crate::app::commands::plot::run(&args),
         Some(Command::Report(args)) => crate::app::commands::report::run(&args),
-        Some(Command::Allan {
-            config,
-            out,
-            duration_s,
-            point,
-        }) => {
-            let cfg = Config::from_file(&config)?;
-            let out =
-                out.unwrap_or_else(|| PathBuf::from("results").join(format!("{}-allan", cfg.name)));
-            print!(
-                "{}",
-                crate::analysis::allan_study::write(&cfg, &out, point, duration_s)?
-            );
-            Ok(ExitCode::SUCCESS)
+        Some(Command::Allan(args)) => {
+            crate::app::commands::allan::run(&args).map_err(|e| Error::Other(e.to_string()))
         }
         // `fogcal` alone (what `cargo run --release` runs): the embedded default sweep; run again,
         // it finishes or reuses its own earlier run in results/default/ (same configuration hash)

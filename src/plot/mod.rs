@@ -77,7 +77,7 @@ pub fn load_figures(dir: &Path, selection: &Selection) -> Result<Vec<FigureSet>,
 }
 
 /// Encodes an RGB buffer as PNG.
-fn png_bytes(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
+pub(crate) fn png_bytes(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, w, h);

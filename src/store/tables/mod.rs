@@ -73,7 +73,7 @@ mod merge;
 mod runs;
 mod summary;
 
-pub use allan::{ALLAN_MODELS, AllanRow, read_allan, write_allan};
+pub use allan::{ALLAN_FIT_TERMS, ALLAN_MODELS, AllanRow, read_allan, write_allan};
 pub use atomic::{write_atomic, write_bytes_atomic};
 pub use axes::{AXIS_PREFIX, AxisColumn, read_axis_columns};
 pub use error::TableError;

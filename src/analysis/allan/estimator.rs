@@ -1,18 +1,21 @@
-//! Allan deviation of gyro rate records (IEEE Std 952, NIST SP 1065), and the theoretical Allan
-//! variance of each noise model of [`crate::model::noise`]. Pure numerics.
+//! The overlapping Allan variance of a rate record held in memory (NIST SP 1065 eq. 11): the
+//! reference implementation that the streaming estimator ([`super::stream`]) is tested against,
+//! the cluster sizes of the averaging times, and the exact Allan variance of a sampled process
+//! from its autocovariance.
 //!
 //! Conventions: a record is `N` rate samples `y_k` (rad/s), each the mean rate over `dt`
 //! seconds. The cluster size is `m` samples, the averaging time `tau = m dt`. The overlapping
-//! Allan variance (NIST SP 1065 eq. 11) is computed from the angle `theta_j = dt sum_{k<j} y_k`
-//! (`j = 0..=N`) as
+//! Allan variance is computed from the angle `theta_j = dt sum_{k<j} y_k` (`j = 0..=N`) as
 //! `AVAR(tau) = sum_{j=0}^{N-2m} (theta_{j+2m} - 2 theta_{j+m} + theta_j)^2 / (2 tau^2 (N - 2m + 1))`,
 //! O(N) per tau from one cumulative sum. The mean rate is removed before summing (the second
 //! difference cancels it; removing it keeps the cumulative sum small). `tau` runs over octaves
 //! (`m = 1, 2, 4, ...`) or a log grid, up to `m <= (N - 1) / 2`.
 //!
-//! Statistical uncertainty: with `n = floor(N / m)` independent clusters, the relative standard
-//! deviation of an Allan deviation estimate is about `1 / sqrt(2 (n - 1))` (IEEE Std 952 annex C;
-//! overlapping estimates are at least that good), [`relative_uncertainty`].
+//! Statistical uncertainty, roughly: with `n = floor(N / m)` independent clusters, the relative
+//! standard deviation of an Allan deviation estimate is about `1 / sqrt(2 (n - 1))` (IEEE Std 952
+//! annex C; overlapping estimates are at least that good), [`relative_uncertainty`]; the
+//! intervals that fogcal reports come from the equivalent degrees of freedom of
+//! [`super::confidence`].
 
 /// How the averaging times are spaced.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,41 +114,6 @@ pub fn relative_uncertainty(clusters: usize) -> f64 {
     }
 }
 
-/// Theoretical Allan variances (rad^2/s^2) of the noise models at averaging time `tau` (s), for
-/// continuous-time processes (NIST SP 1065, IEEE Std 952).
-pub mod theory {
-    /// White rate noise of angle random walk `n` (rad/sqrt(s)): `N^2 / tau` (slope -1/2).
-    pub fn white(n: f64, tau: f64) -> f64 {
-        n * n / tau
-    }
-
-    /// First-order Gauss-Markov of std `sigma` (rad/s) and correlation time `tc` (s):
-    /// `(q^2 tc^2 / tau) [1 - tc/(2 tau) (3 - 4 e^{-tau/tc} + e^{-2 tau/tc})]`, `q^2 = 2 sigma^2/tc`.
-    /// It is `q^2 tau / 3` for `tau << tc` and `2 sigma^2 tc / tau` for `tau >> tc`; the
-    /// deviation peaks at 0.617 sigma near tau = 1.89 tc.
-    pub fn gauss_markov(sigma: f64, tc: f64, tau: f64) -> f64 {
-        let x = tau / tc;
-        let q2 = 2.0 * sigma * sigma / tc;
-        // For x << 1 the bracket cancels to x^2/3 - x^3/4 + x^4/10 - ...: use the series there.
-        let bracket = if x < 1e-3 {
-            x * x / 3.0 - x * x * x / 4.0 + x.powi(4) / 10.0
-        } else {
-            1.0 - (3.0 - 4.0 * (-x).exp() + (-2.0 * x).exp()) / (2.0 * x)
-        };
-        q2 * tc * tc / tau * bracket
-    }
-
-    /// Rate random walk of coefficient `k` (rad/s/sqrt(s)): `K^2 tau / 3` (slope +1/2).
-    pub fn rate_random_walk(k: f64, tau: f64) -> f64 {
-        k * k * tau / 3.0
-    }
-
-    /// Quantization noise of coefficient `q` (rad): `3 Q^2 / tau^2` (slope -1).
-    pub fn quantization(q: f64, tau: f64) -> f64 {
-        3.0 * q * q / (tau * tau)
-    }
-}
-
 /// The exact Allan variance of a sampled stationary process with autocovariance `r(j)` (lag `j`
 /// samples) at cluster size `m`: half the variance of the difference of two adjacent cluster
 /// means, `AVAR = [2m r(0) + 2 sum_{j=1}^{2m-1} a_j r(j)] / (2 m^2)`, with `a_j = 2m - 3j` for
@@ -168,6 +136,7 @@ pub fn avar_from_autocovariance(m: usize, r: impl Fn(usize) -> f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::allan::theory;
     use crate::model::noise::{GaussMarkov, GaussMarkovProcess, Quantizer, RandomWalk};
     use nalgebra::Vector3;
     use rand::SeedableRng;
