@@ -44,6 +44,11 @@ def fail(msg):
     print("FAIL", msg)
 
 
+def verdict(before):
+    """"OK" when no check failed since `before` failures, else "FAILED"."""
+    return "OK" if len(failures) == before else "FAILED"
+
+
 def record(n, seed):
     """Rates, rad/s, one array per axis: offset + white + random walk (every noise type's phase grows)."""
     rng = np.random.default_rng(seed)
@@ -142,10 +147,12 @@ def part_one_and_two(fogcal, work):
         col = f"adev_{axis}_rad_s"
         if a[col] != b[col]:
             fail(f"CSV with t_s and Parquet with --rate-hz differ in {col}")
+    before = len(failures)
     worst = max(check_oadev(a, y, "csv"), check_oadev(b, y, "parquet"))
-    print(f"OK oadev: {len(a['tau_s'])} taus x 3 axes x 2 files equal allantools {allantools.__version__} to {worst:.1e} relative at most")
+    print(f"{verdict(before)} oadev: {len(a['tau_s'])} taus x 3 axes x 2 files equal allantools {allantools.__version__} to {worst:.1e} relative at most")
+    before = len(failures)
     count, we, wc = check_edf(a, n, "csv")
-    print(f"OK edf and 68 % intervals: {count} points agree with edf_simple to {we:.1e} and confidence_interval to {wc:.1e} relative")
+    print(f"{verdict(before)} edf and 68 % intervals: {count} points agree with edf_simple to {we:.1e} and confidence_interval to {wc:.1e} relative")
 
 
 def part_three(fogcal, work):
@@ -155,6 +162,7 @@ def part_three(fogcal, work):
     pq.write_table(pa.table({"gx_rad_s": y[0], "gy_rad_s": y[1], "gz_rad_s": y[2]}), parquet)
     run(fogcal, ["--input", str(parquet), "--rate-hz", str(RATE_HZ), "--out", str(work / "long")])
     rows = read_rows(work / "long")
+    before = len(failures)
     strided = [k for k, s in enumerate(rows["stride"]) if s > 1]
     if not strided:
         fail("the long record has no strided averaging time")
@@ -173,7 +181,7 @@ def part_three(fogcal, work):
         for k in exact:
             dev, _, _ = allantools.allantools.calc_adev_phase(phase, RATE_HZ, rows["m"][k], 1)
             worst = max(worst, rel(rows[f"adev_{axis}_rad_s"][k], dev))
-    print(f"OK strided: {len(strided)} taus beyond 2^20 samples (strides {sorted({rows['stride'][k] for k in strided})}) equal allantools' estimator with that stride to {worst:.1e} relative at most")
+    print(f"{verdict(before)} strided: {len(strided)} taus beyond 2^20 samples (strides {sorted({rows['stride'][k] for k in strided})}) equal allantools' estimator with that stride to {worst:.1e} relative at most")
 
 
 def main():
