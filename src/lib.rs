@@ -48,7 +48,7 @@
 //!    ([`app::commands::run`]); shards merged into the same tables by [`store::merge`].
 //! 6. **Reports**: `fogcal summary` ([`report::text`]), `verify` ([`analysis::verify`]),
 //!    `compare` ([`analysis::compare`]), `plot` ([`plot`]), `report` ([`report`]) and `allan`
-//!    ([`analysis::allan_study`]).
+//!    ([`analysis::allan`], [`app::commands::allan`]).
 //!
 //! `docs/architecture.md` in the repository says where each concept lives.
 

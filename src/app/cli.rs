@@ -28,8 +28,9 @@ enum Command {
     /// Run a Monte Carlo noise sweep into Parquet tables (the default command, on the embedded
     /// sweeps/default.toml).
     Run(run::RunArgs),
-    /// Simulate the configured gyro noise and write its Allan deviation (allan.parquet) and a
-    /// log-log figure (allan.svg), with the theory of each noise model.
+    /// The Allan deviation of a gyro record with confidence intervals, and its noise fitted as a
+    /// sweep's [noise] block: the simulated record of a sweep (CONFIG) or a recorded one
+    /// (--input FILE); writes allan.parquet, allan.svg/png and noise.toml.
     Allan(allan::AllanArgs),
     /// Print a readable table of a finished run.
     Summary(summary::SummaryArgs),
@@ -67,7 +68,7 @@ fn dispatch(command: Option<Command>) -> Result<ExitCode, Error> {
     match command {
         Some(Command::Verify(args)) => verify::run(args),
         Some(Command::Run(args)) => run::run(args),
-        Some(Command::Allan(args)) => allan::run(args),
+        Some(Command::Allan(args)) => Ok(allan::run(&args)?),
         Some(Command::Summary(args)) => summary::run(args),
         Some(Command::Merge(args)) => merge::run(args),
         Some(Command::Slurm(args)) => slurm::run(args),

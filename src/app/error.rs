@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::analysis::compare::CompareError;
+use crate::app::commands::allan::AllanCommandError;
 use crate::app::commands::run::shard::ShardSpecError;
 use crate::app::commands::run::sweep::SweepError;
 use crate::app::slurm::SlurmError;
@@ -60,9 +61,15 @@ pub enum Error {
     /// `fogcal report`.
     #[error(transparent)]
     Report(Box<ReportError>),
-    /// `fogcal allan`, as text (until the allan command has its own error type).
-    #[error("{0}")]
-    Other(String),
+    /// `fogcal allan`.
+    #[error(transparent)]
+    Allan(Box<AllanCommandError>),
+}
+
+impl From<AllanCommandError> for Error {
+    fn from(e: AllanCommandError) -> Self {
+        Self::Allan(Box::new(e))
+    }
 }
 
 impl From<CompareError> for Error {

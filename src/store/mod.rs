@@ -17,6 +17,7 @@
 pub mod assemble;
 pub mod checkpoint;
 pub mod error;
+pub mod gyro_record;
 pub mod identity;
 pub mod lock;
 pub mod manifest;
