@@ -18,7 +18,8 @@
 //! A task that panics or fails fails its unit, not the sweep. Cancellation (Ctrl-C) stops the
 //! admission of units and skips the remaining tasks; units cut short are not reported.
 //!
-//! This module knows threads but no files: see [`crate::app::commands::run`] for checkpoints and tables.
+//! This module knows threads but no files: the checkpoints and tables of finished units are the
+//! store's ([`crate::store::checkpoint`]), driven by `crate::app::commands::run`.
 
 use std::cell::RefCell;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -34,14 +35,18 @@ use crate::model::lanes::Width;
 /// How a unit ended.
 #[derive(Debug, Clone)]
 pub enum UnitStatus {
+    /// Every pass ran: their outcomes, in pass order.
     Done(Vec<PassOutcome>),
+    /// A task or reduction failed or panicked: why.
     Failed(String),
 }
 
 /// A finished unit.
 #[derive(Debug, Clone)]
 pub struct UnitResult {
+    /// The unit.
     pub noise: UnitNoise,
+    /// How it ended.
     pub status: UnitStatus,
 }
 

@@ -1,48 +1,67 @@
-//! What the figures show, computed from a run's tables (no drawing here).
+//! What the figures show, computed from a run's tables (no drawing here): the figure data
+//! types, and [`build`], which chooses the pass and solver and assembles every figure.
 //!
 //! Figures 2-4 of the paper: for each group of coefficients (scale factors `dk_*`, biases
-//! `w_n*`, misalignment differences `D_*`; the vector solver's angles `v_*` get a fourth), the
-//! relative error in % against the gyro noise sigma, on log-log axes, one line per coefficient,
-//! one panel per method. A relative error is signed and can be zero, which a log axis cannot
-//! show, so the figures show its **magnitude**: the line is the rms over seeds (the summary's
-//! `rel_error_rms`, which is what "the error at this noise level" means when the mean error is
-//! small), the shaded band the 5 % to 95 % quantiles over seeds of |relative error| (from the
-//! `estimates` table: the summary's signed p05/p95 straddle 0). A quantity whose truth is 0 (the
-//! paper's D_yz) has no relative error and is left out, with a note on the figure.
+//! `w_n*`, misalignment differences `D_*`; the vector solver's angles `v_*` get a fourth, see
+//! `groups`), the relative error in % against the gyro noise sigma, on log-log axes,
+//! one line per coefficient, one panel per method. A relative error is signed and can be zero,
+//! which a log axis cannot show, so the figures show its **magnitude**: the line is the rms over
+//! seeds (the summary's `rel_error_rms`, which is what "the error at this noise level" means
+//! when the mean error is small), the shaded band the 5 % to 95 % quantiles over seeds of
+//! |relative error| (from the `estimates` table, see `spread`: the summary's signed
+//! p05/p95 straddle 0). A quantity whose truth is 0 (the paper's D_yz) has no relative error and
+//! is left out, with a note on the figure.
 //!
 //! The method figure divides, per quantity and noise level, the rms error of each other method
 //! by that of the paper method (`abs_error_rms`, so D_yz is included): above 1 the paper method
-//! is the more accurate.
+//! is the more accurate. Both are built per combination of the extra sweep axes in
+//! `sigma`.
 //!
 //! A sweep with extra axes also gets, per noise level, the figures across its grid (built in
-//! [`super::grid`]: one row per grid point, the methods side by side); with a single noise level
+//! `grid`: one row per grid point, the methods side by side); with a single noise level
 //! the per-grid-point figures against sigma are left out (one dot per coefficient).
+//!
+//! Order: the model's (the paper method first, the quantities in the paper's order, solvers by
+//! name), which is the order of the enums.
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use super::error::FigureDataError;
+use super::spread::Spread;
+use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
-use crate::store::tables::{AXIS_PREFIX, AxisColumn, EstimateRow, SummaryRow};
+use crate::model::names::Named;
+use crate::model::spec::Method;
+use crate::store::tables::{AxisColumn, EstimateRow, SummaryRow};
 
 /// One noise level of one line: rms, p05 and p95 of |relative error|, all in %.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Point {
+    /// The gyro noise, rad/s per sample.
     pub sigma_rad_s: f64,
+    /// rms over seeds of the relative error, %.
     pub rms_pct: f64,
+    /// 5 % quantile over seeds of |relative error|, %.
     pub p05_pct: f64,
+    /// 95 % quantile over seeds of |relative error|, %.
     pub p95_pct: f64,
 }
 
 /// One coefficient's line.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {
-    pub quantity: String,
+    /// The coefficient.
+    pub quantity: Quantity,
+    /// Its values, by increasing noise.
     pub points: Vec<Point>,
 }
 
 /// One method's panel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
-    pub method: String,
+    /// The method.
+    pub method: Method,
+    /// One line per coefficient of the group that has a relative error.
     pub curves: Vec<Curve>,
 }
 
@@ -51,20 +70,27 @@ pub struct Panel {
 pub struct GroupFigure {
     /// File name without extension, e.g. `fig2_scale_factors`.
     pub stem: String,
+    /// The figure's title.
     pub title: String,
+    /// One panel per method, the paper method first.
     pub panels: Vec<Panel>,
+    /// Notes printed under the title (left-out quantities, sigma = 0).
     pub notes: Vec<String>,
 }
 
 /// The ratio of the rms errors of `other` to `reference`, per quantity, against sigma.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RatioFigure {
+    /// File name without extension, e.g. `fig5_methods_traditional_vs_paper`.
     pub stem: String,
+    /// The figure's title.
     pub title: String,
-    pub reference: String,
-    pub other: String,
+    /// The method of the denominator (the paper method).
+    pub reference: Method,
+    /// The method of the numerator.
+    pub other: Method,
     /// (quantity, [(sigma, ratio)])
-    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+    pub curves: Vec<(Quantity, Vec<(f64, f64)>)>,
 }
 
 /// One method's value of one quantity at one grid point: rms, p05 and p95 of |relative error|
@@ -77,8 +103,11 @@ pub struct GridValue {
     pub quantity: usize,
     /// Index into [`GridFigure::methods`].
     pub method: usize,
+    /// rms over seeds of the relative error, %.
     pub rms_pct: f64,
+    /// 5 % quantile over seeds of |relative error|, %.
     pub p05_pct: f64,
+    /// 95 % quantile over seeds of |relative error|, %.
     pub p95_pct: f64,
 }
 
@@ -89,13 +118,17 @@ pub struct GridValue {
 pub struct GridFigure {
     /// File name without extension, e.g. `fig2_scale_factors_grid_sigma0`.
     pub stem: String,
+    /// The figure's title.
     pub title: String,
     /// Row labels, in grid order, e.g. `bi 0.01, rrw 0, quantization 0.1, white 0.8`.
     pub points: Vec<String>,
-    pub quantities: Vec<String>,
+    /// One panel per quantity of the group that has a relative error.
+    pub quantities: Vec<Quantity>,
     /// Paper first.
-    pub methods: Vec<String>,
+    pub methods: Vec<Method>,
+    /// The values shown.
     pub values: Vec<GridValue>,
+    /// Notes printed under the title (left-out quantities, the axes' short names).
     pub notes: Vec<String>,
 }
 
@@ -103,10 +136,14 @@ pub struct GridFigure {
 /// method figure of a sweep with extra axes), at one noise level; one panel per group.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridRatioFigure {
+    /// File name without extension, e.g. `fig5_methods_traditional_vs_paper_grid`.
     pub stem: String,
+    /// The figure's title.
     pub title: String,
-    pub reference: String,
-    pub other: String,
+    /// The method of the denominator (the paper method).
+    pub reference: Method,
+    /// The method of the numerator.
+    pub other: Method,
     /// Row labels, in grid order.
     pub points: Vec<String>,
     /// (group title, [(quantity, [(point index, ratio)])])
@@ -114,7 +151,7 @@ pub struct GridRatioFigure {
 }
 
 /// One quantity of a [`GridRatioFigure`] panel: (quantity, [(point index, ratio)]).
-pub type RatioRow = (String, Vec<(usize, f64)>);
+pub type RatioRow = (Quantity, Vec<(usize, f64)>);
 
 /// Every figure of one combination of the extra sweep axes (the only one for a sigma sweep),
 /// or, for a sweep with extra axes, the figures across its grid at one noise level.
@@ -123,82 +160,32 @@ pub struct FigureSet {
     /// `pass P, solver S, N seeds` and the axis values (or the noise level): the subtitle of
     /// every figure.
     pub context: String,
+    /// The figures against sigma, one per group of quantities.
     pub groups: Vec<GroupFigure>,
+    /// The method figures against sigma.
     pub ratios: Vec<RatioFigure>,
+    /// The figures across the grid, one per group of quantities.
     pub grids: Vec<GridFigure>,
+    /// The method figures across the grid.
     pub grid_ratios: Vec<GridRatioFigure>,
 }
 
 /// Which pass and solver to draw (default: the last pass, the configured solver).
 #[derive(Debug, Clone, Default)]
 pub struct Selection {
+    /// The feedback pass; `None`: the last one.
     pub pass: Option<u32>,
+    /// The solver's spelling, as the user gave it; `None`: the configured one.
     pub solver: Option<String>,
 }
 
-/// The quantity groups: name prefix, file stem, title.
-const GROUPS: [(&str, &str, &str); 4] = [
-    ("dk_", "fig2_scale_factors", "Scale factors dk"),
-    ("w_n", "fig3_biases", "Biases w_n"),
-    (
-        "D_",
-        "fig4_misalignment_differences",
-        "Misalignment differences D",
-    ),
-    (
-        "v_",
-        "fig4b_misalignment_angles",
-        "Misalignment angles v (vector solver)",
-    ),
-];
+/// The values of a row's sweep axes, `(column, value)` sorted by column name: the key of an
+/// axis combination.
+pub(crate) type AxisKey = Vec<(String, String)>;
 
-/// The figures' groups of `quantities` (taken in the order given): `(file stem, title, members)`
-/// for every group with members. A quantity goes to the first group of [`GROUPS`] whose prefix it
-/// starts with; quantities of no known group get a figure of their own ("other").
-pub(crate) fn quantity_groups<'q>(
-    quantities: impl Iterator<Item = &'q String> + Clone,
-) -> Vec<(&'static str, &'static str, Vec<&'q String>)> {
-    const OTHER: (&str, &str, &str) = ("", "fig_other", "Other quantities");
-    let mut grouped: BTreeSet<&String> = BTreeSet::new();
-    let mut groups = Vec::new();
-    for &(prefix, stem, title) in GROUPS.iter().chain([&OTHER]) {
-        let members: Vec<&String> = quantities
-            .clone()
-            .filter(|q| !grouped.contains(q) && q.starts_with(prefix))
-            .collect();
-        if !members.is_empty() {
-            grouped.extend(members.iter().copied());
-            groups.push((stem, title, members));
-        }
-    }
-    groups
-}
-
-pub(crate) fn quantity_order(name: &str) -> (usize, String) {
-    (
-        Quantity::ALL
-            .iter()
-            .position(|q| q.name() == name)
-            .unwrap_or(usize::MAX),
-        name.to_string(),
-    )
-}
-
-pub(crate) fn method_order(name: &str) -> (usize, String) {
-    // The paper's method first, then the rest by name.
-    (usize::from(name != "paper"), name.to_string())
-}
-
-/// Linear-interpolation quantile of sorted `x` (numpy's default).
-pub(crate) fn quantile(x: &[f64], q: f64) -> f64 {
-    let h = q * (x.len() - 1) as f64;
-    let lo = h.floor() as usize;
-    let hi = (lo + 1).min(x.len() - 1);
-    x[lo] + (h - lo as f64) * (x[hi] - x[lo])
-}
-
-pub(crate) fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)> {
-    let mut k: Vec<(String, String)> = axes
+/// The axis combination of row `row` of a table whose `axis_*` columns are `axes`.
+pub(crate) fn axis_key(axes: &[AxisColumn], row: usize) -> AxisKey {
+    let mut k: AxisKey = axes
         .iter()
         .map(|a| (a.name.clone(), a.values[row].clone()))
         .collect();
@@ -206,7 +193,38 @@ pub(crate) fn axis_key(axes: &[AxisColumn], row: usize) -> Vec<(String, String)>
     k
 }
 
-pub(crate) type CellKey = (Vec<(String, String)>, u32, u32, String, String, String);
+/// The pass and solver to draw: the selection's, checked against the summary, or the last pass
+/// and `default_solver` when the summary has it, else its first solver.
+fn choose(
+    summary: &[SummaryRow],
+    selection: &Selection,
+    default_solver: Option<&str>,
+) -> Result<(u32, Solver), FigureDataError> {
+    let last = summary
+        .iter()
+        .map(|r| r.pass)
+        .max()
+        .ok_or(FigureDataError::EmptySummary)?;
+    let pass = selection.pass.unwrap_or(last);
+    if !summary.iter().any(|r| r.pass == pass) {
+        return Err(FigureDataError::NoPass { pass, last });
+    }
+    let solvers: BTreeSet<Solver> = summary.iter().map(|r| r.solver).collect();
+    let present = |name: &str| Solver::from_name(name).filter(|s| solvers.contains(s));
+    let solver = match (&selection.solver, default_solver.and_then(present)) {
+        (Some(s), _) => present(s).ok_or_else(|| FigureDataError::NoSolver {
+            solver: s.clone(),
+            available: solvers
+                .iter()
+                .map(|s| s.name())
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?,
+        (None, Some(d)) => d,
+        (None, None) => *solvers.iter().next().expect("a non-empty summary"),
+    };
+    Ok((pass, solver))
+}
 
 /// Builds the figures. `summary_axes`/`estimates_axes` are the tables' `axis_*` columns. The
 /// solver defaults to `default_solver` when it is in the tables, else to the first one.
@@ -218,226 +236,39 @@ pub fn build(
     estimates_axes: &[AxisColumn],
     selection: &Selection,
     default_solver: Option<&str>,
-) -> Result<Vec<FigureSet>, String> {
-    let last_pass = summary
-        .iter()
-        .map(|r| r.pass)
-        .max()
-        .ok_or("the summary table is empty")?;
-    let pass = selection.pass.unwrap_or(last_pass);
-    if !summary.iter().any(|r| r.pass == pass) {
-        return Err(format!(
-            "no pass {pass} in the summary table (passes 0..={last_pass})"
-        ));
-    }
-    let solvers: BTreeSet<&str> = summary.iter().map(|r| r.solver.as_str()).collect();
-    let solver = match (&selection.solver, default_solver) {
-        (Some(s), _) => {
-            if !solvers.contains(s.as_str()) {
-                return Err(format!(
-                    "no solver {s:?} in the summary table (it has {})",
-                    solvers.iter().copied().collect::<Vec<_>>().join(", ")
-                ));
-            }
-            s.clone()
-        }
-        (None, Some(d)) if solvers.contains(d) => d.to_string(),
-        _ => solvers.iter().next().expect("non-empty").to_string(),
-    };
-    // |relative error| of every seed, per cell, sorted.
-    let mut magnitudes: BTreeMap<CellKey, Vec<f64>> = BTreeMap::new();
-    for (i, r) in estimates.iter().enumerate() {
-        if r.pass != pass || r.solver != solver {
-            continue;
-        }
-        if let Some(e) = r.rel_error {
-            magnitudes
-                .entry((
-                    axis_key(estimates_axes, i),
-                    r.sigma_index,
-                    r.pass,
-                    r.method.clone(),
-                    r.solver.clone(),
-                    r.quantity.clone(),
-                ))
-                .or_default()
-                .push(e.abs());
-        }
-    }
-    for v in magnitudes.values_mut() {
-        v.sort_by(f64::total_cmp);
-    }
+) -> Result<Vec<FigureSet>, FigureDataError> {
+    let (pass, solver) = choose(summary, selection, default_solver)?;
+    let spread = Spread::of(estimates, estimates_axes, pass, solver);
     // Rows of the selection, per axis combination.
-    let mut combos: BTreeMap<Vec<(String, String)>, Vec<&SummaryRow>> = BTreeMap::new();
+    let mut combos: BTreeMap<AxisKey, Vec<&SummaryRow>> = BTreeMap::new();
     for (i, r) in summary.iter().enumerate() {
         if r.pass == pass && r.solver == solver {
             combos.entry(axis_key(summary_axes, i)).or_default().push(r);
         }
     }
     let several = combos.len() > 1;
-    let mut sets = Vec::new();
-    for (axes, rows) in combos {
-        let seeds = rows.iter().map(|r| r.n_total).max().unwrap_or(0);
-        let axes_text: Vec<String> = axes
-            .iter()
-            .map(|(k, v)| format!("{}={v}", k.trim_start_matches(AXIS_PREFIX)))
-            .collect();
-        let mut context = format!("pass {pass}, solver {solver}, {seeds} seeds");
-        for a in &axes_text {
-            context.push_str(", ");
-            context.push_str(a);
-        }
-        let suffix = if several {
-            let s: String = axes_text
-                .join("_")
-                .chars()
-                .map(|c| {
-                    if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                        c
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
-            format!("_{s}")
-        } else {
-            String::new()
-        };
-        let methods: BTreeSet<(usize, String)> =
-            rows.iter().map(|r| method_order(&r.method)).collect();
-        let quantities: BTreeSet<(usize, String)> =
-            rows.iter().map(|r| quantity_order(&r.quantity)).collect();
-        let mut groups = Vec::new();
-        for (stem, title, members) in quantity_groups(quantities.iter().map(|(_, q)| q)) {
-            let mut notes = Vec::new();
-            let mut panels = Vec::new();
-            for (_, method) in &methods {
-                let mut curves = Vec::new();
-                for q in &members {
-                    let mut points: Vec<Point> = Vec::new();
-                    let mut undefined = false;
-                    let mut cells: Vec<&&SummaryRow> = rows
-                        .iter()
-                        .filter(|r| &r.method == method && &r.quantity == *q)
-                        .collect();
-                    cells.sort_by(|a, b| a.sigma_rad_s.total_cmp(&b.sigma_rad_s));
-                    for r in cells {
-                        let Some(rms) = r.rel_error_rms else {
-                            undefined = true;
-                            continue;
-                        };
-                        if r.sigma_rad_s <= 0.0 {
-                            continue;
-                        }
-                        let key = (
-                            axes.clone(),
-                            r.sigma_index,
-                            pass,
-                            method.clone(),
-                            solver.clone(),
-                            (*q).clone(),
-                        );
-                        let (p05, p95) = match magnitudes.get(&key) {
-                            Some(m) if !m.is_empty() => (quantile(m, 0.05), quantile(m, 0.95)),
-                            _ => (rms, rms),
-                        };
-                        points.push(Point {
-                            sigma_rad_s: r.sigma_rad_s,
-                            rms_pct: 100.0 * rms,
-                            p05_pct: 100.0 * p05,
-                            p95_pct: 100.0 * p95,
-                        });
-                    }
-                    if undefined {
-                        let note = format!(
-                            "{q}: truth 0, no relative error (its absolute error is in the tables)"
-                        );
-                        if !notes.contains(&note) {
-                            notes.push(note);
-                        }
-                    }
-                    if !points.is_empty() {
-                        curves.push(Curve {
-                            quantity: (*q).clone(),
-                            points,
-                        });
-                    }
-                }
-                panels.push(Panel {
-                    method: method.clone(),
-                    curves,
-                });
-            }
-            if rows.iter().any(|r| r.sigma_rad_s <= 0.0) {
-                notes.push("sigma = 0 is not shown (log axis)".into());
-            }
-            groups.push(GroupFigure {
-                stem: format!("{stem}{suffix}"),
-                title: format!("{title}: relative error against gyro noise"),
-                panels,
-                notes,
-            });
-        }
-        let mut ratios = Vec::new();
-        let ordered: Vec<&String> = methods.iter().map(|(_, m)| m).collect();
-        if let Some((reference, others)) = ordered.split_first() {
-            for other in others {
-                let mut curves = Vec::new();
-                for (_, q) in &quantities {
-                    let mut pts = Vec::new();
-                    for r in rows
-                        .iter()
-                        .filter(|r| &r.method == *reference && &r.quantity == q)
-                    {
-                        let o = rows.iter().find(|x| {
-                            &x.method == *other
-                                && &x.quantity == q
-                                && x.sigma_index == r.sigma_index
-                        });
-                        if let (Some(a), Some(b)) =
-                            (r.abs_error_rms, o.and_then(|o| o.abs_error_rms))
-                            && a > 0.0
-                            && r.sigma_rad_s > 0.0
-                        {
-                            pts.push((r.sigma_rad_s, b / a));
-                        }
-                    }
-                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    if !pts.is_empty() {
-                        curves.push((q.clone(), pts));
-                    }
-                }
-                ratios.push(RatioFigure {
-                    stem: format!("fig5_methods_{other}_vs_{reference}{suffix}"),
-                    title: format!(
-                        "Method comparison: rms error of the {other} method / {reference} method"
-                    ),
-                    reference: (*reference).clone(),
-                    other: (*other).clone(),
-                    curves,
-                });
-            }
-        }
-        sets.push(FigureSet {
-            context,
-            groups,
-            ratios,
-            grids: Vec::new(),
-            grid_ratios: Vec::new(),
-        });
-    }
+    let mut sets: Vec<FigureSet> = combos
+        .iter()
+        .map(|(axes, rows)| super::sigma::figure_set(axes, rows, several, pass, solver, &spread))
+        .collect();
     if several {
-        let grid_sets = super::grid::build(summary, summary_axes, &magnitudes, pass, &solver);
         // Against sigma, a single noise level is one dot per coefficient: leave those out.
-        let levels: BTreeSet<u64> = summary
-            .iter()
-            .filter(|r| r.pass == pass && r.solver == solver && r.sigma_rad_s > 0.0)
+        let levels: BTreeSet<u64> = combos
+            .values()
+            .flatten()
+            .filter(|r| r.sigma_rad_s > 0.0)
             .map(|r| r.sigma_rad_s.to_bits())
             .collect();
         if levels.len() < 2 {
             sets.clear();
         }
-        sets.extend(grid_sets);
+        sets.extend(super::grid::build(
+            summary,
+            summary_axes,
+            &spread,
+            pass,
+            solver,
+        ));
     }
     Ok(sets)
 }
@@ -446,15 +277,20 @@ pub fn build(
 mod tests {
     use super::*;
 
-    fn summary_row(sigma_index: u32, method: &str, quantity: &str, rms: Option<f64>) -> SummaryRow {
+    fn summary_row(
+        sigma_index: u32,
+        method: Method,
+        quantity: Quantity,
+        rms: Option<f64>,
+    ) -> SummaryRow {
         SummaryRow {
             sigma_index,
             sigma_rad_s: 1e-8 * 10f64.powi(sigma_index as i32),
             arw_rad_sqrt_s: 1e-9,
             pass: 1,
-            method: method.into(),
-            solver: "closed-form".into(),
-            quantity: quantity.into(),
+            method,
+            solver: Solver::ClosedForm,
+            quantity,
             truth: if rms.is_some() { 1.0 } else { 0.0 },
             n: 4,
             n_total: 4,
@@ -470,7 +306,7 @@ mod tests {
             abs_error_mean: Some(1.0),
             abs_error_std: Some(1.0),
             abs_error_sem: Some(1.0),
-            abs_error_rms: Some(if method == "paper" { 2.0 } else { 3.0 }),
+            abs_error_rms: Some(if method == Method::Paper { 2.0 } else { 3.0 }),
             abs_error_min: Some(1.0),
             abs_error_p05: Some(1.0),
             abs_error_median: Some(1.0),
@@ -485,9 +321,9 @@ mod tests {
         let mut rows = Vec::new();
         for axis in 0..2 {
             for s in 0..3 {
-                for m in ["traditional", "paper"] {
-                    for q in ["dk_x", "w_nx", "D_xy", "D_yz"] {
-                        let rms = (q != "D_yz").then_some(1e-3 * (1 + s + axis) as f64);
+                for m in [Method::Traditional, Method::Paper] {
+                    for q in [Quantity::DkX, Quantity::WnX, Quantity::DXy, Quantity::DYz] {
+                        let rms = (q != Quantity::DYz).then_some(1e-3 * (1 + s + axis) as f64);
                         rows.push(summary_row(s, m, q, rms));
                     }
                 }
@@ -534,7 +370,7 @@ mod tests {
         );
         let fig4 = &sets[1].groups[2];
         // Paper first; D_yz (truth 0) left out with a note.
-        assert_eq!(fig4.panels[0].method, "paper");
+        assert_eq!(fig4.panels[0].method, Method::Paper);
         assert_eq!(fig4.panels[0].curves.len(), 1);
         assert!(fig4.notes[0].starts_with("D_yz: truth 0"));
         let p = fig4.panels[0].curves[0].points[2];
@@ -545,8 +381,8 @@ mod tests {
         // The method figure: traditional / paper = 3 / 2 for every quantity, D_yz included.
         let ratio = &sets[1].ratios[0];
         assert_eq!(
-            (ratio.reference.as_str(), ratio.other.as_str()),
-            ("paper", "traditional")
+            (ratio.reference, ratio.other),
+            (Method::Paper, Method::Traditional)
         );
         assert_eq!(ratio.curves.len(), 4);
         assert!(
@@ -568,9 +404,9 @@ mod tests {
         for (b, bv) in ["0.0", "0.003", "0.01"].iter().enumerate() {
             for (c, cv) in ["0.0", "0.8"].iter().enumerate() {
                 let unit = (2 * b + c) as u32;
-                for m in ["traditional", "paper"] {
-                    for q in ["dk_x", "w_nx", "D_xy", "D_yz"] {
-                        let rms = (q != "D_yz").then_some(1e-3 * (1 + unit) as f64);
+                for m in [Method::Traditional, Method::Paper] {
+                    for q in [Quantity::DkX, Quantity::WnX, Quantity::DXy, Quantity::DYz] {
+                        let rms = (q != Quantity::DYz).then_some(1e-3 * (1 + unit) as f64);
                         let mut r = summary_row(unit, m, q, rms);
                         r.sigma_rad_s = 5.8e-6;
                         rows.push(r);
@@ -585,13 +421,13 @@ mod tests {
                                 arw_rad_sqrt_s: 1e-9,
                                 seed: k,
                                 pass: 1,
-                                method: m.into(),
-                                solver: "closed-form".into(),
-                                quantity: q.into(),
+                                method: m,
+                                solver: Solver::ClosedForm,
+                                quantity: q,
                                 truth: 1.0,
                                 estimate: 1.0 + e,
                                 abs_error: e,
-                                rel_error: (q != "D_yz").then_some(e),
+                                rel_error: (q != Quantity::DYz).then_some(e),
                                 axes: Vec::new(),
                             });
                             ebi.push(bv.to_string());
@@ -639,7 +475,7 @@ mod tests {
             ]
         );
         let fig4 = &set.grids[2];
-        assert_eq!(fig4.methods, ["paper", "traditional"]);
+        assert_eq!(fig4.methods, [Method::Paper, Method::Traditional]);
         // Grid order: axes in column order, values numerically; short readable labels.
         assert_eq!(
             fig4.points,
@@ -658,7 +494,7 @@ mod tests {
                 .any(|n| n == "Rows: bi = bi_deg_per_h, white = white_correlation")
         );
         // D_yz has no relative error: left out with a note, as in the figures against sigma.
-        assert_eq!(fig4.quantities, ["D_xy"]);
+        assert_eq!(fig4.quantities, [Quantity::DXy]);
         assert!(fig4.notes[0].starts_with("D_yz: truth 0"));
         assert_eq!(fig4.values.len(), 6 * 2);
         // The value is the summary's rms of its own cell; the band the quantiles of |error|.
@@ -692,8 +528,13 @@ mod tests {
         let mut values = Vec::new();
         for (a, av) in ["50", "100"].iter().enumerate() {
             for s in 0..2 {
-                for m in ["traditional", "paper"] {
-                    rows.push(summary_row((2 * a + s) as u32, m, "dk_x", Some(1e-3)));
+                for m in [Method::Traditional, Method::Paper] {
+                    rows.push(summary_row(
+                        (2 * a + s) as u32,
+                        m,
+                        Quantity::DkX,
+                        Some(1e-3),
+                    ));
                     rows.last_mut().unwrap().sigma_rad_s = [1e-7, 1e-6][s];
                     values.push(av.to_string());
                 }
@@ -715,7 +556,7 @@ mod tests {
 
     #[test]
     fn an_unknown_pass_or_solver_is_named() {
-        let rows = vec![summary_row(0, "paper", "dk_x", Some(1e-3))];
+        let rows = vec![summary_row(0, Method::Paper, Quantity::DkX, Some(1e-3))];
         let e = build(
             &rows,
             &[],
@@ -727,22 +568,16 @@ mod tests {
             },
             None,
         );
-        assert!(e.unwrap_err().contains("no pass 7"));
+        assert_eq!(e.unwrap_err(), FigureDataError::NoPass { pass: 7, last: 1 });
         let sel = Selection {
             pass: None,
             solver: Some("magic".into()),
         };
         let e = build(&rows, &[], &[], &[], &sel, None);
-        assert!(e.unwrap_err().contains("no solver \"magic\""));
-    }
-
-    #[test]
-    fn quantile_is_numpys_linear() {
-        // numpy.quantile([1, 2, 3, 4, 10], [0.05, 0.5, 0.95]) = [1.2, 3.0, 8.8]
-        let x = [1.0, 2.0, 3.0, 4.0, 10.0];
-        assert!((quantile(&x, 0.05) - 1.2).abs() < 1e-12);
-        assert!((quantile(&x, 0.5) - 3.0).abs() < 1e-12);
-        assert!((quantile(&x, 0.95) - 8.8).abs() < 1e-12);
-        assert_eq!(quantile(&[2.5], 0.95), 2.5);
+        assert!(
+            e.unwrap_err()
+                .to_string()
+                .contains("no solver \"magic\" in the summary table (it has closed-form)")
+        );
     }
 }
