@@ -349,6 +349,7 @@ mod tests {
                 fogcal_version: "0.1.0".into(),
                 git_commit: "abc".into(),
                 threads: 2,
+                simd_lanes: 4,
                 start_time: m.start_time.clone(),
                 end_time: m.end_time.clone(),
                 wall_time_s: 1.5,
