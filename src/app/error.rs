@@ -44,6 +44,12 @@ pub enum Error {
     /// `fogcal slurm`.
     #[error(transparent)]
     Slurm(#[from] SlurmError),
+    /// `FOGCAL_LANES` is not a width of the kernels.
+    #[error("FOGCAL_LANES={value:?}: vector lanes are 2, 4 or 8 (unset it for the CPU's widest)")]
+    Lanes {
+        /// The variable's value.
+        value: String,
+    },
     /// `fogcal summary`: the selection does not match the table.
     #[error("{}: {source}", path.display())]
     Summary {

@@ -75,6 +75,11 @@ pub struct Manifest {
     pub master_seed: u64,
     /// Worker threads (of a merge: the largest of its shards).
     pub threads: usize,
+    /// Vector lanes of the simulation kernels (`--lanes`, `FOGCAL_LANES`, else the CPU's
+    /// widest; of a merge: the largest of its shards). The tables do not depend on it. Absent
+    /// from manifests written before issue 18: read as 0.
+    #[serde(default)]
+    pub simd_lanes: usize,
     /// Units of the run.
     pub units_total: usize,
     /// Units taken from checkpoints of an earlier, interrupted run.
@@ -120,6 +125,8 @@ pub struct Manifest {
 pub struct Work {
     /// Worker threads.
     pub threads: usize,
+    /// Vector lanes of the kernels.
+    pub simd_lanes: usize,
     /// Units of the run.
     pub units_total: usize,
     /// Units resumed from checkpoints.
@@ -168,6 +175,7 @@ impl Manifest {
             config_toml: identity.toml,
             master_seed: cfg.master_seed,
             threads: work.threads,
+            simd_lanes: work.simd_lanes,
             units_total: work.units_total,
             units_resumed: work.units_resumed,
             units_run: work.units_run,
@@ -252,6 +260,9 @@ pub struct ShardRecord {
     pub git_commit: String,
     /// Its threads.
     pub threads: usize,
+    /// Its vector lanes.
+    #[serde(default)]
+    pub simd_lanes: usize,
     /// Its start.
     pub start_time: String,
     /// Its end.
@@ -272,6 +283,7 @@ mod tests {
     fn work() -> Work {
         Work {
             threads: 2,
+            simd_lanes: 4,
             units_total: 12,
             units_resumed: 3,
             units_run: 9,
@@ -337,6 +349,7 @@ mod tests {
                 fogcal_version: "0.1.0".into(),
                 git_commit: "abc".into(),
                 threads: 2,
+                simd_lanes: 4,
                 start_time: m.start_time.clone(),
                 end_time: m.end_time.clone(),
                 wall_time_s: 1.5,
@@ -374,6 +387,7 @@ mod tests {
                 "config_toml",
                 "master_seed",
                 "threads",
+                "simd_lanes",
                 "units_total",
                 "units_resumed",
                 "units_run",

@@ -21,6 +21,7 @@ use sweep::{RunOptions, RunReport, run_sweep};
 use crate::app::env;
 use crate::app::error::Error;
 use crate::config::{Config, DEFAULT_TOML};
+use crate::model::lanes::Width;
 use crate::report::text as summary;
 use crate::store::run_dir::RunDir;
 use crate::store::shard::Shard;
@@ -39,6 +40,11 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Vector lanes of the simulation kernels, 2, 4 or 8: orientation runs stepped together per
+    /// task (default: the environment variable FOGCAL_LANES, else the CPU's widest: 8 with
+    /// AVX-512F, 4 with AVX2, else 2). The tables are the same bits at every width.
+    #[arg(long, value_parser = parse_lanes)]
+    pub lanes: Option<Width>,
     /// Finish an interrupted run in the output folder.
     #[arg(long, conflicts_with = "force")]
     pub resume: bool,
@@ -66,6 +72,25 @@ pub struct RunArgs {
     pub shard: Option<ShardSpec>,
 }
 
+fn parse_lanes(s: &str) -> Result<Width, String> {
+    s.trim()
+        .parse::<usize>()
+        .ok()
+        .and_then(Width::from_lanes)
+        .ok_or_else(|| format!("{s:?}: vector lanes are 2, 4 or 8"))
+}
+
+/// The kernels' width: `--lanes`, else `FOGCAL_LANES`, else the CPU's widest.
+fn lanes(flag: Option<Width>) -> Result<Width, Error> {
+    if let Some(w) = flag {
+        return Ok(w);
+    }
+    match env::var("FOGCAL_LANES") {
+        Some(v) if !v.trim().is_empty() => parse_lanes(&v).map_err(|_| Error::Lanes { value: v }),
+        _ => Ok(Width::detect()),
+    }
+}
+
 static CANCEL: AtomicBool = AtomicBool::new(false);
 
 /// Runs the command.
@@ -76,7 +101,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, Error> {
         "sweeps/default.toml (embedded)",
     )?)?;
     let shard = args.shard.map(|spec| spec.resolve(env::var)).transpose()?;
-    let opts = options(&args, &cfg, shard);
+    let opts = options(&args, &cfg, shard, lanes(args.lanes)?);
     // First Ctrl-C (or SIGTERM): stop cleanly and keep the checkpoints; a second one: now.
     let _ = ctrlc::set_handler(|| {
         if CANCEL.swap(true, Ordering::SeqCst) {
@@ -101,7 +126,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, Error> {
 }
 
 /// The options of the run, and the command line that reproduces it (for messages).
-fn options(args: &RunArgs, cfg: &Config, shard: Option<Shard>) -> RunOptions {
+fn options(args: &RunArgs, cfg: &Config, shard: Option<Shard>, lanes: Width) -> RunOptions {
     let out = args
         .out
         .clone()
@@ -115,6 +140,7 @@ fn options(args: &RunArgs, cfg: &Config, shard: Option<Shard>) -> RunOptions {
         command: format!("fogcal run{sweep_arg}{shard_arg} --out {}", out.display()),
         out,
         threads: args.threads,
+        lanes,
         resume: args.resume,
         force: args.force,
         quiet: args.quiet,

@@ -139,6 +139,7 @@ fn merged_manifest(cfg: &Config, good: &[Good]) -> Manifest {
     let first = &good[0].manifest;
     let work = Work {
         threads: runs().map(|r| r.threads).max().unwrap_or(0),
+        simd_lanes: runs().map(|r| r.simd_lanes).max().unwrap_or(0),
         units_total: first.sweep_units,
         units_resumed: runs().map(|r| r.units_resumed).sum(),
         units_run: runs().map(|r| r.units_run).sum(),
@@ -178,6 +179,7 @@ fn shard_record(g: &Good) -> ShardRecord {
         fogcal_version: m.run.fogcal_version.clone(),
         git_commit: m.run.git_commit.clone(),
         threads: m.run.threads,
+        simd_lanes: m.run.simd_lanes,
         start_time: m.run.start_time.clone(),
         end_time: m.run.end_time.clone(),
         wall_time_s: m.run.wall_time_s,

@@ -22,6 +22,7 @@ use crate::config::Config;
 use crate::engine::plan;
 use crate::engine::scheduler::{self, Progress, SweepOptions, UnitResult, UnitStatus};
 use crate::model::experiment::{Experiment, UnitNoise};
+use crate::model::lanes::Width;
 use crate::store::StoreError;
 use crate::store::assemble::write_run_tables;
 use crate::store::checkpoint::{self, Scan};
@@ -39,6 +40,8 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// Worker threads, 0 = all cores.
     pub threads: usize,
+    /// Vector lanes of the kernels (orientation runs per task); the results do not depend on it.
+    pub lanes: Width,
     /// `--resume`.
     pub resume: bool,
     /// `--force`.
@@ -267,6 +270,7 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
     let exp = &run.exps[0];
     let work = Work {
         threads: run.size.threads,
+        simd_lanes: run.opts.lanes.lanes(),
         units_total: run.units.len(),
         units_resumed: run.resumed.0,
         units_run: sim.units_run,
@@ -359,7 +363,7 @@ fn announce(run: &Run<'_>, pending: &[UnitNoise]) {
     let (cfg, size) = (run.cfg, &run.size);
     let resumed = run.resumed.0;
     eprintln!(
-        "fogcal: sweep {:?}: {} units ({} {} x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, estimated {:.1} s{}",
+        "fogcal: sweep {:?}: {} units ({} {} x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, {} vector lanes ({}), estimated {:.1} s{}",
         cfg.name,
         run.units.len(),
         cfg.points.len(),
@@ -372,6 +376,8 @@ fn announce(run: &Run<'_>, pending: &[UnitNoise]) {
         size.tasks(&run.units),
         size.steps(&run.units),
         size.threads,
+        run.opts.lanes.lanes(),
+        run.opts.lanes.implementation(),
         estimated_seconds(size.steps(pending), size.threads),
         if resumed > 0 {
             format!("; {resumed} units resumed from checkpoints")
@@ -400,6 +406,7 @@ fn simulate(
     let options = SweepOptions {
         threads: run.size.threads,
         max_units_in_flight: 0,
+        lanes: run.opts.lanes,
     };
     let pool = std::thread::scope(|s| {
         let exps = &run.exps;
