@@ -52,6 +52,8 @@
 //!
 //! `docs/architecture.md` in the repository says where each concept lives.
 
+#![warn(missing_docs)]
+
 pub mod analysis;
 pub mod app;
 pub mod config;

@@ -15,14 +15,22 @@ use crate::model::turntable::NavAxis;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawConfig {
+    /// The sweep's name: the default output folder `results/<name>/`.
     pub name: String,
+    /// `[site]`: where the table stands.
     pub site: RawSite,
+    /// `[truth]`: the gyro errors the simulation applies.
     pub truth: RawTruth,
+    /// `[table]`: the orientations of the rotation table.
     #[serde(default)]
     pub table: RawTable,
+    /// `[imu]`: the sampling of the gyro outputs.
     pub imu: RawImu,
+    /// `[run]`: alignment and autonomous durations of each orientation run.
     pub run: RawRun,
+    /// `[identification]`: methods, solver, fit and feedback.
     pub identification: RawIdentification,
+    /// `[noise]`: the noise grid, seeds and the noise processes.
     pub noise: RawNoise,
     /// Extra sweep axes (`[[axis]]`): the grid is the product of the sigma grid and these.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -38,37 +46,56 @@ pub struct RawAxis {
     /// Dotted paths of numeric `noise.*` parameters present in the file (array elements by
     /// index: `noise.white_correlation.0.1`); all receive the same value.
     pub keys: Vec<String>,
+    /// The values the keys take, one grid step each.
     pub values: Vec<f64>,
 }
 
+/// `[site]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSite {
+    /// Geodetic latitude, deg (north positive).
     pub latitude_deg: f64,
+    /// The Earth's rotation rate, deg/h.
     pub earth_rate_deg_per_h: f64,
+    /// The magnitude of gravity, m/s^2.
     pub gravity_m_s2: f64,
+    /// The Earth's radius, m.
     pub earth_radius_m: f64,
 }
 
+/// `[truth]`: the gyro error model of eq. (1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawTruth {
+    /// Scale-factor errors of gyros x, y, z (dimensionless fractions).
     pub scale_factor: [f64; 3],
+    /// Biases (zero offsets) of gyros x, y, z, deg/h.
     pub bias_deg_per_h: [f64; 3],
+    /// The six misalignment angles, deg.
     pub misalignment_deg: RawMisalignment,
 }
 
+/// The misalignment angles, deg: `ab` couples the rate about body axis `b` into gyro `a`
+/// with the signs of the matrix N_d of eq. (1) (`model::coefficients`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawMisalignment {
+    /// Rate about y seen by gyro x.
     pub xy: f64,
+    /// Rate about x seen by gyro y.
     pub yx: f64,
+    /// Rate about x seen by gyro z.
     pub zx: f64,
+    /// Rate about z seen by gyro x.
     pub xz: f64,
+    /// Rate about z seen by gyro y.
     pub yz: f64,
+    /// Rate about y seen by gyro z.
     pub zy: f64,
 }
 
+/// `[table]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawTable {
@@ -85,10 +112,13 @@ impl Default for RawTable {
     }
 }
 
+/// The orientation set: a named one or an explicit list.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum RawOrientations {
+    /// A named set (`"standard"`).
     Named(StandardSet),
+    /// An explicit list of orientations.
     List(Vec<RawOrientation>),
 }
 
@@ -98,9 +128,11 @@ impl Default for RawOrientations {
     }
 }
 
+/// The named orientation sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum StandardSet {
+    /// The paper's 12 orientations (`model::turntable::standard_orientations`).
     Standard,
 }
 
@@ -108,31 +140,42 @@ pub enum StandardSet {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawOrientation {
+    /// The rotations, applied in order.
     pub rotations: Vec<RawRotation>,
 }
 
+/// A rotation about a navigation axis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawRotation {
+    /// The axis (`"E"`, `"N"` or `"Up"`).
     #[serde(with = "named")]
     pub axis: NavAxis,
+    /// The angle, deg (right-handed about the axis).
     pub angle_deg: f64,
 }
 
+/// `[imu]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawImu {
+    /// The sample rate of the gyro outputs, Hz.
     pub rate_hz: f64,
 }
 
+/// `[run]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawRun {
+    /// How the computer's initial attitude is found: `"reference"` or `"sensors"` (coarse).
     #[serde(default = "default_alignment", with = "named")]
     pub alignment: Alignment,
+    /// Duration of the coarse alignment, s (with `alignment = "sensors"`).
     #[serde(default)]
     pub alignment_s: f64,
+    /// Duration of the autonomous navigation of each orientation, s.
     pub autonomous_s: f64,
+    /// Whether the computer resets its yaw error (the paper's reduced model).
     #[serde(default = "yes")]
     pub yaw_reset: bool,
 }
@@ -145,15 +188,21 @@ fn yes() -> bool {
     true
 }
 
+/// `[identification]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawIdentification {
+    /// The calibration methods to run (default: all).
     #[serde(default = "all_methods", with = "named::list")]
     pub methods: Vec<Method>,
+    /// The solver of the paper's method (default: the closed forms (11)).
     #[serde(default = "default_solver", with = "named")]
     pub solver: Solver,
+    /// Degree of the Chebyshev polynomial fitted to X(t).
     pub polynomial_degree: usize,
+    /// Feedback passes after the first.
     pub iterations: u32,
+    /// What is fed back between passes.
     #[serde(default = "default_feedback", with = "named")]
     pub feedback: Feedback,
 }
@@ -174,10 +223,20 @@ fn default_feedback() -> Feedback {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum RawGrid {
-    Log { from: f64, to: f64, points: u32 },
+    /// `points` values from `from` to `to`, evenly spaced in log scale.
+    Log {
+        /// The first value.
+        from: f64,
+        /// The last value.
+        to: f64,
+        /// How many values.
+        points: u32,
+    },
+    /// The values as listed.
     List(Vec<f64>),
 }
 
+/// `[noise]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawNoise {
@@ -190,8 +249,11 @@ pub struct RawNoise {
     /// Angle random walk, deg/sqrt(h) (IEEE Std 952); `sigma = arw (pi/180)/60 sqrt(rate_hz)`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arw_deg_sqrt_h: Option<RawGrid>,
+    /// Monte Carlo seeds per grid point.
     pub seeds: u32,
+    /// The seed from which every stream of the sweep is derived.
     pub master_seed: u64,
+    /// Whether every grid point reuses the same standard normals for a seed.
     #[serde(default = "yes")]
     pub common_random_numbers: bool,
     /// Correlation matrix of the three axes' white noise (rows x, y, z); default: identity.
@@ -212,7 +274,9 @@ pub struct RawNoise {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum PerAxis {
+    /// One value for all three axes.
     All(f64),
+    /// The values of axes x, y, z.
     Each([f64; 3]),
 }
 

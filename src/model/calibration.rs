@@ -36,14 +36,19 @@ pub const RANK_TOLERANCE: f64 = 1e-8;
 /// How the coefficients are computed from the drifts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Solver {
+    /// The paper's closed forms (11) over the 12 standard orientations.
     ClosedForm,
+    /// The same nine scalar quantities by least squares over any orientation set.
     LeastSquares,
+    /// All twelve coefficients by least squares on the drift vectors.
     Vector,
 }
 
 impl Solver {
+    /// Every solver, in the order of the tables.
     pub const ALL: [Solver; 3] = [Solver::ClosedForm, Solver::LeastSquares, Solver::Vector];
 
+    /// The solver's name in the configuration and the tables.
     pub fn name(self) -> &'static str {
         self.spelling()
     }
@@ -75,28 +80,41 @@ impl std::fmt::Display for Solver {
 /// Why a solver cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationError {
+    /// The solver's formulas divide by zero (or nearly) at this latitude.
     #[error("solver {solver} is singular at latitude {latitude_deg} deg: {reason}; {advice}")]
     SingularLatitude {
+        /// The solver.
         solver: Solver,
+        /// The latitude, deg.
         latitude_deg: f64,
+        /// Which denominator vanishes.
         reason: &'static str,
+        /// What to use instead.
         advice: &'static str,
     },
+    /// The closed forms need the paper's 12 orientations.
     #[error(
         "solver closed-form needs the 12 standard orientations of the paper; use solver \"least-squares\" or \"vector\" with other orientations"
     )]
     NotStandardSet,
+    /// The orientation set leaves some quantities undetermined.
     #[error("solver {solver}: the orientations cannot identify {}; add orientations that excite them", missing.join(", "))]
     Unidentifiable {
+        /// The solver.
         solver: Solver,
+        /// The quantities it cannot determine.
         missing: Vec<String>,
     },
+    /// The drifts do not match the orientations one to one.
     #[error(
         "solver {solver} needs one drift per orientation: {drifts} drifts for {orientations} orientations"
     )]
     Mismatch {
+        /// The solver.
         solver: Solver,
+        /// Drifts given.
         drifts: usize,
+        /// Orientations of the set.
         orientations: usize,
     },
 }
@@ -104,7 +122,9 @@ pub enum CalibrationError {
 /// The result of one solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
+    /// The solver that produced it.
     pub solver: Solver,
+    /// The nine scalar quantities (every solver).
     pub scalar: ScalarQuantities,
     /// All twelve coefficients (vector solver only).
     pub full: Option<GyroErrors>,

@@ -37,11 +37,17 @@ pub struct GyroErrors {
 /// The six misalignment angles v_ij of eq. (1), in rad.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Misalignment {
+    /// v_xy: gyro x, rate about y.
     pub xy: f64,
+    /// v_yx: gyro y, rate about x.
     pub yx: f64,
+    /// v_zx: gyro z, rate about x.
     pub zx: f64,
+    /// v_xz: gyro x, rate about z.
     pub xz: f64,
+    /// v_yz: gyro y, rate about z.
     pub yz: f64,
+    /// v_zy: gyro z, rate about y.
     pub zy: f64,
 }
 
@@ -148,28 +154,46 @@ impl ScalarQuantities {
 /// A named quantity of a calibration report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Quantity {
+    /// dk_x, the scale-factor error of gyro x.
     DkX,
+    /// dk_y, the scale-factor error of gyro y.
     DkY,
+    /// dk_z, the scale-factor error of gyro z.
     DkZ,
+    /// w_nx, the bias of gyro x.
     WnX,
+    /// w_ny, the bias of gyro y.
     WnY,
+    /// w_nz, the bias of gyro z.
     WnZ,
+    /// D_xy = v_xy - v_yx.
     DXy,
+    /// D_yz = v_yz - v_zy.
     DYz,
+    /// D_xz = v_xz - v_zx.
     DXz,
+    /// v_xy (vector solver only).
     VXy,
+    /// v_yx (vector solver only).
     VYx,
+    /// v_xz (vector solver only).
     VXz,
+    /// v_zx (vector solver only).
     VZx,
+    /// v_yz (vector solver only).
     VYz,
+    /// v_zy (vector solver only).
     VZy,
 }
 
 /// How a quantity is shown to people.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DisplayUnit {
+    /// A fraction (scale factors).
     Dimensionless,
+    /// deg/h (biases).
     DegPerHour,
+    /// deg (misalignments).
     Degree,
 }
 

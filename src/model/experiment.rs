@@ -48,21 +48,37 @@ use crate::model::turntable::Orientation;
 /// Why a unit could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RunError {
+    /// The navigation errors of an orientation run overflowed.
     #[error("orientation {orientation}, pass {pass}: the navigation errors became non-finite")]
-    NonFinite { orientation: u32, pass: u32 },
+    NonFinite {
+        /// The orientation, 1-based.
+        orientation: u32,
+        /// The pass.
+        pass: u32,
+    },
+    /// A method's estimate cannot be compensated (its error matrix is singular).
     #[error("orientation {orientation}, pass {pass}, method {method}: {source}")]
     Compensation {
+        /// The orientation, 1-based.
         orientation: u32,
+        /// The pass.
         pass: u32,
+        /// The method.
         method: &'static str,
+        /// Why.
         source: SingularCompensation,
     },
+    /// A solver failed on a method's drifts.
     #[error("pass {pass}, method {method}: {source}")]
     Calibration {
+        /// The pass.
         pass: u32,
+        /// The method.
         method: &'static str,
+        /// Why.
         source: CalibrationError,
     },
+    /// The polynomial fit of X(t) failed.
     #[error("polynomial fit: {0}")]
     Fit(#[from] FitError),
 }
@@ -70,7 +86,9 @@ pub enum RunError {
 /// The coefficient estimates the computer uses in a pass, one per method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimates {
+    /// The paper's method's estimate.
     pub paper: GyroErrors,
+    /// The traditional method's estimate.
     pub traditional: GyroErrors,
 }
 
@@ -83,6 +101,7 @@ impl Estimates {
         }
     }
 
+    /// The estimate of method `m`.
     pub fn get(&self, m: Method) -> &GyroErrors {
         match m {
             Method::Paper => &self.paper,
@@ -116,7 +135,9 @@ pub struct MethodDrift {
 pub struct OrientationOutcome {
     /// 1-based.
     pub orientation: u32,
+    /// The paper's method's drift.
     pub paper: MethodDrift,
+    /// The traditional method's drift.
     pub traditional: MethodDrift,
     /// Polynomial-fit residual RMS per state of `X` (the seventh is 0 under yaw reset).
     pub fit_residual_rms: [f64; FULL],
@@ -125,6 +146,7 @@ pub struct OrientationOutcome {
 }
 
 impl OrientationOutcome {
+    /// The drift of method `m`.
     pub fn drift(&self, m: Method) -> &MethodDrift {
         match m {
             Method::Paper => &self.paper,
@@ -136,6 +158,7 @@ impl OrientationOutcome {
 /// A method's calibration in one pass.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MethodPass {
+    /// The method.
     pub method: Method,
     /// `S_d(k)`, eq. (9), per orientation.
     pub s_d: Vec<f64>,
@@ -144,6 +167,7 @@ pub struct MethodPass {
 }
 
 impl MethodPass {
+    /// The estimate of `solver`, if it was evaluated.
     pub fn estimate(&self, solver: Solver) -> Option<&Estimate> {
         self.estimates.iter().find(|e| e.solver == solver)
     }
@@ -152,9 +176,11 @@ impl MethodPass {
 /// One pass of a unit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PassOutcome {
+    /// The pass, from 0.
     pub pass: u32,
     /// The estimates the computer used in this pass.
     pub used: Estimates,
+    /// The orientation runs, in the set's order.
     pub orientations: Vec<OrientationOutcome>,
     /// Both methods, in [`Method::ALL`] order.
     pub methods: Vec<MethodPass>,
@@ -163,6 +189,7 @@ pub struct PassOutcome {
 }
 
 impl PassOutcome {
+    /// The calibration of method `m`.
     pub fn method(&self, m: Method) -> &MethodPass {
         self.methods
             .iter()

@@ -83,14 +83,19 @@ impl NoiseModel {
 /// Why a correlation matrix is refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CorrelationError {
+    /// An entry (row, column, value) is NaN or infinite.
     #[error("entry [{0}][{1}] = {2} is not finite")]
     NotFinite(usize, usize, f64),
+    /// A diagonal entry (index, value) is not 1.
     #[error("diagonal entry [{0}][{0}] = {1} must be 1 (a correlation matrix)")]
     Diagonal(usize, f64),
+    /// Entries (row, column) and (column, row) differ.
     #[error("not symmetric: [{0}][{1}] = {2} but [{1}][{0}] = {3}")]
     NotSymmetric(usize, usize, f64, f64),
+    /// An entry (row, column, value) is not a correlation.
     #[error("entry [{0}][{1}] = {2} is outside [-1, 1]")]
     OutOfRange(usize, usize, f64),
+    /// The Cholesky factorisation fails at a pivot (index, squared pivot).
     #[error(
         "not positive definite (Cholesky pivot {0} is {1:.3e}); lower the correlations so that the matrix has only positive eigenvalues"
     )]
@@ -195,6 +200,8 @@ pub struct RandomWalk<R> {
 }
 
 impl<R: Rng> RandomWalk<R> {
+    /// A rate random walk of coefficients `k` (rad/s/sqrt(s), per axis) sampled every `dt` s,
+    /// starting at zero, drawing from `rng`.
     pub fn new(k: &[f64; 3], dt: f64, rng: R) -> Self {
         Self {
             step: Vector3::from(*k) * dt.sqrt(),

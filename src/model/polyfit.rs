@@ -20,10 +20,20 @@ use crate::model::lanes::Lanes;
 /// Why a polynomial fit cannot be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
+    /// Fewer samples than coefficients.
     #[error("polynomial degree {degree} needs at least {} samples, the record has {samples}", degree + 1)]
-    TooFewSamples { degree: usize, samples: usize },
+    TooFewSamples {
+        /// The polynomial degree.
+        degree: usize,
+        /// The samples of the record.
+        samples: usize,
+    },
+    /// The least-squares problem is rank-deficient in floating point.
     #[error("the design matrix of degree {degree} is numerically singular")]
-    Singular { degree: usize },
+    Singular {
+        /// The polynomial degree.
+        degree: usize,
+    },
 }
 
 /// A least-squares Chebyshev fit on a fixed uniform time grid.

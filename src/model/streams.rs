@@ -33,11 +33,13 @@ pub enum Phase {
 /// The key of one gyro record.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct StreamKey {
+    /// The sweep's master seed.
     pub master_seed: u64,
     /// Seed index within the sweep, 0-based.
     pub seed: u32,
     /// Orientation number, 1-based as in the paper.
     pub orientation: u32,
+    /// Alignment or autonomous interval.
     pub phase: Phase,
     /// `None` under common random numbers, else the index of the sigma in the noise grid.
     pub sigma_index: Option<u32>,
@@ -46,8 +48,11 @@ pub struct StreamKey {
 /// A noise process other than the white noise, with its own stream (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Process {
+    /// The Gauss-Markov bias instability.
     BiasInstability = 1,
+    /// The rate random walk.
     RateRandomWalk = 2,
+    /// The angle quantization.
     Quantization = 3,
 }
 

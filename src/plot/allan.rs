@@ -194,11 +194,8 @@ pub fn figure(an: &Analysis) -> AllanFigure {
     }
 }
 
-type DrawResult<T> = Result<T, String>;
-
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("drawing failed: {e:?}")
-}
+use super::draw::{DrawResult, err};
+use super::error::{DrawError, RenderError};
 
 /// The range of the data (band and theory), whole decades around it and one more below.
 fn ranges(fig: &AllanFigure) -> Option<((f64, f64), (f64, f64))> {
@@ -374,7 +371,9 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &AllanFigure) -> 
     register_font();
     root.fill(&WHITE).map_err(err)?;
     let Some(r) = ranges(fig) else {
-        return Err("no positive Allan deviation to draw on log axes".to_string());
+        return Err(DrawError(
+            "no positive Allan deviation to draw on log axes".to_string(),
+        ));
     };
     let (head, body) = root.split_vertically(86);
     head.draw(&Text::new(
@@ -399,7 +398,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &AllanFigure) -> 
 }
 
 /// The figure's file in `format`: SVG text or PNG bytes.
-pub fn render(fig: &AllanFigure, format: Format) -> Result<Vec<u8>, String> {
+pub fn render(fig: &AllanFigure, format: Format) -> Result<Vec<u8>, RenderError> {
     match format {
         Format::Svg => {
             let mut svg = String::new();
@@ -415,7 +414,7 @@ pub fn render(fig: &AllanFigure, format: Format) -> Result<Vec<u8>, String> {
                 BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area(),
                 fig,
             )?;
-            super::png_bytes(&rgb, SIZE).map_err(|e| e.to_string())
+            Ok(super::png_bytes(&rgb, SIZE)?)
         }
     }
 }

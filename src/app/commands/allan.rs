@@ -38,6 +38,7 @@ pub enum Gaps {
     Split,
 }
 
+/// The arguments of `fogcal allan`.
 #[derive(Debug, clap::Args)]
 pub struct AllanArgs {
     /// Sweep/configuration file whose gyro noise is simulated (or give --input).
@@ -129,7 +130,7 @@ pub enum AllanCommandError {
     Refused(String),
     /// The figure cannot be drawn.
     #[error("figure: {0}")]
-    Figure(String),
+    Figure(#[source] crate::plot::RenderError),
     /// A file-system operation on the output folder failed.
     #[error("cannot {action} {}: {source}", path.display())]
     Io {

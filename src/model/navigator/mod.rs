@@ -62,6 +62,8 @@ pub struct NavParams {
 }
 
 impl NavParams {
+    /// The parameters of the computer at `site`, stepping every `dt` s, with or without the
+    /// yaw reset.
     pub fn new(site: &Site, dt: f64, yaw_reset: bool) -> Self {
         let mut p = Self {
             u: site.earth_rate_nav(),
