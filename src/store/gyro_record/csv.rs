@@ -50,7 +50,16 @@ pub(super) fn for_each_chunk<E: From<RecordError>>(
     let gyro_idx: [usize; 3] =
         std::array::from_fn(|i| index(&columns.gyro[i]).expect("resolved against the header"));
     let time_idx = columns.time.then(|| index(TIME_COLUMN).expect("resolved"));
-    let expected = header.names.len();
+    let layout = LineLayout {
+        path,
+        wanted: [
+            Some(gyro_idx[0]),
+            Some(gyro_idx[1]),
+            Some(gyro_idx[2]),
+            time_idx,
+        ],
+        expected: header.names.len(),
+    };
     let mut chunk = Chunk {
         first_row: 1,
         time: time_idx.map(|_| Vec::with_capacity(CHUNK_ROWS)),
@@ -59,12 +68,6 @@ pub(super) fn for_each_chunk<E: From<RecordError>>(
     let mut line = String::new();
     let (mut line_no, mut row) = (1u64, 0u64);
     reader.read_line(&mut line).map_err(io(path, "read"))?; // the header
-    let wanted = [
-        Some(gyro_idx[0]),
-        Some(gyro_idx[1]),
-        Some(gyro_idx[2]),
-        time_idx,
-    ];
     let mut blank_at: Option<u64> = None;
     loop {
         line.clear();
@@ -78,73 +81,85 @@ pub(super) fn for_each_chunk<E: From<RecordError>>(
             continue;
         }
         if let Some(blank) = blank_at {
-            return Err(RecordError::FieldCount {
-                path: path.to_path_buf(),
-                line: blank,
-                found: 0,
-                expected,
-            }
-            .into());
+            // A blank line is only allowed at the end of the file.
+            return Err(layout.field_count(blank, 0).into());
         }
         row += 1;
-        // The wanted fields (x, y, z, t), and the number of fields.
-        let mut picked = [""; 4];
-        let mut found = 0;
-        for (i, field) in text.split(',').enumerate() {
-            found += 1;
-            for (slot, want) in wanted.iter().enumerate() {
-                if *want == Some(i) {
-                    picked[slot] = field;
-                }
-            }
-        }
-        if found != expected {
-            return Err(RecordError::FieldCount {
-                path: path.to_path_buf(),
-                line: line_no,
-                found,
-                expected,
-            }
-            .into());
-        }
-        let value = |slot: usize, name: &str| -> Result<f64, RecordError> {
-            let raw = picked[slot].trim();
-            let problem = if raw.is_empty() {
-                "empty".to_string()
-            } else {
-                match raw.parse::<f64>() {
-                    Ok(v) => return check_finite(path, row, Some(line_no), name, v),
-                    Err(_) => format!("{raw:?} is not a number"),
-                }
-            };
-            Err(RecordError::Value {
-                path: path.to_path_buf(),
-                row,
-                line: Some(line_no),
-                column: name.to_string(),
-                problem,
-            })
-        };
+        let picked = layout.fields(text, line_no)?;
         for a in 0..3 {
-            let v = value(a, &columns.gyro[a])?;
+            let v = layout.value(picked[a], &columns.gyro[a], row, line_no)?;
             chunk.gyro[a].push(v);
         }
         if let Some(t) = chunk.time.as_mut() {
-            t.push(value(3, TIME_COLUMN)?);
+            t.push(layout.value(picked[3], TIME_COLUMN, row, line_no)?);
         }
         if chunk.len() == CHUNK_ROWS {
             f(&chunk)?;
-            chunk.first_row = row + 1;
-            chunk.gyro.iter_mut().for_each(Vec::clear);
-            if let Some(t) = chunk.time.as_mut() {
-                t.clear();
-            }
+            chunk.restart(row + 1);
         }
     }
     if !chunk.is_empty() {
         f(&chunk)?;
     }
     Ok(())
+}
+
+/// Where the wanted fields (x, y, z and the optional time) sit in a line, and how many fields a
+/// line has.
+struct LineLayout<'a> {
+    path: &'a Path,
+    wanted: [Option<usize>; 4],
+    expected: usize,
+}
+
+impl LineLayout<'_> {
+    fn field_count(&self, line: u64, found: usize) -> RecordError {
+        RecordError::FieldCount {
+            path: self.path.to_path_buf(),
+            line,
+            found,
+            expected: self.expected,
+        }
+    }
+
+    /// The wanted fields of `text` (x, y, z, t; t empty without a time column), checking the
+    /// number of fields.
+    fn fields<'t>(&self, text: &'t str, line_no: u64) -> Result<[&'t str; 4], RecordError> {
+        let mut picked = [""; 4];
+        let mut found = 0;
+        for (i, field) in text.split(',').enumerate() {
+            found += 1;
+            for (slot, want) in self.wanted.iter().enumerate() {
+                if *want == Some(i) {
+                    picked[slot] = field;
+                }
+            }
+        }
+        if found != self.expected {
+            return Err(self.field_count(line_no, found));
+        }
+        Ok(picked)
+    }
+
+    /// The number in field `raw` of column `name`: finite, or an error naming row and column.
+    fn value(&self, raw: &str, name: &str, row: u64, line_no: u64) -> Result<f64, RecordError> {
+        let raw = raw.trim();
+        let problem = if raw.is_empty() {
+            "empty".to_string()
+        } else {
+            match raw.parse::<f64>() {
+                Ok(v) => return check_finite(self.path, row, Some(line_no), name, v),
+                Err(_) => format!("{raw:?} is not a number"),
+            }
+        };
+        Err(RecordError::Value {
+            path: self.path.to_path_buf(),
+            row,
+            line: Some(line_no),
+            column: name.to_string(),
+            problem,
+        })
+    }
 }
 
 /// Starts a CSV record: the header.

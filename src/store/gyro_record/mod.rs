@@ -173,6 +173,14 @@ impl Chunk {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+    /// Empties the chunk (keeping its buffers) for the rows from `first_row` on.
+    pub(crate) fn restart(&mut self, first_row: u64) {
+        self.first_row = first_row;
+        self.gyro.iter_mut().for_each(Vec::clear);
+        if let Some(t) = self.time.as_mut() {
+            t.clear();
+        }
+    }
 }
 
 /// What is wrong with a record file; every message names the file, and the row and column where
