@@ -91,10 +91,32 @@ fn issue4_a_noise_level_raised_by_20_percent_is_flagged() {
     );
     let out = work.path().join("noisier");
     run_sweep(&sweep, &out, &[]);
+    // As configured, that is another experiment (issue 13): refused, the difference named.
+    let (code, _, stderr) = compare(&baseline(), &out, &[]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("noise.sigma_rad_s: baseline [1e-9,1e-7], candidate [1.2e-9,1.2e-7]"),
+        "{stderr}"
+    );
+    // A build whose noise comes out 20 % too strong: the same run, recorded as the baseline's
+    // experiment (configured sigmas in the manifest and in the tables).
+    let path = out.join("manifest.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    m["config"]["noise"]["sigma_rad_s"] = serde_json::json!([1e-9, 1e-7]);
+    std::fs::write(&path, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    let path = out.join("estimates.parquet");
+    let mut rows = read_estimates(&path).unwrap();
+    for r in &mut rows {
+        r.sigma_rad_s = [1e-9, 1e-7][r.sigma_index as usize];
+        r.arw_rad_sqrt_s /= 1.2;
+    }
+    write_estimates(&path, &rows).unwrap();
     let (code, stdout, stderr) = compare(&baseline(), &out, &["--json"]);
     assert_eq!(code, 1, "{stdout}{stderr}");
     let r = json(&stdout);
     assert_eq!(r["mode"], "statistical");
+    assert_eq!(r["cells_compared"], 264, "{stdout}");
     let regressed = r["regressed"].as_array().unwrap();
     assert!(!regressed.is_empty());
     // Every flagged cell got worse by at least the min effect, and none improved.
@@ -103,10 +125,87 @@ fn issue4_a_noise_level_raised_by_20_percent_is_flagged() {
         assert!(c["q_spread"].as_f64().unwrap() <= 0.01 || c["q_mean"].as_f64().unwrap() <= 0.01);
     }
     assert!(r["improved"].as_array().unwrap().is_empty(), "{stdout}");
-    // The text report names the changed noise grid.
     let (_, text_out, _) = compare(&baseline(), &out, &[]);
-    assert!(text_out.contains("noise level 1 differs"), "{text_out}");
     assert!(text_out.contains("REGRESSION"), "{text_out}");
+}
+
+#[test]
+fn issue_13_runs_of_different_experiments_are_refused_with_every_difference() {
+    let work = tempdir();
+    let smoke = work.path().join("smoke");
+    run_sweep(Path::new(SMOKE), &smoke, &[]);
+    let (code, stdout, stderr) = compare(&smoke, &baseline(), &[]);
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert!(stdout.is_empty(), "nothing is compared: {stdout}");
+    assert!(stderr.contains("runs of different experiments"), "{stderr}");
+    for key in [
+        "identification.iterations: baseline 2, candidate 1",
+        "imu.rate_hz: baseline 50.0, candidate 20.0",
+        "name: baseline \"smoke\", candidate \"nightly\"",
+        "noise.sigma_rad_s:",
+    ] {
+        assert!(stderr.contains(key), "{key} not listed: {stderr}");
+    }
+    for seed_key in ["noise.seeds:", "noise.master_seed:"] {
+        assert!(!stderr.contains(seed_key), "{seed_key} listed: {stderr}");
+    }
+    assert!(stderr.contains("--allow-different-config"), "{stderr}");
+}
+
+#[test]
+fn issue_13_grid_points_are_paired_by_value_never_by_index() {
+    let work = tempdir();
+    // The candidate's grid point 0 is the baseline's point 1 (1e-7); 1e-9 and 1e-6 are each on
+    // one side only.
+    let sweep = edited(
+        &nightly(),
+        work.path(),
+        "sweep.toml",
+        &[
+            ("sigma_rad_s = [1e-9, 1e-7]", "sigma_rad_s = [1e-7, 1e-6]"),
+            ("master_seed = 1", "master_seed = 2"),
+        ],
+    );
+    let out = work.path().join("shifted");
+    run_sweep(&sweep, &out, &[]);
+    let (code, _, stderr) = compare(&baseline(), &out, &[]);
+    assert_eq!(code, 2, "{stderr}");
+    let (code, stdout, stderr) =
+        compare(&baseline(), &out, &["--json", "--allow-different-config"]);
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let r = json(&stdout);
+    let keys: Vec<&str> = r["config_differences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d["key"].as_str().unwrap())
+        .collect();
+    assert_eq!(keys, ["noise.sigma_rad_s"], "{stdout}");
+    assert_eq!(
+        r["cells_compared"], 132,
+        "1 sigma x 2 passes x 2 methods x 33 quantities"
+    );
+    for c in r["cells"].as_array().unwrap() {
+        assert_eq!(c["sigma_rad_s"], 1e-7, "{c}");
+    }
+    let only = |side: &str, sigma: f64| {
+        r["not_comparable"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["reason"] == format!("only in the {side}") && c["sigma_rad_s"] == sigma)
+            .count()
+    };
+    assert_eq!(only("baseline", 1e-9), 132, "{stdout}");
+    assert_eq!(only("candidate", 1e-6), 132, "{stdout}");
+    // The text report lists the difference first.
+    let (_, text_out, _) = compare(&baseline(), &out, &["--allow-different-config"]);
+    let second = text_out.lines().nth(1).unwrap();
+    assert!(second.starts_with("different experiments"), "{text_out}");
+    assert!(
+        text_out.contains("noise.sigma_rad_s: baseline [1e-9,1e-7], candidate [1e-7,1e-6]"),
+        "{text_out}"
+    );
 }
 
 #[test]
@@ -178,7 +277,7 @@ fn issue4_a_biased_estimator_is_flagged_in_exactly_its_cells() {
         .iter()
         .map(|c| {
             (
-                c["sigma_index"].as_u64().unwrap(),
+                c["sigma_rad_s"].as_f64().unwrap().to_bits(),
                 c["pass"].as_u64().unwrap(),
                 c["method"].as_str().unwrap().to_string(),
                 c["solver"].as_str().unwrap().to_string(),
@@ -186,8 +285,16 @@ fn issue4_a_biased_estimator_is_flagged_in_exactly_its_cells() {
             )
         })
         .collect();
-    let want: BTreeSet<_> = [0, 1]
-        .map(|s| (s, 1, "paper".into(), "closed-form".into(), "w_ny".into()))
+    let want: BTreeSet<_> = [1e-9_f64, 1e-7]
+        .map(|s| {
+            (
+                s.to_bits(),
+                1,
+                "paper".into(),
+                "closed-form".into(),
+                "w_ny".into(),
+            )
+        })
         .into_iter()
         .collect();
     assert_eq!(flagged, want, "{stdout}");

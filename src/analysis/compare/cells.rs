@@ -1,5 +1,7 @@
 //! The cells of a run: its estimates grouped by (noise level, extra axes, pass, method, solver,
-//! quantity), each with its truth and its per-seed estimates and errors.
+//! quantity), each with its truth and its per-seed estimates and errors. A grid point is keyed
+//! by its values (sigma and every axis value), never by its index in the grid, so that two runs
+//! whose grids differ pair only the points they share.
 
 use std::cmp::Ordering;
 use std::collections::BTreeMap;
@@ -15,13 +17,13 @@ use crate::store::tables::{AxisColumn, EstimateRow, by_spelling};
 
 /// The identity of a cell.
 ///
-/// Cells are ordered as the tables are: by grid index, axis values, pass, then the spellings of
-/// method, solver and quantity (so `D_xy` before `dk_x`), which is the order of every list of
-/// the report.
-#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize)]
+/// Cells are ordered by sigma, axis values, pass, then the spellings of method, solver and
+/// quantity (so `D_xy` before `dk_x`), which is the order of every list of the report. Two
+/// sigmas are the same noise level when they are the same double.
+#[derive(Debug, Clone, Serialize)]
 pub struct CellKey {
-    /// Index of the noise level in the grid.
-    pub sigma_index: u32,
+    /// The white-noise level of the grid point, rad/s.
+    pub sigma_rad_s: f64,
     /// `(column, value)` of every `axis_*` column, in column-name order.
     pub axes: Vec<(String, String)>,
     /// Feedback pass.
@@ -37,10 +39,19 @@ pub struct CellKey {
     pub quantity: Quantity,
 }
 
+impl PartialEq for CellKey {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == Ordering::Equal
+    }
+}
+
+impl Eq for CellKey {}
+
 impl Ord for CellKey {
     fn cmp(&self, o: &Self) -> Ordering {
-        (self.sigma_index, &self.axes, self.pass)
-            .cmp(&(o.sigma_index, &o.axes, o.pass))
+        self.sigma_rad_s
+            .total_cmp(&o.sigma_rad_s)
+            .then_with(|| (&self.axes, self.pass).cmp(&(&o.axes, o.pass)))
             .then_with(|| by_spelling(self.method, o.method))
             .then_with(|| by_spelling(self.solver, o.solver))
             .then_with(|| by_spelling(self.quantity, o.quantity))
@@ -54,9 +65,9 @@ impl PartialOrd for CellKey {
 }
 
 impl CellKey {
-    /// The cell as the text report names it: `sigma[0] axis_x=1 pass 2 paper closed-form dk_x`.
+    /// The cell as the text report names it: `sigma=1e-7 axis_x=1 pass 2 paper closed-form dk_x`.
     pub(super) fn label(&self) -> String {
-        let mut s = format!("sigma[{}]", self.sigma_index);
+        let mut s = format!("sigma={:e}", self.sigma_rad_s);
         for (k, v) in &self.axes {
             let _ = write!(s, " {k}={v}");
         }
@@ -72,7 +83,6 @@ impl CellKey {
 /// One side's data of a cell.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Side {
-    pub sigma_rad_s: f64,
     pub truth: f64,
     /// Truths disagree between seeds (a broken table).
     pub truth_varies: bool,
@@ -121,7 +131,7 @@ pub(super) fn group(rows: &[EstimateRow], axes: &[AxisColumn]) -> BTreeMap<CellK
     axes.sort_by(|a, b| a.name.cmp(&b.name));
     for (i, r) in rows.iter().enumerate() {
         let key = CellKey {
-            sigma_index: r.sigma_index,
+            sigma_rad_s: r.sigma_rad_s,
             axes: axes
                 .iter()
                 .map(|a| (a.name.clone(), a.values[i].clone()))
@@ -132,7 +142,6 @@ pub(super) fn group(rows: &[EstimateRow], axes: &[AxisColumn]) -> BTreeMap<CellK
             quantity: r.quantity,
         };
         let side = cells.entry(key).or_insert_with(|| Side {
-            sigma_rad_s: r.sigma_rad_s,
             truth: r.truth,
             ..Side::default()
         });
@@ -186,6 +195,22 @@ mod tests {
         // Sorted by column name.
         assert_eq!(key.axes[0].0, "axis_alignment");
         assert_eq!(key.axes[1].0, "axis_rate_hz");
+    }
+
+    #[test]
+    fn grid_points_are_keyed_by_sigma_never_by_index() {
+        let mut a = row(0, Quantity::DkX, 1.0, 1.1);
+        a.sigma_index = 3;
+        let mut b = row(1, Quantity::DkX, 1.0, 1.2);
+        b.sigma_index = 0;
+        // The same noise level at two grid indices is one cell ...
+        assert_eq!(group(&[a.clone(), b.clone()], &[]).len(), 1);
+        // ... and two levels at the same index are two.
+        b.sigma_index = 3;
+        b.sigma_rad_s = 2e-7;
+        let cells = group(&[a, b], &[]);
+        let sigmas: Vec<f64> = cells.keys().map(|k| k.sigma_rad_s).collect();
+        assert_eq!(sigmas, [1e-7, 2e-7]);
     }
 
     #[test]

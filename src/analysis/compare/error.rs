@@ -20,6 +20,18 @@ pub enum CompareError {
         want: &'static str,
     },
 
+    /// The runs are of different experiments: their configurations differ in more than the
+    /// seeds.
+    #[error("{} and {} hold runs of different experiments: their configurations (manifest.json) differ in more than the seeds (noise.seeds, noise.master_seed):\n  {}\nstatistical compare is for two runs of the same experiment (other seeds, or another build); pass --allow-different-config to compare the grid points they share anyway", baseline.display(), candidate.display(), differences.join("\n  "))]
+    DifferentConfig {
+        /// The baseline's folder.
+        baseline: PathBuf,
+        /// The candidate's folder.
+        candidate: PathBuf,
+        /// Each differing key, `key: baseline B, candidate C`.
+        differences: Vec<String>,
+    },
+
     /// A run folder does not exist.
     #[error("{}: no such folder; give the output folder of a finished `fogcal run`", dir.display())]
     NoFolder {

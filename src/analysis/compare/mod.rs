@@ -2,10 +2,16 @@
 //!
 //! Both runs are read from their `estimates.parquet` (one row per sigma, seed, pass, method,
 //! solver, quantity) and `manifest.json`. A *cell* is one (noise level, extra sweep axes, pass,
-//! method, solver, quantity): the noise level is matched by its index into the grid
-//! (`sigma_index`), the extra axes by the values of every `axis_*` column (see
-//! [`crate::store::tables::AXIS_PREFIX`]); methods, solvers and quantities are the model's
-//! enums, read from the tables' spellings.
+//! method, solver, quantity): a grid point is matched by its values, the noise level by its
+//! sigma (rad/s) and the extra axes by the values of every `axis_*` column (see
+//! [`crate::store::tables::AXIS_PREFIX`]), never by its index in the grid; methods, solvers and
+//! quantities are the model's enums, read from the tables' spellings.
+//!
+//! **The same experiment.** Two runs are compared only when their resolved configurations
+//! (the manifests' `config`) differ at most in `noise.seeds` and `noise.master_seed` (the code
+//! version is not part of the configuration): otherwise `compare` lists every differing key
+//! ([`config::differences`]) and refuses ([`CompareError::DifferentConfig`]) unless
+//! `allow_different_config`, and then the report starts with that list.
 //!
 //! Two modes:
 //! - **exact**, when both manifests hold the same `config_hash` (the same resolved configuration,
@@ -23,16 +29,16 @@
 //!
 //! A cell is *not comparable* when it exists on one side only, when its truth differs between the
 //! sides (the relative errors would refer to different things), or when a side has fewer than
-//! two seeds. Where the noise value of a matched grid index differs, the cell is compared and the
-//! report says so: a changed noise level is a change the nightly job must see.
+//! two seeds; a grid point of one run only is a cell "only in the baseline" (or candidate).
 //!
-//! Every list of the report is in the tables' order (grid index, axes, pass, then method,
-//! solver and quantity by their spellings). The pieces: `cells` groups a run's estimates,
+//! Every list of the report is in cell order (sigma, axes, pass, then method, solver and
+//! quantity by their spellings). The pieces: `cells` groups a run's estimates,
 //! `exact` and `statistical` compare them, [`stats`] holds the tests, `text` writes the
 //! report's text and [`CompareError`] says why two runs could not be compared. This module reads the
 //! runs' folders and returns the report; it prints nothing.
 
 mod cells;
+pub mod config;
 mod error;
 mod exact;
 mod statistical;
@@ -49,6 +55,7 @@ use crate::store::run_dir::RunDir;
 use crate::store::tables;
 
 pub use cells::CellKey;
+pub use config::ConfigDifference;
 pub use error::CompareError;
 
 use cells::Side;
@@ -68,6 +75,9 @@ pub struct CompareOptions {
     pub fdr: f64,
     /// Smallest relative change of a cell's rms error that can be a regression or improvement.
     pub min_effect: f64,
+    /// Compare runs whose configurations differ in more than their seeds (different
+    /// experiments) instead of refusing.
+    pub allow_different_config: bool,
 }
 
 impl Default for CompareOptions {
@@ -76,6 +86,7 @@ impl Default for CompareOptions {
             tolerance: 0.0,
             fdr: DEFAULT_FDR,
             min_effect: DEFAULT_MIN_EFFECT,
+            allow_different_config: false,
         }
     }
 }
@@ -104,6 +115,8 @@ impl CompareOptions {
 struct Run {
     dir: PathBuf,
     config_hash: String,
+    /// The resolved configuration (the manifest's `config`).
+    config: serde_json::Value,
     units_failed: u64,
     cells: BTreeMap<CellKey, Side>,
     rows: usize,
@@ -120,6 +133,7 @@ fn load_run(dir: &Path) -> Result<Run, CompareError> {
     let run_dir = RunDir::new(dir);
     let manifest = Manifest::read(&run_dir)?;
     let config_hash = manifest.config_hash;
+    let config = manifest.config;
     let units_failed = manifest.units_failed as u64;
     let path = run_dir.estimates();
     let rows = tables::read_estimates(&path)?;
@@ -131,6 +145,7 @@ fn load_run(dir: &Path) -> Result<Run, CompareError> {
     Ok(Run {
         dir: dir.to_path_buf(),
         config_hash,
+        config,
         units_failed,
         cells,
         rows: rows.len(),
@@ -169,10 +184,6 @@ pub struct CellResult {
     /// The cell.
     #[serde(flatten)]
     pub cell: CellKey,
-    /// The baseline's noise level at the cell's grid index, rad/s.
-    pub sigma_rad_s_baseline: f64,
-    /// The candidate's noise level at the cell's grid index, rad/s.
-    pub sigma_rad_s_candidate: f64,
     /// Unit of the errors (`""`, `deg/h`, `deg`); the truth, in it.
     pub unit: &'static str,
     /// The true value of the quantity (the same on both sides).
@@ -236,6 +247,9 @@ pub struct CompareReport {
     pub candidate_config_hash: String,
     /// The settings of the comparison.
     pub options: CompareOptions,
+    /// Every key of the resolved configurations that differs, but the seeds' (empty unless
+    /// `allow_different_config`: otherwise such runs are refused).
+    pub config_differences: Vec<ConfigDifference>,
     /// Cells compared (exact mode: cells present on both sides).
     pub cells_compared: usize,
     /// Estimates compared row by row (exact mode).
@@ -279,6 +293,17 @@ pub fn compare(
     } else {
         Mode::Statistical
     };
+    let config_differences = match mode {
+        Mode::Exact => Vec::new(),
+        Mode::Statistical => config::differences(&b.config, &c.config),
+    };
+    if !config_differences.is_empty() && !opts.allow_different_config {
+        return Err(CompareError::DifferentConfig {
+            baseline: b.dir.clone(),
+            candidate: c.dir.clone(),
+            differences: config_differences.iter().map(|d| d.line()).collect(),
+        });
+    }
     let mut report = CompareReport {
         baseline: baseline.display().to_string(),
         candidate: candidate.display().to_string(),
@@ -286,6 +311,7 @@ pub fn compare(
         baseline_config_hash: b.config_hash.clone(),
         candidate_config_hash: c.config_hash.clone(),
         options: *opts,
+        config_differences,
         cells_compared: 0,
         rows_compared: 0,
         differences: Vec::new(),

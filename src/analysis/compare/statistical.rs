@@ -2,37 +2,26 @@
 //! t-test on the mean error and the F-test on the spread, all p-values corrected together by
 //! Benjamini-Hochberg, and a significant cell classified by the change of its rms error.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 
 use super::cells::{CellKey, Incomparable, Side};
 use super::exact::agrees;
 use super::{CellResult, CompareOptions, CompareReport, NotComparable, Run, stats};
 
-/// Tests every cell that both runs hold and that can be compared; the others go to
-/// `report.not_comparable`, a noise level whose value differs between the runs to its notes.
-/// The q-values of the results are not set yet (see [`classify`]).
+/// Tests every cell that both runs hold (the same grid point by value) and that can be
+/// compared; the others go to `report.not_comparable`. The q-values of the results are not set
+/// yet (see [`classify`]).
 pub(super) fn test_cells(b: &Run, c: &Run, report: &mut CompareReport) -> Vec<CellResult> {
     let keys: BTreeSet<&CellKey> = b.cells.keys().chain(c.cells.keys()).collect();
     let mut results = Vec::new();
-    let mut sigma_differs = BTreeMap::new();
     for key in keys {
         match comparable(b.cells.get(key), c.cells.get(key)) {
-            Ok((bs, cs)) => {
-                if bs.sigma_rad_s != cs.sigma_rad_s {
-                    sigma_differs.insert(key.sigma_index, (bs.sigma_rad_s, cs.sigma_rad_s));
-                }
-                results.push(test_cell(key, bs, cs));
-            }
+            Ok((bs, cs)) => results.push(test_cell(key, bs, cs)),
             Err(reason) => report.not_comparable.push(NotComparable {
                 cell: key.clone(),
                 reason: reason.to_string(),
             }),
         }
-    }
-    for (i, (sb, sc)) in sigma_differs {
-        report.notes.push(format!(
-            "noise level {i} differs: baseline sigma {sb:e} rad/s, candidate {sc:e} rad/s (cells are matched by grid index)"
-        ));
     }
     results
 }
@@ -84,8 +73,6 @@ fn test_cell(key: &CellKey, bs: &Side, cs: &Side) -> CellResult {
     let (rb, rc) = (stats::rms(&xb), stats::rms(&xc));
     CellResult {
         cell: key.clone(),
-        sigma_rad_s_baseline: bs.sigma_rad_s,
-        sigma_rad_s_candidate: cs.sigma_rad_s,
         unit: key.quantity.unit().symbol(),
         truth: bs.truth,
         n_baseline: xb.len(),
@@ -139,7 +126,6 @@ mod tests {
 
     fn side(truth: f64, seeds: usize) -> Side {
         Side {
-            sigma_rad_s: 1e-7,
             truth,
             truth_varies: false,
             seeds: (0..seeds as u32)

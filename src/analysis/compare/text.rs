@@ -19,6 +19,16 @@ impl CompareReport {
             "fogcal compare: baseline {} vs candidate {}",
             self.baseline, self.candidate
         );
+        if !self.config_differences.is_empty() {
+            let _ = writeln!(
+                out,
+                "different experiments (--allow-different-config): the configurations differ in {} keys besides the seeds:",
+                self.config_differences.len()
+            );
+            for d in &self.config_differences {
+                let _ = writeln!(out, "  {}", d.line());
+            }
+        }
         match self.mode {
             Mode::Exact => self.exact_section(&mut out),
             Mode::Statistical => self.statistical_section(&mut out),
@@ -171,7 +181,7 @@ fn cell_table(out: &mut String, cells: &[CellResult]) {
         let _ = writeln!(
             out,
             "  {:>11.3e} {}{:>4} {:<11} {:<13} {:<8} {:>4} {:>4} {:>18} {:>18} {:>9} {:>9.1e} {:>9.1e}",
-            r.sigma_rad_s_candidate,
+            r.cell.sigma_rad_s,
             axes_column(&ax, axes),
             r.cell.pass,
             r.cell.method.name(),

@@ -22,6 +22,10 @@ pub struct CompareArgs {
     /// Relative change of a cell's rms error below which it is never a regression (0.1 = 10 %).
     #[arg(long, default_value_t = DEFAULT_MIN_EFFECT)]
     pub min_effect: f64,
+    /// Compare runs whose configurations differ in more than noise.seeds and noise.master_seed
+    /// (different experiments: refused otherwise, exit 2); grid points are paired by value.
+    #[arg(long)]
+    pub allow_different_config: bool,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
@@ -33,6 +37,7 @@ pub fn run(args: &CompareArgs) -> Result<ExitCode, Error> {
         tolerance: args.tolerance,
         fdr: args.fdr,
         min_effect: args.min_effect,
+        allow_different_config: args.allow_different_config,
     };
     let report = compare(&args.baseline, &args.candidate, &opts)?;
     if args.json {
