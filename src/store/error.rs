@@ -36,6 +36,14 @@ pub enum StoreError {
         dir: PathBuf,
     },
 
+    /// The output folder holds files but no run of fogcal, and neither `--resume` nor `--force`
+    /// was given.
+    #[error("output folder {} is not empty and is not the folder of a fogcal run (it has no sweep.json): choose a new or empty folder with --out", dir.display())]
+    NotEmpty {
+        /// The output folder.
+        dir: PathBuf,
+    },
+
     /// `--resume` into a folder that holds no run.
     #[error("{} holds no sweep.json of a fogcal run: cannot resume there; give the folder of an interrupted run, or run without --resume", dir.display())]
     NotARun {

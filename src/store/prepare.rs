@@ -16,8 +16,8 @@ pub enum Existing {
     Refuse,
     /// Continue the run in it, if it is of the same configuration (`--resume`).
     Resume,
-    /// Remove the run's outputs ([`crate::store::run_dir::RUN_OUTPUTS`]) and start again
-    /// (`--force`).
+    /// Remove the run's outputs and the documents made from them
+    /// ([`crate::store::run_dir::RunDir::run_outputs`]) and start again (`--force`).
     Overwrite,
 }
 
@@ -34,8 +34,13 @@ pub fn prepare(
         match existing {
             Existing::Resume => check_resumable(dir, identity, sweep)?,
             Existing::Overwrite => remove_run_outputs(dir)?,
-            Existing::Refuse => {
+            Existing::Refuse if dir.sweep_stamp().exists() => {
                 return Err(StoreError::RunExists {
+                    dir: dir.root().to_path_buf(),
+                });
+            }
+            Existing::Refuse => {
+                return Err(StoreError::NotEmpty {
                     dir: dir.root().to_path_buf(),
                 });
             }

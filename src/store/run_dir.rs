@@ -20,7 +20,11 @@
 //!   report.html, report.md              report_html(), report_markdown(): `fogcal report`'s defaults
 //! ```
 //!
-//! Only [`RUN_OUTPUTS`] belong to `fogcal run`: `--force` removes exactly those.
+//! [`RUN_OUTPUTS`] belong to `fogcal run`, [`DOCUMENTS`] are derived from its tables by `plot`
+//! and `report`: `fogcal run --force` removes exactly those two lists ([`RunDir::run_outputs`]),
+//! so that no figure or report of an earlier run remains beside the new tables. The shards and
+//! the Slurm scripts stay: they are the inputs of `fogcal merge`, and array tasks may still be
+//! writing into them (each shard folder has its own lock).
 
 use std::path::{Path, PathBuf};
 
@@ -56,8 +60,11 @@ pub const REPORT_MARKDOWN: &str = "report.md";
 /// The tables of a finished run, in the order the manifest lists them.
 pub const TABLES: [&str; 3] = [RUNS, ESTIMATES, SUMMARY];
 
-/// What `fogcal run` writes into its folder; `--force` removes exactly these.
+/// What `fogcal run` writes into its folder.
 pub const RUN_OUTPUTS: [&str; 6] = [SWEEP_STAMP, RUNS, ESTIMATES, SUMMARY, MANIFEST, CHECKPOINTS];
+
+/// What `fogcal plot` and `fogcal report` write into a run folder by default, from its tables.
+pub const DOCUMENTS: [&str; 3] = [FIGURES, REPORT_HTML, REPORT_MARKDOWN];
 
 /// The prefix of `fogcal merge`'s staging folders in `shards/` (followed by the merge's pid).
 const MERGE_STAGING_PREFIX: &str = ".merge-";
@@ -201,9 +208,12 @@ impl RunDir {
         self.root.join(REPORT_MARKDOWN)
     }
 
-    /// The paths of [`RUN_OUTPUTS`]: what `fogcal run --force` removes.
+    /// The paths of [`RUN_OUTPUTS`] and [`DOCUMENTS`]: what `fogcal run --force` removes.
     pub fn run_outputs(&self) -> impl Iterator<Item = PathBuf> + '_ {
-        RUN_OUTPUTS.iter().map(|name| self.root.join(name))
+        RUN_OUTPUTS
+            .iter()
+            .chain(DOCUMENTS.iter())
+            .map(|name| self.root.join(name))
     }
 }
 
@@ -278,7 +288,7 @@ mod tests {
     }
 
     #[test]
-    fn force_removes_the_run_outputs_only() {
+    fn force_removes_the_run_outputs_and_the_documents_only() {
         let d = RunDir::new("/r");
         let outputs: Vec<PathBuf> = d.run_outputs().collect();
         for p in [
@@ -288,19 +298,16 @@ mod tests {
             d.estimates(),
             d.summary(),
             d.manifest(),
+            d.figures(),
+            d.report_html(),
+            d.report_markdown(),
         ] {
             assert!(outputs.contains(&p), "{} is not removed", p.display());
         }
-        // Never the lock (held by the run that removes), the shards, the figures or reports.
-        for p in [
-            d.lock(),
-            d.shards(),
-            d.slurm(),
-            d.figures(),
-            d.report_html(),
-        ] {
+        // Never the lock (held by the run that removes), the shards or the Slurm scripts.
+        for p in [d.lock(), d.shards(), d.slurm()] {
             assert!(!outputs.contains(&p), "{} is removed", p.display());
         }
-        assert_eq!(outputs.len(), RUN_OUTPUTS.len());
+        assert_eq!(outputs.len(), RUN_OUTPUTS.len() + DOCUMENTS.len());
     }
 }

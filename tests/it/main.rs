@@ -12,6 +12,7 @@ mod axes;
 mod cli_verify;
 mod compare;
 mod config_fuzz;
+mod first_use;
 mod layering;
 mod plot_axes;
 mod recovery;
