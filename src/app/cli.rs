@@ -1,12 +1,14 @@
 //! The command line: parses the arguments and dispatches to the command's file under
 //! [`crate::app::commands`]; an error is printed as `fogcal: error: ...` with exit status 2.
 
+use crate::app::output::errln;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::app::commands::{allan, compare, merge, plot, report, run, slurm, summary, verify};
 use crate::app::error::Error;
+use crate::app::invocation::Invocation;
 use crate::store::run_dir::RunDir;
 
 #[derive(Debug, Parser)]
@@ -54,20 +56,34 @@ enum Command {
 
 /// Entry point of the binary.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match dispatch(cli.command) {
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match dispatch(cli.command, invocation(&matches)) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("fogcal: error: {e}");
+            errln!("fogcal: error: {e}");
             ExitCode::from(2)
         }
     }
 }
 
-fn dispatch(command: Option<Command>) -> Result<ExitCode, Error> {
+/// The subcommand's arguments as given, for the hints that repeat them (`fogcal` alone:
+/// `fogcal run`).
+fn invocation(matches: &clap::ArgMatches) -> Invocation {
+    let cli = Cli::command();
+    matches
+        .subcommand()
+        .and_then(|(name, sub)| {
+            let cmd = cli.find_subcommand(name)?;
+            Some(Invocation::from_matches(name, cmd, sub))
+        })
+        .unwrap_or_else(|| Invocation::bare("run"))
+}
+
+fn dispatch(command: Option<Command>, invocation: Invocation) -> Result<ExitCode, Error> {
     match command {
         Some(Command::Verify(args)) => verify::run(args),
-        Some(Command::Run(args)) => run::run(args),
+        Some(Command::Run(args)) => run::run(args, &invocation),
         Some(Command::Allan(args)) => Ok(allan::run(&args)?),
         Some(Command::Summary(args)) => summary::run(args),
         Some(Command::Merge(args)) => merge::run(args),
@@ -75,7 +91,7 @@ fn dispatch(command: Option<Command>) -> Result<ExitCode, Error> {
         Some(Command::Compare(args)) => compare::run(&args),
         Some(Command::Plot(args)) => plot::run(&args),
         Some(Command::Report(args)) => report::run(&args),
-        None => run::run(default_run()),
+        None => run::run(default_run(), &invocation),
     }
 }
 

@@ -8,6 +8,7 @@ use crate::analysis::compare::CompareError;
 use crate::app::commands::allan::AllanCommandError;
 use crate::app::commands::run::shard::ShardSpecError;
 use crate::app::commands::run::sweep::SweepError;
+use crate::app::output::StdoutError;
 use crate::app::slurm::SlurmError;
 use crate::config::ConfigError;
 use crate::model::experiment::RunError;
@@ -64,6 +65,9 @@ pub enum Error {
     /// `fogcal allan`.
     #[error(transparent)]
     Allan(Box<AllanCommandError>),
+    /// The results could not be written to stdout (not a closed pipe: that ends quietly).
+    #[error(transparent)]
+    Stdout(#[from] StdoutError),
 }
 
 impl From<AllanCommandError> for Error {

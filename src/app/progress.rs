@@ -1,6 +1,7 @@
 //! Progress on stderr: an indicatif bar when stderr is a terminal, plain lines at most every few
 //! seconds otherwise (CI logs), nothing with `--quiet`.
 
+use crate::app::output::errln;
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
@@ -60,7 +61,7 @@ impl Reporter {
                 if last.elapsed() >= LINE_INTERVAL {
                     *last = Instant::now();
                     let t = start.elapsed().as_secs_f64();
-                    eprintln!(
+                    errln!(
                         "fogcal: {done}/{total} tasks ({:.0} %), {t:.0} s",
                         100.0 * done as f64 / (*total).max(1) as f64
                     );
@@ -80,8 +81,8 @@ impl Reporter {
     /// Print a message without tearing the bar.
     pub fn message(&self, msg: &str) {
         match self {
-            Self::Bar(bar) => bar.suspend(|| eprintln!("{msg}")),
-            _ => eprintln!("{msg}"),
+            Self::Bar(bar) => bar.suspend(|| errln!("{msg}")),
+            _ => errln!("{msg}"),
         }
     }
 }

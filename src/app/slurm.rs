@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use crate::store::run_dir::RunDir;
+use crate::store::shell::quote_os;
 use crate::store::tables::{self, TableError};
 
 /// What `fogcal slurm` cannot do.
@@ -142,11 +143,6 @@ pub struct Submitted {
     pub merge_job: String,
 }
 
-/// Single-quotes `text` for bash.
-fn quote(text: &str) -> String {
-    format!("'{}'", text.replace('\'', r"'\''"))
-}
-
 /// A value that goes onto an `#SBATCH` line, which cannot quote: no whitespace or quotes.
 fn directive_value(what: &'static str, value: &str) -> Result<(), SlurmError> {
     if value.is_empty()
@@ -217,12 +213,12 @@ impl SlurmJob {
              set -euo pipefail\n\
              exec {} run {} --shard slurm/{n} --out {} --resume --yes --quiet --threads \"${{SLURM_CPUS_PER_TASK:-1}}\"\n",
             self.name,
-            self.slurm_dir().join("array.sbatch").display(),
-            self.slurm_dir().join("merge.sbatch").display(),
-            self.out.display(),
-            quote(&self.exe.to_string_lossy()),
-            quote(&self.sweep.to_string_lossy()),
-            quote(&self.out.to_string_lossy()),
+            quote_os(self.slurm_dir().join("array.sbatch").as_os_str()),
+            quote_os(self.slurm_dir().join("merge.sbatch").as_os_str()),
+            quote_os(self.out.as_os_str()),
+            quote_os(self.exe.as_os_str()),
+            quote_os(self.sweep.as_os_str()),
+            quote_os(self.out.as_os_str()),
         );
         s
     }
@@ -238,8 +234,8 @@ impl SlurmJob {
              exec {} merge {}\n",
             self.array,
             self.name,
-            quote(&self.exe.to_string_lossy()),
-            quote(&self.out.to_string_lossy()),
+            quote_os(self.exe.as_os_str()),
+            quote_os(self.out.as_os_str()),
         );
         s
     }
@@ -332,13 +328,13 @@ mod tests {
             "#SBATCH --time=00:10:00\n",
             "#SBATCH --cpus-per-task=4\n",
             "#SBATCH --output=/scratch/out/slurm/logs/%x-%A_%a.out\n",
-            "exec '/opt/fogcal bin/fogcal' run '/data/it'\\''s.toml' --shard slurm/7 --out '/scratch/out' --resume --yes --quiet --threads \"${SLURM_CPUS_PER_TASK:-1}\"\n",
+            "exec '/opt/fogcal bin/fogcal' run '/data/it'\\''s.toml' --shard slurm/7 --out /scratch/out --resume --yes --quiet --threads \"${SLURM_CPUS_PER_TASK:-1}\"\n",
         ] {
             assert!(s.contains(line), "missing {line:?} in\n{s}");
         }
         let m = job().merge_script();
         assert!(
-            m.contains("exec '/opt/fogcal bin/fogcal' merge '/scratch/out'\n"),
+            m.contains("exec '/opt/fogcal bin/fogcal' merge /scratch/out\n"),
             "{m}"
         );
         assert!(!m.contains("--array"), "{m}");

@@ -4,14 +4,21 @@
 
 use std::path::PathBuf;
 
+use crate::store::run_state::file_advice;
 use crate::store::tables::TableError;
+
+/// What to do about a missing table: the command that rebuilds it.
+fn missing_table_advice(path: &std::path::Path) -> String {
+    file_advice(path)
+        .unwrap_or_else(|| "give the output folder of a finished `fogcal run`".to_string())
+}
 
 /// Why the figures of a run could not be made. Every variant names the file involved, and its
 /// message says what to do about it.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
     /// A table of the run folder is missing.
-    #[error("{}: no such file; give the output folder of a finished `fogcal run`", path.display())]
+    #[error("{}: no such file; {}", path.display(), missing_table_advice(path))]
     MissingTable {
         /// The missing table.
         path: PathBuf,

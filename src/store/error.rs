@@ -87,7 +87,7 @@ pub enum StoreError {
     },
 
     /// A run folder has no readable `manifest.json`: the run has not finished.
-    #[error("cannot read {}: {source}; give the output folder of a finished run (`fogcal run` writes manifest.json when the sweep completes)", path.display())]
+    #[error("cannot read {}: {source}; {}", path.display(), crate::store::run_state::rebuild_advice(&crate::store::run_dir::RunDir::new(path.parent().unwrap_or(path))))]
     ManifestUnreadable {
         /// The manifest.
         path: PathBuf,

@@ -9,6 +9,9 @@
 //! - [`manifest`]: `manifest.json`, written last and read back as a type;
 //! - [`shard`] and [`merge`]: the files of the shards of a sweep, and their merge;
 //! - [`tables`]: the Parquet format of every table;
+//! - [`run_state`]: what a folder holds (no run, an unfinished, finished or merged run) and the
+//!   command that finishes or rebuilds it, for the messages that point to the fix;
+//! - [`shell`]: paths and values quoted as shell words, for every command a message prints;
 //! - [`error`]: what can go wrong, with what to do about it.
 //!
 //! The store prints nothing and reads no environment: callers pass resolved values (the host
@@ -25,7 +28,9 @@ pub mod merge;
 pub mod prepare;
 pub mod records;
 pub mod run_dir;
+pub mod run_state;
 pub mod shard;
+pub mod shell;
 pub mod tables;
 
 pub use error::StoreError;

@@ -120,6 +120,24 @@ pub fn run_sweep(sweep: &Path, out: &Path, extra: &[&str]) -> Output {
     fogcal_ok(args)
 }
 
+/// Runs the command line `line` (as fogcal prints it for pasting) with `bash -c`, this
+/// build's fogcal first on `PATH`: what a user's paste would do.
+pub fn bash_with_fogcal(line: &str) -> Output {
+    let bin = Path::new(env!("CARGO_BIN_EXE_fogcal")).parent().unwrap();
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let mut cmd = Command::new("bash");
+    without_slurm_array(&mut cmd)
+        .arg("-c")
+        .arg(line)
+        .env("PATH", path)
+        .output()
+        .expect("bash starts")
+}
+
 /// Text of a process's output.
 pub fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()

@@ -357,9 +357,9 @@ fn issue_3_sigint_then_resume_equals_an_uninterrupted_run() {
         assert!(!stopped.out.join(format!("{table}.parquet")).exists());
     }
 
-    // The message tells how to resume; run exactly that command.
+    // The message tells how to resume, with every flag given; run exactly that command.
     let expected = format!(
-        "fogcal run {} --out {} --resume",
+        "fogcal run {} --out {} --threads 2 --quiet --resume",
         stopped.sweep.display(),
         stopped.out.display()
     );

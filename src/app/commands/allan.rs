@@ -9,6 +9,7 @@
 //! analysis and written only after it has succeeded, each file atomically, so a bad input leaves
 //! nothing behind. `--record FILE` is refused where FILE exists, unless `--force`.
 
+use crate::app::output::{errln, out, outln};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -130,6 +131,9 @@ pub enum AllanCommandError {
     /// The figure cannot be drawn.
     #[error("figure: {0}")]
     Figure(String),
+    /// The results cannot be written to stdout.
+    #[error(transparent)]
+    Stdout(#[from] crate::app::output::StdoutError),
     /// A file-system operation on the output folder failed.
     #[error("cannot {action} {}: {source}", path.display())]
     Io {
@@ -183,18 +187,18 @@ pub fn run(args: &AllanArgs) -> Result<ExitCode, AllanCommandError> {
     let block = noise_toml(&noise, &origin_name);
     let files = write_outputs(&out, args.format, &analysis, &image, &block)?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&json_report(&analysis, &noise, &block, &files))
                 .expect("serialises")
-        );
+        )?;
     } else {
-        print!("{}", text_report(&analysis, &noise, &files));
+        out!("{}", text_report(&analysis, &noise, &files))?;
     }
     let memory = rss_and_peak_mib().map_or(String::new(), |(_, peak)| {
         format!(", peak resident memory {peak:.0} MiB")
     });
-    eprintln!(
+    errln!(
         "fogcal allan: {} samples per axis in {:.1} s{memory}",
         analysis.samples,
         start.elapsed().as_secs_f64()

@@ -1,5 +1,6 @@
 //! The `fogcal compare` command: arguments, output, exit status.
 
+use crate::app::output::{out, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -41,12 +42,12 @@ pub fn run(args: &CompareArgs) -> Result<ExitCode, Error> {
     };
     let report = compare(&args.baseline, &args.candidate, &opts)?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&report).expect("report serialises")
-        );
+        )?;
     } else {
-        print!("{}", report.to_text());
+        out!("{}", report.to_text())?;
     }
     Ok(if report.has_regression() {
         ExitCode::from(1)

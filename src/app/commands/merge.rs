@@ -2,6 +2,7 @@
 //! the files: [`crate::store::merge`]). Exit 0, or 1 when the merged tables lack failed units
 //! (listed), or an error (exit 2) that names every problem.
 
+use crate::app::output::errln;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -30,13 +31,13 @@ pub fn run(args: MergeArgs) -> Result<ExitCode, Error> {
             .collect()
     })?;
     if let Some(stale) = &report.taken_over {
-        eprintln!("fogcal: {stale}");
+        errln!("fogcal: {stale}");
     }
     for w in &report.warnings {
-        eprintln!("fogcal merge: warning: {w}");
+        errln!("fogcal merge: warning: {w}");
     }
     let m = &report.manifest;
-    eprintln!(
+    errln!(
         "fogcal merge: sweep {:?}: {} shards, {} units, into {}",
         m.sweep,
         m.shards.as_ref().map_or(0, |s| s.count),
@@ -46,12 +47,12 @@ pub fn run(args: MergeArgs) -> Result<ExitCode, Error> {
     if m.failed_units.is_empty() {
         return Ok(ExitCode::SUCCESS);
     }
-    eprintln!(
+    errln!(
         "fogcal merge: {} units failed; the tables hold the others (see manifest.json):",
         m.failed_units.len()
     );
     for f in &m.failed_units {
-        eprintln!("  {}: {}", f.only, f.error);
+        errln!("  {}: {}", f.only, f.error);
     }
     Ok(ExitCode::from(1))
 }

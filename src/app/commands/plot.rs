@@ -1,5 +1,6 @@
 //! The `fogcal plot` command.
 
+use crate::app::output::outln;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -56,7 +57,7 @@ pub fn run(args: &PlotArgs) -> Result<ExitCode, Error> {
     })?;
     progress.finish();
     for p in &written {
-        println!("{}", p.display());
+        outln!("{}", p.display())?;
     }
     Ok(ExitCode::SUCCESS)
 }

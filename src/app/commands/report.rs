@@ -1,5 +1,6 @@
 //! The `fogcal report` command.
 
+use crate::app::output::outln;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -71,6 +72,6 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, Error> {
     write_bytes_atomic(&out, text.as_bytes())?;
     progress.update(done + 1);
     progress.finish();
-    println!("{}", out.display());
+    outln!("{}", out.display())?;
     Ok(ExitCode::SUCCESS)
 }

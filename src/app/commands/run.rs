@@ -10,7 +10,9 @@ pub mod select;
 pub mod shard;
 pub mod sweep;
 
-use std::path::PathBuf;
+use crate::app::output::{errln, out};
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -20,10 +22,12 @@ use sweep::{RunOptions, RunReport, run_sweep};
 
 use crate::app::env;
 use crate::app::error::Error;
+use crate::app::invocation::Invocation;
 use crate::config::{Config, DEFAULT_TOML};
 use crate::report::text as summary;
 use crate::store::run_dir::RunDir;
 use crate::store::shard::Shard;
+use crate::store::shell;
 use crate::store::tables;
 
 // No `Default`: a derived one would not be clap's defaults (it gave `--max-minutes 0`); the
@@ -68,15 +72,17 @@ pub struct RunArgs {
 
 static CANCEL: AtomicBool = AtomicBool::new(false);
 
-/// Runs the command.
-pub fn run(args: RunArgs) -> Result<ExitCode, Error> {
+/// Runs the command; `given` is its command line as given, which the hints repeat.
+pub fn run(args: RunArgs, given: &Invocation) -> Result<ExitCode, Error> {
     let cfg = Config::validate(super::load_raw(
         args.sweep.as_ref(),
         DEFAULT_TOML,
         "sweeps/default.toml (embedded)",
     )?)?;
     let shard = args.shard.map(|spec| spec.resolve(env::var)).transpose()?;
-    let opts = options(&args, &cfg, shard);
+    let opts = options(&args, &cfg, given, shard);
+    warn_oversubscription(args.threads);
+    let hints = Hints::new(given, &opts.out, shard);
     // First Ctrl-C (or SIGTERM): stop cleanly and keep the checkpoints; a second one: now.
     let _ = ctrlc::set_handler(|| {
         if CANCEL.swap(true, Ordering::SeqCst) {
@@ -88,7 +94,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, Error> {
         Some(shard) => match run_shard(&cfg, &opts, shard, &CANCEL)? {
             ShardOutcome::Ran(report) => *report,
             ShardOutcome::Skipped { dir } => {
-                eprintln!(
+                errln!(
                     "fogcal: shard {shard} of sweep {:?} is already complete in {}: skipped (--force recomputes it)",
                     cfg.name,
                     dir.display()
@@ -97,22 +103,77 @@ pub fn run(args: RunArgs) -> Result<ExitCode, Error> {
             }
         },
     };
-    conclude(&cfg, &opts, shard, &report)
+    conclude(&cfg, &opts, &hints, shard, &report)
 }
 
-/// The options of the run, and the command line that reproduces it (for messages).
-fn options(args: &RunArgs, cfg: &Config, shard: Option<Shard>) -> RunOptions {
+/// Warns when `--threads` exceeds the cores: the extra threads only take turns on them, which
+/// is slower (their scheduling and caches), never faster; the run goes ahead.
+fn warn_oversubscription(threads: usize) {
+    let Ok(cores) = std::thread::available_parallelism() else {
+        return;
+    };
+    if threads > cores.get() {
+        errln!(
+            "fogcal: warning: --threads {threads} is more than the {cores} cores this process may use: the extra threads only take turns on them and slow the run down; --threads {cores} (or 0, all cores) is faster"
+        );
+    }
+}
+
+/// The commands that the messages of a run print: the command line as given (every flag kept,
+/// quoted for the shell), with the output folder made explicit and the shard resolved.
+struct Hints {
+    /// The run as given, without `--resume` and `--force`.
+    base: Invocation,
+}
+
+impl Hints {
+    fn new(given: &Invocation, out: &Path, shard: Option<Shard>) -> Self {
+        let mut base = given
+            .without(&["resume", "force"])
+            .with("out", [OsStr::new("--out"), out.as_os_str()]);
+        if let Some(s) = shard {
+            // `--shard slurm` resolved, so that the command also works outside the job array.
+            base = base.with("shard", ["--shard".to_string(), s.to_string()]);
+        }
+        Self { base }
+    }
+
+    /// The run, without `--resume` and `--force` (what a storage failure's message resumes).
+    fn command(&self) -> String {
+        self.base.to_shell()
+    }
+
+    /// Continues this run (its `--only` units included).
+    fn resume(&self) -> String {
+        self.base.with("resume", ["--resume"]).to_shell()
+    }
+
+    /// Finishes every unit of the sweep.
+    fn finish(&self) -> String {
+        self.base
+            .without(&["only"])
+            .with("resume", ["--resume"])
+            .to_shell()
+    }
+
+    /// Reruns the unit `only` alone.
+    fn rerun(&self, only: &str) -> String {
+        self.base
+            .without(&["only"])
+            .with("resume", ["--resume"])
+            .with("only", ["--only", only])
+            .to_shell()
+    }
+}
+
+/// The options of the run (`command`, for messages: [`Hints::command`]).
+fn options(args: &RunArgs, cfg: &Config, given: &Invocation, shard: Option<Shard>) -> RunOptions {
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
-    let sweep_arg = args
-        .sweep
-        .as_ref()
-        .map_or(String::new(), |p| format!(" {}", p.display()));
-    let shard_arg = shard.map_or(String::new(), |s| format!(" --shard {s}"));
     RunOptions {
-        command: format!("fogcal run{sweep_arg}{shard_arg} --out {}", out.display()),
+        command: Hints::new(given, &out, shard).command(),
         out,
         threads: args.threads,
         resume: args.resume,
@@ -129,41 +190,58 @@ fn options(args: &RunArgs, cfg: &Config, shard: Option<Shard>) -> RunOptions {
 fn conclude(
     cfg: &Config,
     opts: &RunOptions,
+    hints: &Hints,
     shard: Option<Shard>,
     report: &RunReport,
 ) -> Result<ExitCode, Error> {
-    let command = &opts.command;
     if report.interrupted {
-        eprintln!(
-            "fogcal: interrupted; finished units are checkpointed in {}. Resume with:\n  {command} --resume",
-            report.out.display()
+        errln!(
+            "fogcal: interrupted; finished units are checkpointed in {}. Resume with:\n  {}",
+            report.out.display(),
+            hints.resume()
         );
         return Ok(ExitCode::from(130));
     }
     if report.missing_units > 0 {
-        eprintln!(
-            "fogcal: the selected units are checkpointed in {}; {} units of the sweep have none yet, so no tables are written. Finish with:\n  {command} --resume",
+        // An `--only` run: its failures first (a rerun unit may fail again), then the rest.
+        report_failures(report, hints);
+        errln!(
+            "fogcal: the units that ran are in {}; {} units of the sweep have no checkpoint yet, so no tables are written. Finish with:\n  {}",
             report.out.display(),
-            report.missing_units
+            report.missing_units,
+            hints.finish()
         );
         return Ok(exit_status(report));
     }
     if !opts.quiet {
         print_results(cfg, opts, shard, report)?;
     }
-    if !report.failed_units.is_empty() {
-        eprintln!(
-            "fogcal: {} units failed (see manifest.json):",
-            report.failed_units.len()
-        );
-        for f in &report.failed_units {
-            eprintln!(
-                "  {}: {}\n    rerun alone: {command} --resume --only {}",
-                f.only, f.error, f.only
-            );
-        }
-    }
+    report_failures(report, hints);
     Ok(exit_status(report))
+}
+
+/// The failed units, each with the command that reruns it alone.
+fn report_failures(report: &RunReport, hints: &Hints) {
+    if report.failed_units.is_empty() {
+        return;
+    }
+    errln!(
+        "fogcal: {} units failed{}:",
+        report.failed_units.len(),
+        if report.manifest.is_some() {
+            " (see manifest.json)"
+        } else {
+            ""
+        }
+    );
+    for f in &report.failed_units {
+        errln!(
+            "  {}: {}\n    rerun alone: {}",
+            f.only,
+            f.error,
+            hints.rerun(&f.only)
+        );
+    }
 }
 
 /// 0, or 1 when units failed.
@@ -188,10 +266,10 @@ fn print_results(
         ..Default::default()
     };
     if let Ok(text) = summary::render(&rows, &filter) {
-        print!("{text}");
+        out!("{text}")?;
     }
     if let Some(m) = &report.manifest {
-        eprintln!(
+        errln!(
             "fogcal: {} units, {:.3e} IMU steps in {:.1} s on {} threads; tables in {}",
             m.units_total,
             m.steps_simulated as f64,
@@ -201,10 +279,10 @@ fn print_results(
         );
     }
     if let Some(s) = shard {
-        eprintln!(
+        errln!(
             "fogcal: shard {s} is complete; once all {} shards are, merge them with:\n  fogcal merge {}",
             s.count,
-            opts.out.display()
+            shell::quote_os(opts.out.as_os_str())
         );
     }
     Ok(())

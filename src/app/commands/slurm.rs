@@ -1,6 +1,7 @@
 //! `fogcal slurm SWEEP --array N`: writes the sbatch scripts that run a sweep as a Slurm job
 //! array and merge it ([`crate::app::slurm`]); `--submit` submits them and prints the job ids.
 
+use crate::app::output::{errln, outln};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -8,6 +9,7 @@ use crate::app::error::Error;
 use crate::app::slurm::{Scripts, SlurmError, SlurmJob, submit};
 use crate::config::{Config, RawConfig};
 use crate::engine::plan;
+use crate::store::shell::quote_os;
 
 /// The arguments of `fogcal slurm`.
 #[derive(Debug, clap::Args)]
@@ -48,7 +50,7 @@ pub fn run(args: SlurmArgs) -> Result<ExitCode, Error> {
     }
     let job = job(&cfg, &args)?;
     let scripts = job.write()?;
-    eprintln!(
+    errln!(
         "fogcal slurm: sweep {:?}, {units} units in {} shards; scripts:\n  {}\n  {}",
         cfg.name,
         job.array,
@@ -56,10 +58,10 @@ pub fn run(args: SlurmArgs) -> Result<ExitCode, Error> {
         scripts.merge.display()
     );
     if !args.submit {
-        eprintln!(
+        errln!(
             "submit them with:\n  jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:$jid --kill-on-invalid-dep=yes {}",
-            scripts.array.display(),
-            scripts.merge.display()
+            quote_os(scripts.array.as_os_str()),
+            quote_os(scripts.merge.as_os_str())
         );
         return Ok(ExitCode::SUCCESS);
     }
@@ -97,15 +99,15 @@ fn job(cfg: &Config, args: &SlurmArgs) -> Result<SlurmJob, SlurmError> {
 /// Submits the scripts and prints the job ids.
 fn submitted(job: &SlurmJob, scripts: &Scripts) -> Result<ExitCode, Error> {
     let ids = submit(scripts)?;
-    eprintln!(
+    errln!(
         "fogcal slurm: submitted job array {} ({} tasks) and merge job {} (runs when every task succeeded); rerun failed tasks with `sbatch --array=K {}`, then `sbatch {}`",
         ids.array_job,
         job.array,
         ids.merge_job,
-        scripts.array.display(),
-        scripts.merge.display()
+        quote_os(scripts.array.as_os_str()),
+        quote_os(scripts.merge.as_os_str())
     );
-    println!("array_job_id={}", ids.array_job);
-    println!("merge_job_id={}", ids.merge_job);
+    outln!("array_job_id={}", ids.array_job)?;
+    outln!("merge_job_id={}", ids.merge_job)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,5 +1,6 @@
 //! `fogcal summary DIR`: a readable table of a finished run.
 
+use crate::app::output::out;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -34,6 +35,6 @@ pub fn run(args: SummaryArgs) -> Result<ExitCode, Error> {
         pass: args.pass,
     };
     let text = summary::render(&rows, &filter).map_err(|source| Error::Summary { path, source })?;
-    print!("{text}");
+    out!("{text}")?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,7 @@
 //! `fogcal verify`: the chain without noise, every quantity's error pass by pass (the paper's
 //! section 3). Exit status 1 when the last pass misses the tolerance.
 
+use crate::app::output::{errln, out, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -20,8 +21,8 @@ pub struct VerifyArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Largest accepted relative error of the last pass, %.
-    #[arg(long, default_value_t = PAPER_TOLERANCE_PCT)]
+    /// Largest accepted relative error of the last pass, % (a number > 0).
+    #[arg(long, default_value_t = PAPER_TOLERANCE_PCT, value_parser = parse_tolerance_pct)]
     pub tolerance_pct: f64,
 }
 
@@ -29,6 +30,21 @@ pub struct VerifyArgs {
 #[derive(Debug, thiserror::Error)]
 #[error("unknown solver {0:?}: use closed-form, least-squares or vector")]
 pub struct UnknownSolver(String);
+
+/// `--tolerance-pct` is not a positive number.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{0:?} is not a tolerance: give a percentage > 0, e.g. 1e-4 (a tolerance of 0 or less fails every quantity)"
+)]
+pub struct BadTolerance(String);
+
+/// A tolerance in percent: finite and > 0 (clap's value parser: its error is clap's, exit 2).
+fn parse_tolerance_pct(s: &str) -> Result<f64, BadTolerance> {
+    match s.parse::<f64>() {
+        Ok(x) if x > 0.0 && x.is_finite() => Ok(x),
+        _ => Err(BadTolerance(s.to_string())),
+    }
+}
 
 /// A solver by its name (clap's value parser: its error goes into clap's message).
 fn parse_solver(s: &str) -> Result<Solver, UnknownSolver> {
@@ -51,24 +67,24 @@ pub fn run(args: VerifyArgs) -> Result<ExitCode, Error> {
     let cfg = Config::validate(raw)?;
     let report = verify::verify(&cfg)?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&report).expect("report serialises")
-        );
+        )?;
     } else {
-        print!("{}", report.to_text());
+        out!("{}", report.to_text())?;
     }
     let failures = report.failures(args.tolerance_pct);
     if failures.is_empty() {
         return Ok(ExitCode::SUCCESS);
     }
-    eprintln!(
+    errln!(
         "fogcal verify: {} quantities exceed {:e} % in the last pass:",
         failures.len(),
         args.tolerance_pct
     );
     for f in failures {
-        eprintln!("  {f}");
+        errln!("  {f}");
     }
     Ok(ExitCode::from(1))
 }

@@ -4,12 +4,21 @@ use std::path::{Path, PathBuf};
 
 use polars::prelude::PolarsError;
 
-fn io_advice(action: &str) -> &'static str {
-    if action == "open" {
-        "check that the file exists and is readable (is this the folder of a finished fogcal run?)"
-    } else {
-        "check that the directory exists, is writable and the disk is not full"
+use crate::store::run_state::file_advice;
+
+fn io_advice(path: &Path, action: &str) -> String {
+    if action != "open" {
+        return "check that the directory exists, is writable and the disk is not full".into();
     }
+    file_advice(path).unwrap_or_else(|| {
+        "check that the file exists and is readable (is this the folder of a finished fogcal run?)"
+            .into()
+    })
+}
+
+/// What to do about a damaged file: the command that rebuilds it.
+fn rebuild(path: &Path) -> String {
+    file_advice(path).unwrap_or_else(|| "rerun the fogcal command that wrote it".into())
 }
 
 /// Everything that can go wrong while writing, reading, merging or summarising a table.
@@ -18,7 +27,7 @@ fn io_advice(action: &str) -> &'static str {
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
     /// A file-system operation failed (create, write, fsync, rename, open, ...).
-    #[error("cannot {action} `{}`: {source}; {}", path.display(), io_advice(action))]
+    #[error("cannot {action} `{}`: {source}; {}", path.display(), io_advice(path, action))]
     Io {
         /// The file.
         path: PathBuf,
@@ -40,7 +49,7 @@ pub enum TableError {
     },
 
     /// polars could not read a Parquet file: it is truncated, corrupt or not Parquet at all.
-    #[error("cannot read Parquet file `{}`: {source}; the file is truncated, corrupt or not a Parquet file: delete it and rerun the step that produced it", path.display())]
+    #[error("cannot read Parquet file `{}`: {source}; the file is truncated, corrupt or not a Parquet file: delete it; {}", path.display(), rebuild(path))]
     ParquetRead {
         /// The file.
         path: PathBuf,
@@ -50,7 +59,7 @@ pub enum TableError {
     },
 
     /// polars panicked while reading a file (a corrupt file it did not check for).
-    #[error("polars failed on `{}` ({message}); the file is probably corrupt: delete it and rerun the step that produced it", path.display())]
+    #[error("polars failed on `{}` ({message}); the file is probably corrupt: delete it; {}", path.display(), rebuild(path))]
     ReaderPanic {
         /// The file.
         path: PathBuf,
@@ -99,7 +108,7 @@ pub enum TableError {
     },
 
     /// The decoded content of a file does not match the checksum its writer stored.
-    #[error("`{}` is corrupt: {detail}; delete it and rerun the step that produced it", path.display())]
+    #[error("`{}` is corrupt: {detail}; delete it; {}", path.display(), rebuild(path))]
     ChecksumMismatch {
         /// The file.
         path: PathBuf,

@@ -9,6 +9,7 @@
 //! checkpoints in unit order, so they equal those of an uninterrupted run. The folder's layout:
 //! [`crate::store::run_dir`].
 
+use crate::app::output::errln;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -309,7 +310,7 @@ fn refuse_long_runs(run: &Run<'_>) -> Result<(), SweepError> {
 fn open_folder(run: &Run<'_>) -> Result<RunLock, Error> {
     let lock = RunLock::acquire(&run.dir, &LockOwner::this_process(&run.opts.host))?;
     if let Some(stale) = lock.taken_over() {
-        eprintln!("fogcal: {stale}");
+        errln!("fogcal: {stale}");
     }
     let existing = if run.opts.resume {
         Existing::Resume
@@ -325,9 +326,11 @@ fn open_folder(run: &Run<'_>) -> Result<RunLock, Error> {
 
 fn report_discarded(scan: &Scan) {
     for d in &scan.discarded {
-        eprintln!(
+        errln!(
             "fogcal: checkpoint of unit sigma={:e},seed={} is unreadable ({}); recomputing it",
-            d.unit.sigma_rad_s, d.unit.seed, d.reason
+            d.unit.sigma_rad_s,
+            d.unit.seed,
+            d.reason
         );
     }
 }
@@ -358,7 +361,7 @@ fn select(run: &Run<'_>, mut pending: Vec<UnitNoise>) -> Result<Vec<UnitNoise>, 
 fn announce(run: &Run<'_>, pending: &[UnitNoise]) {
     let (cfg, size) = (run.cfg, &run.size);
     let resumed = run.resumed.0;
-    eprintln!(
+    errln!(
         "fogcal: sweep {:?}: {} units ({} {} x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, estimated {:.1} s{}",
         cfg.name,
         run.units.len(),
