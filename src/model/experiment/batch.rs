@@ -252,13 +252,12 @@ fn scalar_drifts<V: Lanes>(drifts: &mut [Drift], runs: &mut [Prepared]) -> [V; 3
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::experiment::tests::colored;
     use crate::model::experiment::{Estimates, UnitNoise};
     use crate::model::lanes::{dispatch, dispatch_portable};
     use crate::model::navigator;
-    use crate::model::noise::{GaussMarkov, NoiseModel, correlation_cholesky};
     use crate::model::spec::{ExperimentSpec, test_spec};
     use crate::model::streams::Phase;
-    use crate::model::units::{arcsec_to_rad, deg_per_h_to_rad_per_s, rrw_deg_per_h_sqrt_h_to_si};
     use nalgebra::SVector;
 
     /// The simulation of one run written out plainly on nalgebra types: the formulation the
@@ -292,20 +291,6 @@ mod tests {
             mean_x,
             mean_dx,
             fit_residual_rms: exp.diagnostic_fit.fit(&kept).residual_rms,
-        }
-    }
-
-    /// Every noise model of [`crate::model::noise`] at once.
-    fn colored() -> NoiseModel {
-        let l = correlation_cholesky(&[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 1.0]]).unwrap();
-        NoiseModel {
-            white_cholesky: Some(l),
-            bias_instability: Some(GaussMarkov {
-                sigma_rad_s: [deg_per_h_to_rad_per_s(0.01); 3],
-                tau_s: [30.0; 3],
-            }),
-            rate_random_walk: Some([rrw_deg_per_h_sqrt_h_to_si(0.01); 3]),
-            quantization_rad: Some([arcsec_to_rad(0.002); 3]),
         }
     }
 

@@ -86,9 +86,8 @@ pub(super) fn for_each_chunk<E: From<RecordError>>(
         }
         row += 1;
         let picked = layout.fields(text, line_no)?;
-        for a in 0..3 {
-            let v = layout.value(picked[a], &columns.gyro[a], row, line_no)?;
-            chunk.gyro[a].push(v);
+        for ((field, name), values) in picked.iter().zip(&columns.gyro).zip(&mut chunk.gyro) {
+            values.push(layout.value(field, name, row, line_no)?);
         }
         if let Some(t) = chunk.time.as_mut() {
             t.push(layout.value(picked[3], TIME_COLUMN, row, line_no)?);
