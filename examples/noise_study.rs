@@ -51,7 +51,7 @@ fn main() {
         labels.entry(r.sigma_index).or_insert_with(|| {
             r.axes
                 .iter()
-                .filter(|(_, v)| *v != 0.0)
+                .filter(|(_, v)| *v != fogcal::config::AxisValue::Number(0.0))
                 .map(|(n, v)| format!("{}={v}", n.trim_start_matches("axis_")))
                 .collect::<Vec<_>>()
                 .join(" ")

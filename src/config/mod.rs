@@ -44,8 +44,8 @@ pub struct NoiseLevel {
 pub struct GridPoint {
     /// The white noise of the point's units.
     pub level: NoiseLevel,
-    /// The value of each axis of [`Config::axes`] (empty without axes).
-    pub axis_values: Vec<f64>,
+    /// The value of each axis of [`Config::axes`] in the tables (empty without axes).
+    pub axis_values: Vec<AxisValue>,
     /// Everything else the experiment needs.
     pub spec: ExperimentSpec,
 }
@@ -104,30 +104,30 @@ impl Config {
             .expect("embedded paper.toml is valid")
     }
 
-    /// Validate a raw configuration and convert it to internal units, point by point.
+    /// Validate a raw configuration and convert it to internal units, point by point: the file
+    /// of each combination of the axes' steps is validated as a file of its own.
     pub fn validate(raw: RawConfig) -> Result<Self, ConfigError> {
         validate::name(&raw.name)?;
-        let base = base_spec(&raw)?;
-        let n = &raw.noise;
-        let levels = noise::levels(n, base.rate_hz)?;
-        if n.seeds == 0 {
-            return Err(error::err("noise.seeds", 0, "must be at least 1"));
-        }
-        let axes = axes::validate_axes(&raw.axis)?;
+        let axes = axes::validate_axes(&raw)?;
         let combos = axes::axis_combinations(&axes);
-        let models = combos
-            .iter()
-            .map(|values| axes::model_at(n, &axes, values))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut points = Vec::with_capacity(levels.len() * combos.len());
-        for level in levels {
-            for (values, model) in combos.iter().zip(&models) {
-                let mut spec = base.clone();
-                spec.noise_model = *model;
+        let mut experiments = Vec::with_capacity(combos.len());
+        for (i, combo) in combos.iter().enumerate() {
+            let at = |e| axes::at_point(e, i, &axes, combo);
+            let point_raw = axes::raw_at(&raw, &axes, combo)?;
+            experiments.push(experiment(&point_raw).map_err(at)?);
+        }
+        let levels = experiments.first().map_or(0, |(levels, _)| levels.len());
+        let mut points = Vec::with_capacity(levels * combos.len());
+        for level in 0..levels {
+            for (combo, (point_levels, spec)) in combos.iter().zip(&experiments) {
                 points.push(GridPoint {
-                    level,
-                    axis_values: values.clone(),
-                    spec,
+                    level: point_levels[level],
+                    axis_values: axes
+                        .iter()
+                        .zip(combo)
+                        .map(|(a, &s)| a.value(s).clone())
+                        .collect(),
+                    spec: spec.clone(),
                 });
             }
         }
@@ -135,8 +135,8 @@ impl Config {
             name: raw.name.clone(),
             points,
             axes,
-            seeds: n.seeds,
-            master_seed: n.master_seed,
+            seeds: raw.noise.seeds,
+            master_seed: raw.noise.master_seed,
             raw,
         })
     }
@@ -152,13 +152,24 @@ impl Config {
     }
 
     /// The `axis_<name>` columns and values of grid point `point` (empty without axes).
-    pub fn axis_columns(&self, point: usize) -> Vec<(String, f64)> {
+    pub fn axis_columns(&self, point: usize) -> Vec<(String, AxisValue)> {
         self.axes
             .iter()
             .zip(&self.points[point].axis_values)
-            .map(|(a, &v)| (a.column(), v))
+            .map(|(a, v)| (a.column(), v.clone()))
             .collect()
     }
+}
+
+/// The white-noise levels and the experiment of one file (of one grid point).
+fn experiment(raw: &RawConfig) -> Result<(Vec<NoiseLevel>, ExperimentSpec), ConfigError> {
+    let mut spec = base_spec(raw)?;
+    let levels = noise::levels(&raw.noise, spec.rate_hz)?;
+    if raw.noise.seeds == 0 {
+        return Err(error::err("noise.seeds", 0, "must be at least 1"));
+    }
+    spec.noise_model = noise::noise_model(&raw.noise)?;
+    Ok((levels, spec))
 }
 
 /// Everything but the noise grid: the experiment every grid point starts from (white noise).

@@ -29,16 +29,49 @@ pub struct RawConfig {
     pub axis: Vec<RawAxis>,
 }
 
-/// One sweep axis beyond sigma: every key gets each value in turn.
+/// One sweep axis beyond sigma: its keys get each step's values in turn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawAxis {
     /// Names the table column `axis_<name>`.
     pub name: String,
-    /// Dotted paths of numeric `noise.*` parameters present in the file (array elements by
-    /// index: `noise.white_correlation.0.1`); all receive the same value.
+    /// Dotted paths of keys present in the file (array elements by index:
+    /// `truth.scale_factor.0`, `noise.white_correlation.0.1`).
     pub keys: Vec<String>,
-    pub values: Vec<f64>,
+    /// The steps: one value for every key, or a tuple of one value per key.
+    pub values: Vec<RawStep>,
+}
+
+/// One value of an axis as written: of the type of the key it sets.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum AxisValue {
+    /// `true` or `false`.
+    Bool(bool),
+    /// A number (an integer key takes a whole number).
+    Number(f64),
+    /// A string: an enumerated value (`"sensors"`) or the name of an orientation set.
+    Text(String),
+}
+
+impl std::fmt::Display for AxisValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Bool(b) => write!(f, "{b}"),
+            Self::Number(x) => write!(f, "{x}"),
+            Self::Text(s) => write!(f, "{s:?}"),
+        }
+    }
+}
+
+/// One step of an axis as written: a value for all its keys, or one value per key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RawStep {
+    /// Every key of the axis gets this value.
+    One(AxisValue),
+    /// Key `k` of the axis gets element `k`.
+    Tuple(Vec<AxisValue>),
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -69,39 +102,33 @@ pub struct RawMisalignment {
     pub zy: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawTable {
-    /// `"standard"` or an explicit list.
+    /// `"standard"`, the name of one of [`Self::sets`], or an explicit list.
     #[serde(default)]
     pub orientations: RawOrientations,
+    /// Named orientation sets (`[table.sets]`, `name = [ { rotations = [...] }, ... ]`), which
+    /// `orientations` (and an axis over it) may name.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub sets: std::collections::BTreeMap<String, Vec<RawOrientation>>,
 }
 
-impl Default for RawTable {
-    fn default() -> Self {
-        Self {
-            orientations: RawOrientations::Named(StandardSet::Standard),
-        }
-    }
-}
+/// The name of the paper's twelve-orientation set.
+pub const STANDARD_SET: &str = "standard";
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum RawOrientations {
-    Named(StandardSet),
+    /// [`STANDARD_SET`] or the name of a set of `[table.sets]`.
+    Named(String),
     List(Vec<RawOrientation>),
 }
 
 impl Default for RawOrientations {
     fn default() -> Self {
-        Self::Named(StandardSet::Standard)
+        Self::Named(STANDARD_SET.to_string())
     }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum StandardSet {
-    Standard,
 }
 
 /// One orientation as a sequence of rotations about navigation axes: `C_b^n = R_1 R_2 ...`.

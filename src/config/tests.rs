@@ -284,10 +284,11 @@ fn axes_make_a_product_grid_sigma_slowest() {
     ) + "[[axis]]\nname = \"bi_y\"\nkeys = [\"noise.bias_instability.sigma_deg_per_h.1\"]\nvalues = [0, 0.01, 0.02]\n[[axis]]\nname = \"q\"\nkeys = [\"noise.quantization_arcsec\"]\nvalues = [0, 0.5]\n";
     let c = Config::from_toml(&text, "axes.toml").unwrap();
     assert_eq!(c.points.len(), 2 * 3 * 2);
-    assert_eq!(c.points[0].axis_values, [0.0, 0.0]);
-    assert_eq!(c.points[1].axis_values, [0.0, 0.5]);
-    assert_eq!(c.points[2].axis_values, [0.01, 0.0]);
-    assert_eq!(c.points[6].axis_values, [0.0, 0.0]);
+    let num = |xs: [f64; 2]| xs.map(AxisValue::Number).to_vec();
+    assert_eq!(c.points[0].axis_values, num([0.0, 0.0]));
+    assert_eq!(c.points[1].axis_values, num([0.0, 0.5]));
+    assert_eq!(c.points[2].axis_values, num([0.01, 0.0]));
+    assert_eq!(c.points[6].axis_values, num([0.0, 0.0]));
     assert_eq!(c.points[5].level.sigma_rad_s, 1e-8);
     assert_eq!(c.points[6].level.sigma_rad_s, 1e-7);
     assert!(c.points[0].spec.noise_model.is_white() && c.points[6].spec.noise_model.is_white());
@@ -298,7 +299,10 @@ fn axes_make_a_product_grid_sigma_slowest() {
     assert!(m.quantization_rad.is_some());
     assert_eq!(
         c.axis_columns(5),
-        [("axis_bi_y".to_string(), 0.02), ("axis_q".to_string(), 0.5)]
+        [
+            ("axis_bi_y".to_string(), AxisValue::Number(0.02)),
+            ("axis_q".to_string(), AxisValue::Number(0.5))
+        ]
     );
 }
 
@@ -462,4 +466,126 @@ mod orientation_set_tests {
             );
         }
     }
+}
+
+/// The paper's file at one noise level with `axes` appended.
+fn paper_with_axes(axes: &str) -> Result<Config, ConfigError> {
+    let text = PAPER_TOML.replace(
+        "sigma_rad_s = { from = 1e-8, to = 1e-6, points = 9 }",
+        "sigma_rad_s = [1e-8, 1e-7]",
+    ) + axes;
+    Config::from_toml(&text, "axes.toml")
+}
+
+/// Issue 14: keys of every section, of each type, and tuples that move several keys together.
+#[test]
+fn issue_14_axes_over_any_key_make_one_experiment_per_point() {
+    let c = paper_with_axes(
+        "[[axis]]\nname = \"pair\"\nkeys = [\"imu.rate_hz\", \"identification.polynomial_degree\"]\nvalues = [[50, 10], [200, 14]]\n\
+         [[axis]]\nname = \"reset\"\nkeys = [\"run.yaw_reset\"]\nvalues = [true, false]\n\
+         [[axis]]\nname = \"solver\"\nkeys = [\"identification.solver\"]\nvalues = [\"closed-form\", \"vector\"]\n",
+    )
+    .unwrap();
+    assert_eq!(c.points.len(), 2 * 2 * 2 * 2);
+    let p = &c.points[5]; // sigma 1e-8; pair step 1, reset step 0, solver step 1
+    assert_eq!(p.spec.rate_hz, 200.0);
+    assert_eq!(p.spec.polynomial_degree, 14);
+    assert_eq!(p.spec.autonomous_samples, 120_000);
+    assert!(p.spec.yaw_reset);
+    assert_eq!(p.spec.solver, Solver::Vector);
+    assert_eq!(
+        p.axis_values,
+        [
+            AxisValue::Number(200.0),
+            AxisValue::Bool(true),
+            AxisValue::Text("vector".into())
+        ]
+    );
+    let q = &c.points[2];
+    assert_eq!((q.spec.rate_hz, q.spec.polynomial_degree), (50.0, 10));
+    assert!(!q.spec.yaw_reset);
+    assert_eq!(q.spec.solver, Solver::ClosedForm);
+    // The sigma grid is slowest and the same at every point.
+    assert_eq!(c.points[8].level.sigma_rad_s, 1e-7);
+    // A file without axes gives the same spec as the axis point with the file's values.
+    let plain = Config::paper();
+    assert_eq!(c.points[0].spec.noise_model, plain.spec(0).noise_model);
+    let at = paper_with_axes(
+        "[[axis]]\nname = \"lat\"\nkeys = [\"site.latitude_deg\"]\nvalues = [58.0, 30.0]\n",
+    )
+    .unwrap();
+    assert_eq!(at.points[0].spec, *plain.spec(0));
+    assert_ne!(at.points[1].spec, *plain.spec(0));
+}
+
+/// Issue 14: `[table.sets]` names orientation lists that `table.orientations` and an axis name.
+#[test]
+fn issue_14_named_orientation_sets_can_be_chosen_and_swept() {
+    let reversed = (0..12)
+        .rev()
+        .map(|k| {
+            let theta = 45.0 + 90.0 * (k % 4) as f64;
+            let then = [
+                "",
+                ", { axis = \"up\", angle_deg = 90.0 }",
+                ", { axis = \"north\", angle_deg = 90.0 }",
+            ][k / 4];
+            format!("{{ rotations = [{{ axis = \"east\", angle_deg = {theta:.1} }}{then}] }}")
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    let sets = format!("[table.sets]\nreversed = [{reversed}]\n");
+    let axis = "[[axis]]\nname = \"set\"\nkeys = [\"table.orientations\"]\nvalues = [\"standard\", \"reversed\"]\n";
+    // The closed-form solver needs the standard set in its order: the vector solver.
+    let vector = |axes: &str| {
+        let text = PAPER_TOML.replace("solver = \"closed-form\"", "solver = \"vector\"") + axes;
+        Config::from_toml(&text, "sets.toml")
+    };
+    let c = vector(&format!("{sets}{axis}")).unwrap();
+    let (a, b) = (
+        &c.points[0].spec.orientations,
+        &c.points[1].spec.orientations,
+    );
+    assert_eq!(a.len(), 12);
+    assert_eq!(b.len(), 12);
+    assert!((a[0].c_b_n - b[11].c_b_n).abs().max() < 1e-12);
+    assert!((a[0].c_b_n - b[0].c_b_n).abs().max() > 0.1);
+    // A name of no set, with the nearest name.
+    let e = vector(&format!(
+        "{sets}[[axis]]\nname = \"set\"\nkeys = [\"table.orientations\"]\nvalues = [\"standard\", \"revresed\"]\n"
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("table.orientations")
+            && e.contains("did you mean \"reversed\"")
+            && e.contains("axis `set`"),
+        "{e}"
+    );
+    // No set may be called "standard".
+    let e = paper_with_axes("[table.sets]\nstandard = []\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("table.sets.standard"), "{e}");
+}
+
+/// Issue 14: steps must label their points apart, and a tuple has one value per key.
+#[test]
+fn issue_14_axis_steps_are_checked_before_the_points() {
+    let e = paper_with_axes(
+        "[[axis]]\nname = \"t\"\nkeys = [\"run.autonomous_s\"]\nvalues = [600, 600]\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("axis[0].values[1]") && e.contains("two steps"),
+        "{e}"
+    );
+    let e = paper_with_axes("[[axis]]\nname = \"x\"\nkeys = [\"noise.seeds\"]\nvalues = [1]\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cannot be swept") && e.contains("axis `x`"),
+        "{e}"
+    );
 }

@@ -5,7 +5,8 @@
 
 use super::error::{ConfigError, err, finite, positive};
 use super::raw::{
-    RawIdentification, RawImu, RawOrientations, RawRun, RawSite, RawTable, RawTruth, StandardSet,
+    RawIdentification, RawImu, RawOrientation, RawOrientations, RawRun, RawSite, RawTable,
+    RawTruth, STANDARD_SET,
 };
 use crate::model::alignment::Alignment;
 use crate::model::calibration::{self, Solver};
@@ -118,19 +119,62 @@ pub(crate) fn truth(t: &RawTruth) -> Result<GyroErrors, ConfigError> {
     })
 }
 
-/// `[table]`: the standard set, or an explicit list of distinct orientations.
+/// `[table]`: the standard set, a named set of `[table.sets]`, or an explicit list of distinct
+/// orientations. Every named set is checked, used or not.
 pub(crate) fn orientations(table: &RawTable) -> Result<Vec<Orientation>, ConfigError> {
-    let list = match &table.orientations {
-        RawOrientations::Named(StandardSet::Standard) => {
-            return Ok(turntable::standard_orientations());
+    let mut sets = Vec::with_capacity(table.sets.len());
+    for (name, list) in &table.sets {
+        let key = format!("table.sets.{name}");
+        if name == STANDARD_SET {
+            return Err(err(
+                &key,
+                "given",
+                "\"standard\" names the paper's set; give this set another name",
+            ));
         }
-        RawOrientations::List(list) => list,
-    };
+        sets.push((name, orientation_list(&key, list)?));
+    }
+    match &table.orientations {
+        RawOrientations::List(list) => orientation_list("table.orientations", list),
+        RawOrientations::Named(name) if name == STANDARD_SET => {
+            Ok(turntable::standard_orientations())
+        }
+        RawOrientations::Named(name) => match sets.into_iter().find(|(n, _)| *n == name) {
+            Some((_, set)) => Ok(set),
+            None => {
+                let mut known: Vec<&str> = vec![STANDARD_SET];
+                known.extend(table.sets.keys().map(String::as_str));
+                let hint = known
+                    .iter()
+                    .map(|k| (strsim::levenshtein(name, k), *k))
+                    .min()
+                    .filter(|(d, _)| *d <= 2.max(name.len() / 4))
+                    .map(|(_, k)| format!("; did you mean {k:?}?"))
+                    .unwrap_or_default();
+                Err(err(
+                    "table.orientations",
+                    format!("{name:?}"),
+                    format!(
+                        "names no orientation set: give one of {} (sets are defined under [table.sets]){hint}",
+                        known
+                            .iter()
+                            .map(|k| format!("{k:?}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ))
+            }
+        },
+    }
+}
+
+/// An explicit list of distinct orientations under `key`.
+fn orientation_list(key: &str, list: &[RawOrientation]) -> Result<Vec<Orientation>, ConfigError> {
     let mut out = Vec::with_capacity(list.len());
     for (i, o) in list.iter().enumerate() {
         let mut seq = Vec::new();
         for (j, r) in o.rotations.iter().enumerate() {
-            let key = format!("table.orientations[{i}].rotations[{j}].angle_deg");
+            let key = format!("{key}[{i}].rotations[{j}].angle_deg");
             seq.push((r.axis, deg_to_rad(finite(&key, r.angle_deg)?)));
         }
         out.push(Orientation::from_rotations(&seq));
@@ -139,8 +183,8 @@ pub(crate) fn orientations(table: &RawTable) -> Result<Vec<Orientation>, ConfigE
         for j in 0..i {
             if (out[i].c_b_n - out[j].c_b_n).abs().max() < 1e-9 {
                 return Err(err(
-                    &format!("table.orientations[{i}]"),
-                    format!("the same as table.orientations[{j}]"),
+                    &format!("{key}[{i}]"),
+                    format!("the same as {key}[{j}]"),
                     "orientations must be distinct",
                 ));
             }

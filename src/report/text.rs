@@ -7,6 +7,7 @@
 //! columns are in the model's order (the paper method first, solvers by name, the quantities in
 //! the paper's order); rows by grid index.
 
+use crate::config::AxisValue;
 use std::collections::BTreeSet;
 use std::fmt::Write;
 
@@ -30,7 +31,7 @@ pub struct Filter {
 }
 
 /// The sweep-axis values of a grid point: `(axis_<name>, value)`.
-type AxisValues = [(String, f64)];
+type AxisValues = [(String, AxisValue)];
 
 /// Width of a quantity's column.
 const CELL: usize = 19;
@@ -141,7 +142,11 @@ fn write_block(out: &mut String, method: Method, solver: Solver, pass: u32, bloc
     for (si, sigma, axes) in points {
         let _ = write!(out, "{sigma:>11.3e}");
         for (_, v) in axes {
-            let _ = write!(out, " {v:>12.4e}");
+            let _ = match v {
+                AxisValue::Number(x) => write!(out, " {x:>12.4e}"),
+                AxisValue::Bool(b) => write!(out, " {b:>12}"),
+                AxisValue::Text(t) => write!(out, " {t:>12}"),
+            };
         }
         for &q in &quantities {
             let r = block

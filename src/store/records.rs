@@ -7,6 +7,7 @@
 //! units of `fogcal verify` (scale factors dimensionless, biases deg/h, angles deg);
 //! `rel_error = (estimate - truth) / truth` as a fraction (null where the truth is 0).
 
+use crate::config::AxisValue;
 use crate::config::Config;
 use crate::model::experiment::{Experiment, PassOutcome, UnitNoise};
 use crate::model::spec::Method;
@@ -18,7 +19,7 @@ struct UnitColumns {
     sigma_rad_s: f64,
     arw_rad_sqrt_s: f64,
     seed: u32,
-    axes: Vec<(String, f64)>,
+    axes: Vec<(String, AxisValue)>,
     yaw_reset: bool,
 }
 

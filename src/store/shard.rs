@@ -1,12 +1,15 @@
 //! Shards: one sweep split over several processes or machines (a Slurm job array), and merged.
 //!
-//! **Assignment.** The sweep's units are those of [`crate::engine::plan::units`], in its order;
-//! the unit list depends on the configuration only. Shard `I` of `N` gets the contiguous block of
-//! positions `[floor(I U / N), floor((I + 1) U / N))` of that list (U units): blocks differ in size
-//! by at most one unit, do not depend on the thread count or on what the units hold (only on
-//! their number and order), and, concatenated in shard order, give the planned list back. So the
-//! merged tables are the shards' partial tables concatenated in shard order, which is exactly the
-//! row order of a single-machine run. `N` may not exceed U (no empty shards).
+//! **Assignment.** The sweep's units are those of [`crate::engine::plan::units`], in its order,
+//! and each unit has a cost, its IMU steps ([`crate::engine::plan::costs`]); both depend on the
+//! configuration only. Shard `I` of `N` gets a contiguous block of that list balanced by cost:
+//! its first unit is the one after the last unit whose cumulative cost `c` (the costs of the
+//! units before it and its own) has `c N <= I C` (C the sweep's total cost), moved when needed so
+//! that no shard is empty. With equal costs these are the blocks `[floor(I U / N),
+//! floor((I + 1) U / N))` (U units), which differ in size by at most one unit. The blocks do not
+//! depend on the thread count or on the machine, and, concatenated in shard order, give the
+//! planned list back. So the merged tables are the shards' partial tables concatenated in shard
+//! order, which is exactly the row order of a single-machine run. `N` may not exceed U.
 //!
 //! **Layout** inside the output folder `OUT` of the sweep ([`RunDir::shard`]):
 //!
@@ -26,6 +29,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
+use crate::engine::plan;
 use crate::model::experiment::UnitNoise;
 use crate::store::checkpoint::unit_key;
 use crate::store::error::StoreError;
@@ -84,17 +88,42 @@ impl Shard {
             .filter(|s| s.folder_name() == name)
     }
 
-    /// Positions `[start, end)` of this shard's units in a planned unit list of `total` units.
-    pub fn block(&self, total: usize) -> std::ops::Range<usize> {
-        // u128: no overflow of index * total for any usize inputs.
-        let at = |i: usize| ((i as u128 * total as u128) / self.count as u128) as usize;
-        at(self.index)..at(self.index + 1)
+    /// Positions `[start, end)` of this shard's units in a planned unit list whose units cost
+    /// `costs` (see the module doc); `costs.len() >= count`.
+    pub fn block(&self, costs: &[u64]) -> std::ops::Range<usize> {
+        let starts = block_starts(costs, self.count);
+        starts[self.index]..starts[self.index + 1]
     }
 
-    /// This shard's units of the planned list `units` (in its order).
-    pub fn units<T: Clone>(&self, units: &[T]) -> Vec<T> {
-        units[self.block(units.len())].to_vec()
+    /// This shard's units of the planned list `units` (in its order), which cost `costs`.
+    pub fn units<T: Clone>(&self, units: &[T], costs: &[u64]) -> Vec<T> {
+        units[self.block(costs)].to_vec()
     }
+}
+
+/// Where each of `count` cost-balanced blocks of a list of units costing `costs` starts, and
+/// (last) the end of the list: the module doc's rule.
+fn block_starts(costs: &[u64], count: usize) -> Vec<usize> {
+    let units = costs.len();
+    // u128: no overflow of cost sums times the shard count.
+    let total: u128 = costs.iter().map(|&c| u128::from(c)).sum();
+    let mut starts = Vec::with_capacity(count + 1);
+    starts.push(0);
+    let (mut cumulative, mut k) = (0u128, 0usize);
+    for i in 1..count {
+        let target = i as u128 * total;
+        while k < units && (cumulative + u128::from(costs[k])) * count as u128 <= target {
+            cumulative += u128::from(costs[k]);
+            k += 1;
+        }
+        // At least one unit for the shard before, and for each of the shards after.
+        let start = k
+            .max(starts[i - 1] + 1)
+            .min(units.saturating_sub(count - i));
+        starts.push(start);
+    }
+    starts.push(units);
+    starts
 }
 
 impl std::fmt::Display for Shard {
@@ -194,7 +223,7 @@ impl ShardManifest {
         origin: ShardOrigin,
     ) -> Result<Self, StoreError> {
         let identity = ConfigIdentity::of(cfg);
-        let block = shard.block(planned.len());
+        let block = shard.block(&plan::costs(cfg, planned));
         let tables = SHARD_TABLES
             .iter()
             .map(|name| table_file(dir, name))
@@ -273,14 +302,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn blocks_partition_the_list_in_order_and_are_balanced() {
+    fn blocks_of_equal_costs_partition_the_list_in_order_and_are_balanced() {
         for total in 1..=40usize {
             for count in 1..=total {
                 let list: Vec<usize> = (0..total).collect();
+                let costs = vec![7u64; total];
                 let mut joined = Vec::new();
                 let mut sizes = Vec::new();
                 for index in 0..count {
-                    let part = Shard::new(index, count).unwrap().units(&list);
+                    let shard = Shard::new(index, count).unwrap();
+                    let start = (index * total) / count;
+                    let end = ((index + 1) * total) / count;
+                    assert_eq!(shard.block(&costs), start..end, "the blocks of equal costs");
+                    let part = shard.units(&list, &costs);
                     sizes.push(part.len());
                     joined.extend(part);
                 }
@@ -289,6 +323,45 @@ mod tests {
                 assert!(hi - lo <= 1 && *lo >= 1, "sizes {sizes:?}");
             }
         }
+    }
+
+    /// Issue 14: blocks balance the cost, not the number of units, and no shard is empty, for
+    /// costs spread over two orders of magnitude.
+    #[test]
+    fn blocks_of_unequal_costs_balance_the_cost_and_partition_the_list() {
+        let mut state = 12345u64;
+        for total in 1..=30usize {
+            let costs: Vec<u64> = (0..total)
+                .map(|_| {
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    1 + (state >> 33) % 100
+                })
+                .collect();
+            let (sum, max) = (costs.iter().sum::<u64>(), *costs.iter().max().unwrap());
+            for count in 1..=total {
+                let mut next = 0;
+                for index in 0..count {
+                    let block = Shard::new(index, count).unwrap().block(&costs);
+                    assert_eq!(block.start, next, "contiguous, in order");
+                    assert!(!block.is_empty(), "no empty shard: {costs:?} / {count}");
+                    let cost: u64 = costs[block.clone()].iter().sum();
+                    // A shard exceeds its share by at most one unit's cost, unless forced to
+                    // take units by the no-empty-shard rule.
+                    let share = sum as f64 / count as f64;
+                    if block.len() > 1 {
+                        assert!(cost as f64 <= share + 2.0 * max as f64, "{cost} vs {share}");
+                    }
+                    next = block.end;
+                }
+                assert_eq!(next, total, "the blocks cover the list");
+            }
+        }
+        // Costs 1, 1, 1, 9 in two shards: the long unit alone in the second shard.
+        let costs = [1, 1, 1, 9];
+        assert_eq!(Shard::new(0, 2).unwrap().block(&costs), 0..3);
+        assert_eq!(Shard::new(1, 2).unwrap().block(&costs), 3..4);
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use fogcal::config::AxisValue;
 use fogcal::store::tables::{read_estimates, read_runs, read_summary};
 
 use crate::support::{
@@ -55,7 +56,10 @@ fn issue7_a_2x2_axis_grid_is_deterministic_and_labelled_in_every_table() {
             [0.0, 0.0, 0.01, 0.01][point as usize],
             [0.0, 0.6, 0.0, 0.6][point as usize],
         );
-        vec![("axis_bi".to_string(), bi), ("axis_rho".to_string(), rho)]
+        vec![
+            ("axis_bi".to_string(), AxisValue::Number(bi)),
+            ("axis_rho".to_string(), AxisValue::Number(rho)),
+        ]
     };
     let runs = read_runs(&one.join("runs.parquet")).unwrap();
     let est = read_estimates(&one.join("estimates.parquet")).unwrap();
@@ -163,7 +167,12 @@ fn issue7_shards_of_an_axis_grid_merge_to_the_unsharded_tables() {
     }
     fogcal_ok(["merge", p(&sharded)]);
     let merged = tables(&sharded);
-    assert!(merged.estimates.iter().any(|r| r.axes[0].1 == 0.01));
+    assert!(
+        merged
+            .estimates
+            .iter()
+            .any(|r| r.axes[0].1 == AxisValue::Number(0.01))
+    );
     assert_same_tables(
         &merged,
         &tables(&whole),

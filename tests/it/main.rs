@@ -8,6 +8,7 @@
 mod support;
 
 mod allan;
+mod any_axis;
 mod axes;
 mod cli_verify;
 mod compare;

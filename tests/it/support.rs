@@ -222,6 +222,22 @@ pub fn table_bytes(dir: &Path) -> Vec<Vec<u8>> {
         .collect()
 }
 
+/// Units with both checkpoint files.
+pub fn checkpointed_units(out: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(out.join("checkpoints")) else {
+        return 0;
+    };
+    let names: Vec<String> = entries
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("u-"))
+        .collect();
+    names
+        .iter()
+        .filter_map(|n| n.strip_suffix(".estimates.parquet"))
+        .filter(|stem| names.contains(&format!("{stem}.runs.parquet")))
+        .count()
+}
+
 /// `dir/manifest.json`, parsed.
 pub fn manifest(dir: &Path) -> serde_json::Value {
     let bytes = std::fs::read(dir.join("manifest.json")).expect("manifest.json exists");

@@ -19,8 +19,8 @@ use fogcal::model::spec::Method;
 use fogcal::store::tables::{EstimateRow, SummaryRow, read_estimates, read_runs, read_summary};
 
 use crate::support::{
-    SMOKE, SMOKE_SIGMAS, Tables, assert_same_tables, fogcal, fogcal_fails, fogcal_ok, manifest,
-    run_sweep, smoke_with, tables, tempdir, text, without_slurm_array,
+    SMOKE, SMOKE_SIGMAS, Tables, assert_same_tables, checkpointed_units, fogcal, fogcal_fails,
+    fogcal_ok, manifest, run_sweep, smoke_with, tables, tempdir, text, without_slurm_array,
 };
 
 fn u64_field(m: &serde_json::Value, key: &str) -> u64 {
@@ -130,22 +130,6 @@ fn assert_no_partial_tables(dir: &Path) -> (usize, usize) {
         }
     }
     (tables, tmp)
-}
-
-/// Units with both checkpoint files.
-fn checkpointed_units(out: &Path) -> usize {
-    let Ok(entries) = std::fs::read_dir(out.join("checkpoints")) else {
-        return 0;
-    };
-    let names: Vec<String> = entries
-        .map(|e| name_of(&e.unwrap().path()))
-        .filter(|n| n.starts_with("u-"))
-        .collect();
-    names
-        .iter()
-        .filter_map(|n| n.strip_suffix(".estimates.parquet"))
-        .filter(|stem| names.contains(&format!("{stem}.runs.parquet")))
-        .count()
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -259,9 +259,10 @@ fn check_blocks(good: &[Good], problems: &mut Vec<MergeProblem>) -> Option<Confi
         }
     };
     let units = plan::units(&cfg);
+    let costs = plan::costs(&cfg, &units);
     for g in good {
         let m = &g.manifest;
-        let planned = m.shard().block(units.len());
+        let planned = m.shard().block(&costs);
         let keys: Vec<String> = units[planned.clone()]
             .iter()
             .map(|u| unit_key(&cfg, u))

@@ -1,5 +1,6 @@
 //! The `estimates` table: one row per (sigma, seed, pass, method, solver, quantity).
 
+use crate::config::AxisValue;
 use std::path::Path;
 
 use polars::prelude::*;
@@ -43,7 +44,7 @@ pub struct EstimateRow {
     /// (estimate - truth) / truth (signed fraction, not %); `None` where truth == 0.
     pub rel_error: Option<f64>,
     /// The sweep axes beyond sigma at this grid point: `(axis_<name>, value)`, one column each.
-    pub axes: Vec<(String, f64)>,
+    pub axes: Vec<(String, AxisValue)>,
 }
 
 /// Key columns of the `estimates` table (unique per row), the natural sort order of merged

@@ -1,6 +1,7 @@
 //! Shared plumbing: column specifications, schema validation, typed column extraction, and the
 //! one Parquet writer and reader every table goes through.
 
+use crate::config::AxisValue;
 use std::fs::File;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
@@ -238,7 +239,8 @@ pub(crate) fn verify_streaming(path: &Path, columns: &[&str]) -> Result<(), Tabl
 
 /// Writes a frame to `path` atomically as zstd-compressed Parquet with its content checksum,
 /// after checking that every float column is finite (or null).
-/// Prefix of the sweep-axis columns, `axis_<name>` (Float64), one per axis beyond sigma.
+/// Prefix of the sweep-axis columns, `axis_<name>` (Float64, Boolean or String), one per axis
+/// beyond sigma.
 pub(crate) const AXIS_PREFIX: &str = "axis_";
 
 /// The sweep-axis columns of a schema, in file order.
@@ -251,36 +253,68 @@ pub(crate) fn axis_names(schema: &Schema) -> Vec<String> {
 }
 
 /// The sweep-axis columns of `rows`: the names of the first row, in its order (every row of a
-/// table has the same axes).
-pub(crate) fn axis_columns<R>(rows: &[R], axes: impl Fn(&R) -> &[(String, f64)]) -> Vec<Column> {
+/// table has the same axes), each of its values' type: Float64, Boolean or String.
+pub(crate) fn axis_columns<R>(
+    rows: &[R],
+    axes: impl Fn(&R) -> &[(String, AxisValue)],
+) -> Vec<Column> {
     let Some(first) = rows.first() else {
         return Vec::new();
     };
+    let axes = &axes;
+    let values = |i: usize| rows.iter().map(move |r| &axes(r)[i].1);
     axes(first)
         .iter()
         .enumerate()
-        .map(|(i, (name, _))| {
-            Column::new(
-                name.as_str().into(),
-                rows.iter().map(|r| axes(r)[i].1).collect::<Vec<f64>>(),
-            )
+        .map(|(i, (name, v))| {
+            let name = name.as_str().into();
+            match v {
+                AxisValue::Number(_) => Column::new(
+                    name,
+                    values(i)
+                        .map(|v| match v {
+                            AxisValue::Number(x) => Some(*x),
+                            _ => None,
+                        })
+                        .collect::<Vec<_>>(),
+                ),
+                AxisValue::Bool(_) => Column::new(
+                    name,
+                    values(i)
+                        .map(|v| match v {
+                            AxisValue::Bool(b) => Some(*b),
+                            _ => None,
+                        })
+                        .collect::<Vec<_>>(),
+                ),
+                AxisValue::Text(_) => Column::new(
+                    name,
+                    values(i)
+                        .map(|v| match v {
+                            AxisValue::Text(s) => Some(s.as_str()),
+                            _ => None,
+                        })
+                        .collect::<Vec<_>>(),
+                ),
+            }
         })
         .collect()
 }
 
-/// The sweep-axis values of every row of a frame read by [`read_frame`].
-pub(crate) fn read_axes(c: &Columns<'_>) -> Result<Vec<Vec<(String, f64)>>, TableError> {
+/// The sweep-axis values of every row of a frame read by [`read_frame`], typed by their
+/// columns.
+pub(crate) fn read_axes(c: &Columns<'_>) -> Result<Vec<Vec<(String, AxisValue)>>, TableError> {
     let names = axis_names(c.df.schema());
     let values = names
         .iter()
-        .map(|n| c.f64(n))
+        .map(|n| c.axis_values(n))
         .collect::<Result<Vec<_>, _>>()?;
     Ok((0..c.df.height())
         .map(|i| {
             names
                 .iter()
                 .zip(&values)
-                .map(|(n, v)| (n.clone(), v[i]))
+                .map(|(n, v)| (n.clone(), v[i].clone()))
                 .collect()
         })
         .collect())
@@ -359,6 +393,14 @@ pub(crate) fn content_checksum(df: &DataFrame) -> PolarsResult<u64> {
                             feed(s, &[1]);
                             feed(s, &x.to_bits().to_le_bytes());
                         }
+                    }
+                }
+            }
+            DataType::Boolean => {
+                for (s, v) in state.iter_mut().zip(c.bool()?.iter()) {
+                    match v {
+                        None => feed(s, &[0]),
+                        Some(x) => feed(s, &[1, u8::from(x)]),
                     }
                 }
             }
@@ -475,6 +517,22 @@ impl Columns<'_> {
             .enumerate()
             .map(|(i, v)| v.ok_or_else(|| self.null(name, i)))
             .collect()
+    }
+
+    /// The values of a sweep-axis column of any of its types (Float64, Boolean, String).
+    pub fn axis_values(&self, name: &str) -> Result<Vec<AxisValue>, TableError> {
+        let column = self.column(name)?;
+        match column.dtype() {
+            DataType::Boolean => {
+                let ca = column.bool().map_err(|e| self.err(e))?;
+                ca.iter()
+                    .enumerate()
+                    .map(|(i, v)| v.map(AxisValue::Bool).ok_or_else(|| self.null(name, i)))
+                    .collect()
+            }
+            DataType::String => Ok(self.str(name)?.into_iter().map(AxisValue::Text).collect()),
+            _ => Ok(self.f64(name)?.into_iter().map(AxisValue::Number).collect()),
+        }
     }
 
     pub fn str(&self, name: &str) -> Result<Vec<String>, TableError> {

@@ -1,5 +1,6 @@
 //! The `runs` table: one row per (sigma, seed, pass, orientation, method).
 
+use crate::config::AxisValue;
 use std::path::Path;
 
 use polars::prelude::*;
@@ -53,7 +54,7 @@ pub struct RunRow {
     /// Polynomial-fit residual RMS of the azimuth error, rad (full model only); null for `"traditional"`.
     pub fit_rms_att_up_rad: Option<f64>,
     /// The sweep axes beyond sigma at this grid point: `(axis_<name>, value)`, one column each.
-    pub axes: Vec<(String, f64)>,
+    pub axes: Vec<(String, AxisValue)>,
 }
 
 /// Key columns of the `runs` table (unique per row), the natural sort order of merged files.

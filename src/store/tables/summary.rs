@@ -6,6 +6,7 @@
 //! sorts the groups by [`SUMMARY_KEY`] (method, solver and quantity by their spellings) and
 //! refuses any NaN or infinity before writing; [`read_summary`] reads the file back.
 
+use crate::config::AxisValue;
 use std::cmp::Ordering;
 use std::path::Path;
 
@@ -88,7 +89,7 @@ pub struct SummaryRow {
     /// Largest `abs_error`.
     pub abs_error_max: Option<f64>,
     /// The sweep axes beyond sigma of the group's grid point: `(axis_<name>, value)`.
-    pub axes: Vec<(String, f64)>,
+    pub axes: Vec<(String, AxisValue)>,
 }
 
 /// Group keys of the `summary` table, which is sorted by them (in this order).
@@ -181,7 +182,7 @@ fn read_heads(
 impl SummaryRow {
     /// The row of a group: its head, the statistics of `rel_error` (`r`) and `abs_error`
     /// (`a`), its axis values.
-    fn new(h: Head, r: Stats, a: Stats, axes: Vec<(String, f64)>) -> Self {
+    fn new(h: Head, r: Stats, a: Stats, axes: Vec<(String, AxisValue)>) -> Self {
         Self {
             sigma_index: h.sigma_index,
             sigma_rad_s: h.sigma_rad_s,

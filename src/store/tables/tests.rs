@@ -904,16 +904,25 @@ fn missing_file_is_an_io_error() {
     assert!(e.to_string().contains("nope.parquet"));
 }
 
-/// Issue 7: the `axis_<name>` columns of a sweep with axes go through writing, reading, merging
-/// and the summary, which groups by grid point and carries each group's axis values.
+/// Issues 7 and 14: the `axis_<name>` columns of a sweep with axes, of each value type
+/// (Float64, Boolean, String), go through writing, reading, merging and the summary, which
+/// groups by grid point and carries each group's axis values.
 #[test]
 fn axis_columns_round_trip_and_reach_the_summary() {
+    use crate::config::AxisValue;
     let dir = tempfile::tempdir().unwrap();
     let mut rng = Lcg(11);
     let with_axes = |si: u32| {
         vec![
-            ("axis_bi".to_string(), 0.001 * f64::from(si % 3)),
-            ("axis_rho".to_string(), if si >= 3 { 0.5 } else { 0.0 }),
+            (
+                "axis_bi".to_string(),
+                AxisValue::Number(0.001 * f64::from(si % 3)),
+            ),
+            ("axis_reset".to_string(), AxisValue::Bool(si >= 3)),
+            (
+                "axis_alignment".to_string(),
+                AxisValue::Text(["reference", "sensors"][si as usize % 2].to_string()),
+            ),
         ]
     };
     let mut rows = estimate_rows(&mut rng);
@@ -923,6 +932,11 @@ fn axis_columns_round_trip_and_reach_the_summary() {
     let path = dir.path().join("e.parquet");
     write_estimates(&path, &rows).unwrap();
     assert_eq!(read_estimates(&path).unwrap(), rows);
+    let footer = super::frame::read_footer(&path).unwrap();
+    let dtype = |n: &str| footer.schema.get(n).cloned().unwrap();
+    assert_eq!(dtype("axis_bi"), DataType::Float64);
+    assert_eq!(dtype("axis_reset"), DataType::Boolean);
+    assert_eq!(dtype("axis_alignment"), DataType::String);
     let merged = dir.path().join("m.parquet");
     merge_parquet(&[path.clone(), path.clone()], &merged, ESTIMATES_KEY).unwrap();
     assert!(

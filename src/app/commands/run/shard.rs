@@ -238,7 +238,12 @@ pub fn run_shard(
         out: dir.root().to_path_buf(),
         ..opts.clone()
     };
-    let report = run_units(cfg, &shard_opts, shard.units(&all), cancel)?;
+    let report = run_units(
+        cfg,
+        &shard_opts,
+        shard.units(&all, &plan::costs(cfg, &all)),
+        cancel,
+    )?;
     if let Some(manifest) = &report.manifest {
         ShardManifest::new(
             cfg,

@@ -379,6 +379,35 @@ fn announce(run: &Run<'_>, pending: &[UnitNoise]) {
             String::new()
         }
     );
+    announce_grid(cfg);
+}
+
+/// With axes, the experiment of each grid point (of the first noise level) and its cost.
+fn announce_grid(cfg: &Config) {
+    const SHOWN: usize = 24;
+    if cfg.axes.is_empty() {
+        return;
+    }
+    // The points of the first noise level: one per combination of the axes' steps.
+    let combos: usize = cfg.axes.iter().map(|a| a.steps.len()).product();
+    for (i, point) in cfg.points.iter().enumerate().take(combos.min(SHOWN)) {
+        let values = cfg
+            .axis_columns(i)
+            .iter()
+            .map(|(name, v)| format!("{name} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        eprintln!(
+            "fogcal:   point {i}: {values}: {:.3e} IMU steps per unit",
+            point.spec.steps_per_unit() as f64
+        );
+    }
+    if combos > SHOWN {
+        eprintln!(
+            "fogcal:   ... and {} more axis combinations",
+            combos - SHOWN
+        );
+    }
 }
 
 /// Runs the `pending` units on the scheduler, checkpointing each as it finishes, with progress.
@@ -393,6 +422,8 @@ fn simulate(
     let mut reporter = Reporter::new(tasks_total, resumed_tasks, run.opts.quiet);
     let mut memory = MemoryLog::new(10);
     let units_run = pending.len();
+    // The longest units first, so that the last to finish are short ones.
+    let pending = plan::longest_first(run.cfg, pending);
     // Bounded: finished units wait in the pool, not in memory, when checkpoints lag behind.
     let (tx, rx) = mpsc::sync_channel::<UnitResult>(2 * run.size.threads.max(1));
     let mut failed = Vec::new();
