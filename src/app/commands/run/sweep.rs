@@ -406,13 +406,13 @@ fn announce_grid(cfg: &Config) {
             .map(|(name, v)| format!("{name} = {v}"))
             .collect::<Vec<_>>()
             .join(", ");
-        eprintln!(
+        errln!(
             "fogcal:   point {i}: {values}: {:.3e} IMU steps per unit",
             point.spec.steps_per_unit() as f64
         );
     }
     if combos > SHOWN {
-        eprintln!(
+        errln!(
             "fogcal:   ... and {} more axis combinations",
             combos - SHOWN
         );
