@@ -52,16 +52,18 @@ impl Reporter {
         }
     }
 
-    /// Report `done` tasks of the total.
-    pub fn update(&mut self, done: u64) {
+    /// Report `done` tasks of the total, and the time left if it is measured yet (plain lines;
+    /// the bar measures its own).
+    pub fn update(&mut self, done: u64, left_s: Option<f64>) {
         match self {
             Self::Bar(bar) => bar.set_position(done),
             Self::Lines { total, start, last } => {
                 if last.elapsed() >= LINE_INTERVAL {
                     *last = Instant::now();
                     let t = start.elapsed().as_secs_f64();
+                    let left = left_s.map_or(String::new(), |s| format!(", about {s:.0} s left"));
                     eprintln!(
-                        "fogcal: {done}/{total} tasks ({:.0} %), {t:.0} s",
+                        "fogcal: {done}/{total} tasks ({:.0} %), {t:.0} s{left}",
                         100.0 * done as f64 / (*total).max(1) as f64
                     );
                 }

@@ -136,6 +136,27 @@ pub(crate) fn noise_model(n: &RawNoise) -> Result<NoiseModel, ConfigError> {
     })
 }
 
+/// Significant digits of the round decimals a log-grid point snaps to.
+const ROUND_DIGITS: usize = 6;
+
+/// How close (relative) a computed log-grid point must be to a round decimal to become it:
+/// far above the error of `exp` (a few 1e-15), far below the spacing of 6-digit decimals.
+const ROUND_TOLERANCE: f64 = 1e-12;
+
+/// `x`, or the round decimal of at most [`ROUND_DIGITS`] significant digits within
+/// [`ROUND_TOLERANCE`] of it (the double that decimal parses to), so that the log grid's
+/// `9.999999999999994e-8` is stored as the `1e-7` a user writes and filters on.
+fn round_decimal(x: f64) -> f64 {
+    (1..=ROUND_DIGITS)
+        .map(|digits| {
+            format!("{x:.*e}", digits - 1)
+                .parse::<f64>()
+                .expect("a formatted float parses")
+        })
+        .find(|r| (r - x).abs() <= ROUND_TOLERANCE * x.abs())
+        .unwrap_or(x)
+}
+
 /// Expand a grid, validating it.
 fn grid(key: &str, g: &RawGrid) -> Result<Vec<f64>, ConfigError> {
     match *g {
@@ -175,7 +196,9 @@ fn grid(key: &str, g: &RawGrid) -> Result<Vec<f64>, ConfigError> {
                         .map(|i| match i {
                             0 => from,
                             i if i == p - 1 => to,
-                            i => (a + (b - a) * f64::from(i) / f64::from(p - 1)).exp(),
+                            i => {
+                                round_decimal((a + (b - a) * f64::from(i) / f64::from(p - 1)).exp())
+                            }
                         })
                         .collect())
                 }
@@ -193,5 +216,39 @@ fn grid(key: &str, g: &RawGrid) -> Result<Vec<f64>, ConfigError> {
             }
             Ok(values.clone())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn log(from: f64, to: f64, points: u32) -> Vec<f64> {
+        grid("noise.sigma_rad_s", &RawGrid::Log { from, to, points }).unwrap()
+    }
+
+    #[test]
+    fn log_grid_points_on_round_decimals_are_those_decimals() {
+        // The middle point of 1e-8..1e-6 is exp(ln 1e-7) = 9.999999999999994e-8 unrounded.
+        assert_ne!(((1e-8f64.ln() + 1e-6f64.ln()) / 2.0).exp(), 1e-7);
+        assert_eq!(log(1e-8, 1e-6, 3), [1e-8, 1e-7, 1e-6]);
+        assert_eq!(log(1e-8, 1e-6, 5)[2], 1e-7);
+        assert_eq!(log(2e-9, 2e-7, 3)[1], 2e-8);
+        assert_eq!(log(1.0, 1e4, 5), [1.0, 10.0, 100.0, 1000.0, 1e4]);
+        assert_eq!(log(1e-7, 6.25e-7, 3)[1], 2.5e-7);
+    }
+
+    #[test]
+    fn log_grid_points_between_round_decimals_keep_their_computed_value() {
+        // 10^-7.5 and 10^-7.75 are irrational: exactly what exp gives, as before the rounding.
+        let (a, b) = (1e-8f64.ln(), 1e-6f64.ln());
+        let computed = |i: u32, p: u32| (a + (b - a) * f64::from(i) / f64::from(p - 1)).exp();
+        let nine = log(1e-8, 1e-6, 9);
+        for i in [1, 2, 3, 5, 6, 7] {
+            assert_eq!(nine[i as usize], computed(i, 9), "point {i}");
+        }
+        assert_eq!(nine[4], 1e-7);
+        // The ends are the bounds as written.
+        assert_eq!((nine[0], nine[8]), (1e-8, 1e-6));
     }
 }

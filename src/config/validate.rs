@@ -239,7 +239,7 @@ pub(crate) fn identification(
         return Err(err(
             "identification.polynomial_degree",
             degree,
-            format!("must be within 1..={MAX_DEGREE}"),
+            format!("must be from 1 to {MAX_DEGREE}"),
         ));
     }
     if degree + 1 > autonomous_samples + 1 {

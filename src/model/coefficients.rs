@@ -193,6 +193,17 @@ impl DisplayUnit {
     }
 }
 
+/// The spellings of the tables' `unit` column: `1` for dimensionless (the SI's unit one, so that
+/// no cell is empty), `deg/h`, `deg`.
+impl Named for DisplayUnit {
+    const WHAT: &'static str = "unit";
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("1", Self::Dimensionless),
+        ("deg/h", Self::DegPerHour),
+        ("deg", Self::Degree),
+    ];
+}
+
 impl Quantity {
     /// The nine quantities of the scalar method, in the paper's order.
     pub const SCALAR: [Quantity; 9] = [

@@ -54,6 +54,15 @@ pub trait Named: Copy + PartialEq + Sized + 'static {
     }
 }
 
+/// `n` and the noun, plural unless `n` is 1: "1 seed", "4 seeds", "1 noise level" (every
+/// noun fogcal counts takes an "s").
+pub fn counted(n: u64, noun: &str) -> String {
+    match n {
+        1 => format!("1 {noun}"),
+        n => format!("{n} {noun}s"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -68,6 +77,13 @@ mod tests {
             assert_eq!(T::from_name(v.spelling()), Some(*v));
         }
         assert!(T::parse_name("nonsense").unwrap_err().contains(T::WHAT));
+    }
+
+    #[test]
+    fn counts_of_one_are_singular() {
+        assert_eq!(counted(1, "seed"), "1 seed");
+        assert_eq!(counted(0, "seed"), "0 seeds");
+        assert_eq!(counted(2, "noise level"), "2 noise levels");
     }
 
     #[test]

@@ -22,6 +22,7 @@ use super::sigma::truth_zero_note;
 use super::spread::Spread;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
+use crate::model::names::counted;
 use crate::model::spec::Method;
 use crate::store::tables::{AXIS_PREFIX, AxisColumn, SummaryRow};
 
@@ -255,9 +256,10 @@ impl<'a> Level<'a> {
         let seeds = self.cells.values().map(|r| r.n_total).max().unwrap_or(0);
         FigureSet {
             context: format!(
-                "pass {pass}, solver {solver}, {seeds} seeds, gyro noise sigma {:.2e} rad/s, {} grid points",
+                "pass {pass}, solver {solver}, {}, gyro noise sigma {:.2e} rad/s, {}",
+                counted(u64::from(seeds), "seed"),
                 self.sigma_rad_s,
-                grid.len()
+                counted(grid.len() as u64, "grid point")
             ),
             groups: Vec::new(),
             ratios: Vec::new(),

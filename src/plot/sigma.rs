@@ -9,6 +9,7 @@ use super::groups::quantity_groups;
 use super::spread::Spread;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
+use crate::model::names::counted;
 use crate::model::spec::Method;
 use crate::store::tables::{AXIS_PREFIX, SummaryRow};
 
@@ -37,7 +38,10 @@ pub(super) fn figure_set(
         .iter()
         .map(|(k, v)| format!("{}={v}", k.trim_start_matches(AXIS_PREFIX)))
         .collect();
-    let mut context = format!("pass {pass}, solver {solver}, {seeds} seeds");
+    let mut context = format!(
+        "pass {pass}, solver {solver}, {}",
+        counted(u64::from(seeds), "seed")
+    );
     for a in &axes_text {
         context.push_str(", ");
         context.push_str(a);

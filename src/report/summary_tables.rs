@@ -8,6 +8,7 @@ use std::collections::BTreeSet;
 use super::Block;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
+use crate::model::names::counted;
 use crate::model::spec::Method;
 use crate::store::tables::SummaryRow;
 
@@ -53,7 +54,13 @@ fn table(method: Method, solver: Solver, sel: &[&SummaryRow]) -> [Block; 2] {
         .collect();
     let n = sel.iter().map(|r| r.n_total).max().unwrap_or(0);
     [
-        Block::Heading(3, format!("method {method}, solver {solver} ({n} seeds)")),
+        Block::Heading(
+            3,
+            format!(
+                "method {method}, solver {solver} ({})",
+                counted(u64::from(n), "seed")
+            ),
+        ),
         Block::Table(header, body),
     ]
 }

@@ -6,6 +6,11 @@
 //! the quantity's unit, where the truth is 0 and the relative error is undefined). Blocks and
 //! columns are in the model's order (the paper method first, solvers by name, the quantities in
 //! the paper's order); rows by grid index.
+//!
+//! The text fits [`WIDTH`] columns (issue 13): a block is cut into tables of a quantity group
+//! each (scale factors, biases, misalignment differences, misalignment angles), a group into
+//! equal parts where it does not fit, and every column head names its unit (`dk_x, %`, or
+//! `D_yz abs, deg` for an absolute error).
 
 use std::collections::BTreeSet;
 use std::fmt::Write;
@@ -13,7 +18,7 @@ use std::fmt::Write;
 use super::error::SummaryError;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
-use crate::model::names::Named;
+use crate::model::names::{Named, counted};
 use crate::model::spec::Method;
 use crate::store::tables::SummaryRow;
 
@@ -34,6 +39,12 @@ type AxisValues = [(String, f64)];
 
 /// Width of a quantity's column.
 const CELL: usize = 19;
+
+/// Width of the sigma column.
+const SIGMA: usize = 11;
+
+/// Widest line of the text, unless the sigma and axis columns alone are wider.
+pub const WIDTH: usize = 100;
 
 /// Renders the part of `rows` that `filter` selects as text; an error names an unknown filter
 /// value and what the run has, rather than showing nothing.
@@ -115,11 +126,15 @@ fn select<'r>(
     Ok((pass, selected))
 }
 
-/// One block: its heading, the column heads, one line per grid point.
+/// One grid point of a block: its grid index, sigma and sweep-axis values.
+type Point<'r> = (u32, f64, &'r AxisValues);
+
+/// One block: its heading, then a table per quantity group (or part of one), each with its
+/// column heads and one line per grid point.
 fn write_block(out: &mut String, method: Method, solver: Solver, pass: u32, block: &[&SummaryRow]) {
     let quantities: BTreeSet<Quantity> = block.iter().map(|r| r.quantity).collect();
     // One line per grid point (sigma and the sweep axes, if any).
-    let mut points: Vec<(u32, f64, &AxisValues)> = block
+    let mut points: Vec<Point<'_>> = block
         .iter()
         .map(|r| (r.sigma_index, r.sigma_rad_s, r.axes.as_slice()))
         .collect();
@@ -128,28 +143,75 @@ fn write_block(out: &mut String, method: Method, solver: Solver, pass: u32, bloc
     let n = block.iter().map(|r| r.n_total).max().unwrap_or(0);
     let _ = writeln!(
         out,
-        "\nmethod {method}, solver {solver}, pass {pass}: relative error, % -- mean (std) over {n} seeds"
+        "\nmethod {method}, solver {solver}, pass {pass}: mean (std) over {}",
+        counted(u64::from(n), "seed")
     );
-    let _ = write!(out, "{:>11}", "sigma rad/s");
-    for (a, _) in points.first().map_or(&[][..], |p| p.2) {
-        let _ = write!(out, " {a:>12}");
-    }
-    for q in &quantities {
-        let _ = write!(out, " {q:>CELL$}");
-    }
-    let _ = writeln!(out);
-    for (si, sigma, axes) in points {
-        let _ = write!(out, "{sigma:>11.3e}");
-        for (_, v) in axes {
-            let _ = write!(out, " {v:>12.4e}");
+    let axes = points.first().map_or(&[][..], |p| p.2);
+    let axis_widths: Vec<usize> = axes.iter().map(|(a, _)| a.len().max(12)).collect();
+    let prefix = SIGMA + axis_widths.iter().map(|w| w + 1).sum::<usize>();
+    let per_line = (WIDTH.saturating_sub(prefix) / (CELL + 1)).max(1);
+    for (i, part) in parts(&quantities, per_line).into_iter().enumerate() {
+        if i > 0 {
+            let _ = writeln!(out);
         }
-        for &q in &quantities {
-            let r = block
-                .iter()
-                .find(|r| r.sigma_index == si && r.quantity == q);
-            let _ = write!(out, " {:>CELL$}", cell_text(r.copied()));
+        let _ = write!(out, "{:>SIGMA$}", "sigma rad/s");
+        for ((a, _), w) in axes.iter().zip(&axis_widths) {
+            let _ = write!(out, " {a:>w$}");
+        }
+        for &q in &part {
+            let _ = write!(out, " {:>CELL$}", head(q, block));
         }
         let _ = writeln!(out);
+        for &(si, sigma, axes) in &points {
+            let _ = write!(out, "{sigma:>SIGMA$.3e}");
+            for ((_, v), w) in axes.iter().zip(&axis_widths) {
+                let _ = write!(out, " {v:>w$.4e}");
+            }
+            for &q in &part {
+                let r = block
+                    .iter()
+                    .find(|r| r.sigma_index == si && r.quantity == q);
+                let _ = write!(out, " {:>CELL$}", cell_text(r.copied()));
+            }
+            let _ = writeln!(out);
+        }
+    }
+}
+
+/// The quantity group of `q`: scale factors, biases, misalignment differences, angles.
+fn group(q: Quantity) -> usize {
+    let i = Quantity::ALL.iter().position(|&x| x == q).unwrap_or(0);
+    i / 3 - usize::from(i >= 12)
+}
+
+/// The quantities cut into tables: one per group, a group cut into equal parts of at most
+/// `per_line` quantities where it is wider.
+fn parts(quantities: &BTreeSet<Quantity>, per_line: usize) -> Vec<Vec<Quantity>> {
+    let mut groups: Vec<Vec<Quantity>> = Vec::new();
+    for &q in quantities {
+        match groups.last_mut() {
+            Some(g) if group(g[0]) == group(q) => g.push(q),
+            _ => groups.push(vec![q]),
+        }
+    }
+    groups
+        .into_iter()
+        .flat_map(|g| {
+            let pieces = g.len().div_ceil(per_line);
+            let size = g.len().div_ceil(pieces);
+            g.chunks(size).map(<[Quantity]>::to_vec).collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// The head of a quantity's column, with the unit of its cells: `dk_x, %`, or `D_yz abs, deg`
+/// where the truth is 0 and the cells are absolute errors.
+fn head(q: Quantity, block: &[&SummaryRow]) -> String {
+    let relative = block.iter().any(|r| r.quantity == q && r.n > 0);
+    if relative {
+        format!("{q}, %")
+    } else {
+        format!("{q} abs, {}", q.unit().spelling())
     }
 }
 
@@ -238,16 +300,75 @@ mod tests {
         let rows = vec![
             row(Method::Paper, Solver::ClosedForm, Quantity::WnX, 1),
             row(Method::Paper, Solver::ClosedForm, Quantity::DXy, 0),
+            row(Method::Paper, Solver::ClosedForm, Quantity::DkY, 1),
             row(Method::Paper, Solver::ClosedForm, Quantity::DkX, 1),
             row(Method::Paper, Solver::ClosedForm, Quantity::DkX, 0),
         ];
         let text = render(&rows, &Filter::default()).unwrap();
+        let heads: Vec<&str> = text
+            .lines()
+            .filter(|l| l.starts_with("sigma rad/s"))
+            .collect();
+        // One table per quantity group, in the paper's order.
+        assert_eq!(heads.len(), 3, "{text}");
+        assert!(heads[0].ends_with("dk_x, %             dk_y, %"), "{text}");
+        assert!(
+            heads[1].ends_with("w_nx, %") && heads[2].ends_with("D_xy, %"),
+            "{text}"
+        );
         let lines: Vec<&str> = text.lines().collect();
-        let head: Vec<&str> = lines[2].split_whitespace().collect();
-        assert_eq!(head, ["sigma", "rad/s", "dk_x", "w_nx", "D_xy"], "{text}");
         assert!(lines[3].starts_with("   1.000e-7"), "{text}");
         assert!(lines[4].starts_with("   2.000e-7"), "{text}");
         // A cell the run does not have is a dash.
-        assert_eq!(lines[4].split_whitespace().last(), Some("-"), "{text}");
+        assert_eq!(lines[3].split_whitespace().last(), Some("-"), "{text}");
+    }
+
+    /// Every quantity of the vector solver at three noise levels, D_yz with a truth of 0, and
+    /// `axes` sweep axes.
+    fn vector_rows(axes: usize) -> Vec<SummaryRow> {
+        let mut rows = Vec::new();
+        for si in 0..3 {
+            for q in Quantity::ALL {
+                let mut r = row(Method::Paper, Solver::Vector, q, si);
+                if q == Quantity::DYz {
+                    r.n = 0;
+                }
+                r.axes = (0..axes)
+                    .map(|a| (format!("axis_p{a}"), f64::from(si) * 0.1))
+                    .collect();
+                rows.push(r);
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn the_text_fits_100_columns_and_every_head_names_its_unit() {
+        for axes in [0, 2, 4] {
+            let text = render(&vector_rows(axes), &Filter::default()).unwrap();
+            for line in text.lines() {
+                assert!(
+                    line.len() <= WIDTH,
+                    "{} columns: {line}\n{text}",
+                    line.len()
+                );
+            }
+            // Every quantity once, under a head that names the unit of its cells.
+            let mut seen = Vec::new();
+            for head in text.lines().filter(|l| l.starts_with("sigma rad/s")) {
+                for cell in head.as_bytes()[SIGMA + 13 * axes..].chunks(CELL + 1) {
+                    let cell = std::str::from_utf8(cell).unwrap().trim();
+                    let (name, unit) = cell.split_once(", ").expect(cell);
+                    let q = Quantity::from_name(name.trim_end_matches(" abs")).expect(name);
+                    if q == Quantity::DYz {
+                        assert_eq!(cell, "D_yz abs, deg");
+                    } else {
+                        assert_eq!(unit, "%", "{cell}");
+                    }
+                    seen.push(q);
+                }
+            }
+            assert_eq!(seen, Quantity::ALL, "{text}");
+        }
     }
 }

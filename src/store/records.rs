@@ -48,7 +48,8 @@ pub fn rows(
     }
     // Sorted by the tables' keys within the unit, so that the final tables are the checkpoints
     // concatenated in unit order: a streaming merge, with no sort over the whole sweep.
-    // The enums sort by their spellings, as the files' string columns do.
+    // Method and solver sort by their spellings (which is also the model's order), the
+    // quantities in the model's order (dk_x .. D_xz, then v_xy .. v_zy), not as strings.
     runs.sort_by(|a, b| {
         (a.pass, a.orientation)
             .cmp(&(b.pass, b.orientation))
@@ -59,7 +60,7 @@ pub fn rows(
             .cmp(&b.pass)
             .then_with(|| by_spelling(a.method, b.method))
             .then_with(|| by_spelling(a.solver, b.solver))
-            .then_with(|| by_spelling(a.quantity, b.quantity))
+            .then(a.quantity.cmp(&b.quantity))
     });
     (runs, estimates)
 }

@@ -50,7 +50,7 @@ pub enum ShardError {
     #[error("the number of shards must be at least 1")]
     NoShards,
     /// An index of no shard.
-    #[error("shard index {index} is out of range for {count} shards (0..={})", count - 1)]
+    #[error("shard index {index} is out of range for {count} shards (0 to {})", count - 1)]
     OutOfRange {
         /// The index given.
         index: usize,
@@ -299,7 +299,7 @@ mod tests {
         assert_eq!(Shard::from_folder_name("x"), None);
         assert_eq!(
             Shard::new(3, 3).unwrap_err().to_string(),
-            "shard index 3 is out of range for 3 shards (0..=2)"
+            "shard index 3 is out of range for 3 shards (0 to 2)"
         );
         assert_eq!(Shard::new(0, 0), Err(ShardError::NoShards));
     }

@@ -12,6 +12,7 @@ mod axes;
 mod cli_verify;
 mod compare;
 mod config_fuzz;
+mod edges;
 mod layering;
 mod plot_axes;
 mod recovery;

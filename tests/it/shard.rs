@@ -362,7 +362,7 @@ fn issue5_shard_slurm_without_a_valid_array_environment_is_an_error() {
         (
             "slurm/3",
             &[("SLURM_ARRAY_TASK_ID", "3")],
-            "is not a shard index (0..=2)",
+            "is not a shard index (0 to 2)",
         ),
         ("13/13", &[], "shard index 13 is out of range for 13 shards"),
     ];

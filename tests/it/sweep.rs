@@ -589,8 +589,9 @@ fn issue_3_summary_equals_a_plain_rust_recomputation_from_estimates() {
     run_sweep(Path::new(SMOKE), &out, &[]);
     let t = tables(&out);
 
-    // The method, solver and quantity by their spellings, as the files sort them.
-    type Key = (u32, u32, &'static str, &'static str, &'static str);
+    // The method and solver by their spellings, the quantities in the model's order, as the
+    // files sort them (issue 13).
+    type Key = (u32, u32, &'static str, &'static str, Quantity);
     let mut groups: BTreeMap<Key, Vec<&EstimateRow>> = BTreeMap::new();
     for r in &t.estimates {
         let key = (
@@ -598,7 +599,7 @@ fn issue_3_summary_equals_a_plain_rust_recomputation_from_estimates() {
             r.pass,
             r.method.name(),
             r.solver.name(),
-            r.quantity.name(),
+            r.quantity,
         );
         groups.entry(key).or_default().push(r);
     }
@@ -612,7 +613,7 @@ fn issue_3_summary_equals_a_plain_rust_recomputation_from_estimates() {
                 s.pass,
                 s.method.name(),
                 s.solver.name(),
-                s.quantity.name(),
+                s.quantity,
             )
         })
         .collect();
@@ -840,7 +841,8 @@ struct Block {
     cells: BTreeMap<String, Vec<String>>,
 }
 
-/// Parses the blocks of `fogcal summary` output, by header line.
+/// Parses the blocks of `fogcal summary` output, by header line: each block is one table per
+/// quantity group, whose cells are merged into one row per sigma.
 fn parse_summary(stdout: &str) -> BTreeMap<String, Block> {
     let mut blocks = BTreeMap::new();
     let mut lines = stdout.lines().filter(|l| !l.trim().is_empty()).peekable();
@@ -849,24 +851,35 @@ fn parse_summary(stdout: &str) -> BTreeMap<String, Block> {
             header.starts_with("method "),
             "not a block header: {header:?}"
         );
-        let columns = lines.next().expect("column line");
-        assert!(columns.starts_with("sigma rad/s"), "{columns:?}");
-        let quantities: Vec<String> = columns[11..]
-            .split_whitespace()
-            .map(str::to_string)
-            .collect();
-        let mut cells = BTreeMap::new();
-        while let Some(l) = lines.next_if(|l| !l.starts_with("method ")) {
-            // Fixed widths: sigma in 11 characters, then " " + 19 per quantity.
-            let sigma = l[..11].trim().to_string();
-            let row: Vec<String> = (0..quantities.len())
-                .map(|j| {
+        let mut quantities = Vec::new();
+        let mut cells: BTreeMap<String, Vec<String>> = BTreeMap::new();
+        while let Some(columns) = lines.next_if(|l| !l.starts_with("method ")) {
+            assert!(columns.starts_with("sigma rad/s"), "{columns:?}");
+            assert!(columns.len() <= 100, "wider than 100 columns: {columns:?}");
+            // Fixed widths: sigma in 11 characters, then " " + 19 per quantity; each head
+            // names its unit: `dk_x, %` or `D_yz abs, deg`.
+            let heads: Vec<String> = columns.as_bytes()[11..]
+                .chunks(20)
+                .map(|c| {
+                    let head = std::str::from_utf8(c).unwrap().trim();
+                    let (name, unit) = head.split_once(", ").unwrap_or_else(|| panic!("{head:?}"));
+                    assert!(!unit.is_empty(), "no unit in {head:?}");
+                    name.trim_end_matches(" abs").to_string()
+                })
+                .collect();
+            while let Some(l) =
+                lines.next_if(|l| !l.starts_with("method ") && !l.starts_with("sigma rad/s"))
+            {
+                assert!(l.len() <= 100, "wider than 100 columns: {l:?}");
+                let sigma = l[..11].trim().to_string();
+                let row = cells.entry(sigma).or_default();
+                row.extend((0..heads.len()).map(|j| {
                     l[12 + 20 * j..(31 + 20 * j).min(l.len())]
                         .trim()
                         .to_string()
-                })
-                .collect();
-            cells.insert(sigma, row);
+                }));
+            }
+            quantities.extend(heads);
         }
         blocks.insert(header.to_string(), Block { quantities, cells });
     }

@@ -54,6 +54,7 @@ ESTIMATES = KEYS + [
     ("method", STR),
     ("solver", STR),
     ("quantity", STR),
+    ("unit", STR),
     ("truth", F64),
     ("estimate", F64),
     ("abs_error", F64),
@@ -66,6 +67,7 @@ SUMMARY = KEYS + [
     ("method", STR),
     ("solver", STR),
     ("quantity", STR),
+    ("unit", STR),
     ("truth", F64),
     ("n", U32),
     ("n_total", U32),
@@ -113,8 +115,24 @@ def rows(table):
     return table.to_pylist()
 
 
+# The model's order of the quantities, in which the tables sort them (issue 13), and their units.
+QUANTITIES = ["dk_x", "dk_y", "dk_z", "w_nx", "w_ny", "w_nz", "D_xy", "D_yz", "D_xz",
+              "v_xy", "v_yx", "v_xz", "v_zx", "v_yz", "v_zy"]
+
+
+def unit_of(quantity):
+    return {"dk": "1", "w_": "deg/h"}.get(quantity[:2], "deg")
+
+
+def check_units(name, rs):
+    bad = [r for r in rs if r["unit"] != unit_of(r["quantity"])]
+    if bad:
+        fail(f"{name}: {len(bad)} rows whose unit is not their quantity's, e.g. {bad[0]['quantity']} in {bad[0]['unit']!r}")
+
+
 def check_sorted_unique(name, rs, key):
-    keys = [tuple(r[k] for k in key) for r in rs]
+    rank = {q: i for i, q in enumerate(QUANTITIES)}
+    keys = [tuple(rank[r[k]] if k == "quantity" else r[k] for k in key) for r in rs]
     if keys != sorted(keys):
         fail(f"{name}: rows are not sorted by {key}")
     if len(set(keys)) != len(keys):
@@ -157,6 +175,8 @@ def main(folder):
     check_sorted_unique("runs", runs, RUNS_KEY)
     check_sorted_unique("estimates", est, ESTIMATES_KEY)
     check_sorted_unique("summary", summ, SUMMARY_KEY)
+    check_units("estimates", est)
+    check_units("summary", summ)
 
     # estimates
     for i, r in enumerate(est):

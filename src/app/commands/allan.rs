@@ -86,7 +86,13 @@ pub struct AllanArgs {
     #[arg(long, default_value_t = 3600.0, conflicts_with = "input")]
     pub duration_s: f64,
     /// Index of the noise-grid point whose noise is simulated.
-    #[arg(long, default_value_t = 0, conflicts_with = "input")]
+    #[arg(
+        long,
+        default_value_t = 0,
+        conflicts_with = "input",
+        allow_hyphen_values = true,
+        value_parser = super::whole_number::<usize>
+    )]
     pub point: usize,
     /// Also write the simulated record to FILE (Parquet or CSV by its extension), in the format
     /// that --input reads.

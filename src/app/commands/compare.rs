@@ -17,7 +17,7 @@ pub struct CompareArgs {
     #[arg(long, default_value_t = 0.0)]
     pub tolerance: f64,
     /// False-discovery rate (Benjamini-Hochberg) of the statistical comparison.
-    #[arg(long, alias = "alpha", default_value_t = DEFAULT_FDR)]
+    #[arg(long, visible_alias = "alpha", default_value_t = DEFAULT_FDR)]
     pub fdr: f64,
     /// Relative change of a cell's rms error below which it is never a regression (0.1 = 10 %).
     #[arg(long, default_value_t = DEFAULT_MIN_EFFECT)]

@@ -14,6 +14,14 @@ use std::path::PathBuf;
 
 use crate::config::{ConfigError, RawConfig};
 
+/// A whole number >= 0 (`--pass`, `--threads`, `--point`). The flags that take one set
+/// `allow_hyphen_values`, so that `--pass -1` reaches this parser and gets its reason, not clap's
+/// advice to write `-- -1` (which would make `-1` a positional argument).
+pub(crate) fn whole_number<T: std::str::FromStr>(text: &str) -> Result<T, String> {
+    text.parse()
+        .map_err(|_| format!("`{text}` is not a whole number >= 0 (0, 1, 2, ...)"))
+}
+
 /// The sweep file `path`, or the embedded sweep `embedded` (named `embedded_name` in messages).
 fn load_raw(
     path: Option<&PathBuf>,

@@ -20,8 +20,8 @@ pub struct PlotArgs {
     /// Image format.
     #[arg(long, value_enum, default_value_t = Format::Svg)]
     pub format: Format,
-    /// Feedback pass to draw (default: the last).
-    #[arg(long)]
+    /// Feedback pass to draw, 0 = the first identification (default: the last).
+    #[arg(long, allow_hyphen_values = true, value_parser = super::whole_number::<u32>)]
     pub pass: Option<u32>,
     /// Solver to draw (default: the run's configured solver).
     #[arg(long)]
@@ -52,7 +52,7 @@ pub fn run(args: &PlotArgs) -> Result<ExitCode, Error> {
     let mut done = 0;
     let written = write_figures(&sets, &out, args.format, |_| {
         done += 1;
-        progress.update(done);
+        progress.update(done, None);
     })?;
     progress.finish();
     for p in &written {

@@ -51,7 +51,7 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, Error> {
     let mut done = 0;
     let report = build(&args.dir, |_| {
         done += 1;
-        progress.update(done);
+        progress.update(done, None);
     })?;
     let text = match args.format {
         DocFormat::Html => to_html(&report),
@@ -64,12 +64,12 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, Error> {
             let sets = plot::load_figures(&args.dir, &Selection::default())?;
             plot::write_figures(&sets, &folder, args.figure_format, |_| {})?;
             done += 1;
-            progress.update(done);
+            progress.update(done, None);
             to_markdown(&report, args.figure_format.extension())
         }
     };
     write_bytes_atomic(&out, text.as_bytes())?;
-    progress.update(done + 1);
+    progress.update(done + 1, None);
     progress.finish();
     println!("{}", out.display());
     Ok(ExitCode::SUCCESS)

@@ -9,6 +9,7 @@
 pub mod select;
 pub mod shard;
 pub mod sweep;
+pub mod throughput;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -21,6 +22,7 @@ use sweep::{RunOptions, RunReport, run_sweep};
 use crate::app::env;
 use crate::app::error::Error;
 use crate::config::{Config, DEFAULT_TOML};
+use crate::model::names::counted;
 use crate::report::text as summary;
 use crate::store::run_dir::RunDir;
 use crate::store::shard::Shard;
@@ -36,8 +38,8 @@ pub struct RunArgs {
     /// Output folder (default: results/<sweep name>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Worker threads (default: all cores).
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads (default: 0 = all cores).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole_number::<usize>)]
     pub threads: usize,
     /// Finish an interrupted run in the output folder.
     #[arg(long, conflicts_with = "force")]
@@ -192,11 +194,11 @@ fn print_results(
     }
     if let Some(m) = &report.manifest {
         eprintln!(
-            "fogcal: {} units, {:.3e} IMU steps in {:.1} s on {} threads; tables in {}",
-            m.units_total,
+            "fogcal: {}, {:.3e} IMU steps in {:.1} s on {}; tables in {}",
+            counted(m.units_total as u64, "unit"),
             m.steps_simulated as f64,
             m.wall_time_s,
-            m.threads,
+            counted(m.threads as u64, "thread"),
             report.out.display()
         );
     }

@@ -19,8 +19,8 @@ pub struct SummaryArgs {
     /// Only this solver (closed-form, least-squares, vector).
     #[arg(long)]
     pub solver: Option<String>,
-    /// This feedback pass (default: the last).
-    #[arg(long)]
+    /// This feedback pass, 0 = the first identification (default: the last).
+    #[arg(long, allow_hyphen_values = true, value_parser = super::whole_number::<u32>)]
     pub pass: Option<u32>,
 }
 

@@ -57,6 +57,12 @@ pub const ESTIMATES_KEY: &[&str] = &[
     "quantity",
 ];
 
+/// The column of the unit of `truth`, `estimate` and `abs_error` (the [`Named`] spelling of the
+/// quantity's [`DisplayUnit`](crate::model::coefficients::DisplayUnit): `1`, `deg/h`, `deg`),
+/// after `quantity`. It follows from the quantity, so the readers do not need it: tables written
+/// before it existed (issue 13) still read.
+pub const UNIT_COLUMN: &str = "unit";
+
 pub(crate) const SPEC: &[ColumnSpec] = &[
     ("sigma_index", Kind::U32),
     ("sigma_rad_s", Kind::F64),
@@ -89,6 +95,10 @@ pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableErr
         Column::new(
             "quantity".into(),
             column_of(rows, |r| r.quantity.spelling()),
+        ),
+        Column::new(
+            UNIT_COLUMN.into(),
+            column_of(rows, |r| r.quantity.unit().spelling()),
         ),
         Column::new("truth".into(), column_of(rows, |r| r.truth)),
         Column::new("estimate".into(), column_of(rows, |r| r.estimate)),

@@ -158,6 +158,26 @@ pub(crate) fn read_footer(path: &Path) -> Result<Footer, TableError> {
     open_footer(path).map(|(footer, _)| footer)
 }
 
+/// Columns fogcal writes that its readers do not need (they follow from others), so that the
+/// tables written before them still read: `unit` (issue 13, from `quantity`). Read, when present,
+/// only for the content checksum.
+const OPTIONAL_COLUMNS: &[&str] = &["unit"];
+
+/// The columns of a file of schema `schema` that its content checksum covers: those of `spec`,
+/// the [`OPTIONAL_COLUMNS`] it has and its sweep-axis columns.
+pub(crate) fn checksum_columns(schema: &Schema, spec: &[ColumnSpec]) -> Vec<String> {
+    spec.iter()
+        .map(|(n, _)| n.to_string())
+        .chain(
+            OPTIONAL_COLUMNS
+                .iter()
+                .filter(|c| schema.get(c).is_some())
+                .map(|c| c.to_string()),
+        )
+        .chain(axis_names(schema))
+        .collect()
+}
+
 /// Reads a whole Parquet file, validates its schema against `spec` and, if the file carries a
 /// content checksum, verifies it (Parquet pages have no checksum: a flipped bit in a data page
 /// can decode to a wrong value without any error).
@@ -169,12 +189,9 @@ pub(crate) fn read_frame(
     let (footer, reader) = open_footer(path)?;
     // Check the schema before decoding, so that a foreign file gets a schema error.
     validate_schema(path, table, &footer.schema, spec)?;
-    // The sweep-axis columns (issue 7) are decoded too: they are part of the content checksum.
-    let columns: Vec<String> = spec
-        .iter()
-        .map(|(n, _)| n.to_string())
-        .chain(axis_names(&footer.schema))
-        .collect();
+    // The sweep-axis columns (issue 7) and the optional columns present are decoded too: they
+    // are part of the content checksum.
+    let columns = checksum_columns(&footer.schema, spec);
     let df = guarded(path, || reader.with_columns(Some(columns)).finish())?;
     validate_schema(path, table, df.schema(), spec)?;
     if df.height() != footer.rows {

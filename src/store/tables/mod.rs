@@ -39,8 +39,9 @@
 //! |---|---|---|
 //! | `sigma_index`, `sigma_rad_s`, `arw_rad_sqrt_s`, `seed`, `pass`, `method` | as in `runs` | |
 //! | `solver`, `quantity` | String | |
+//! | `unit` ([`UNIT_COLUMN`]) | String | the unit of `truth`, `estimate`, `abs_error`: `1` (dimensionless), `deg/h`, `deg` |
 //! | `truth`, `estimate`, `abs_error` | Float64 | unit of the quantity |
-//! | `rel_error` | nullable Float64 | dimensionless; null where `truth` == 0 |
+//! | `rel_error` | nullable Float64 | a fraction (not %); null where `truth` == 0 |
 //!
 //! Keys: [`ESTIMATES_KEY`].
 //!
@@ -48,7 +49,8 @@
 //!
 //! | column | type | meaning |
 //! |---|---|---|
-//! | [`SUMMARY_KEY`] columns | as in `estimates` | group keys; rows sorted by them |
+//! | [`SUMMARY_KEY`] columns | as in `estimates` | group keys; rows sorted by them (quantities in the model's order) |
+//! | `unit` | String | as in `estimates` |
 //! | `truth` | Float64 | first truth of the group |
 //! | `n` | UInt32 | non-null `rel_error` values |
 //! | `n_total` | UInt32 | rows (seeds) in the group |
@@ -80,7 +82,7 @@ pub use allan::{ALLAN_FIT_TERMS, ALLAN_MODELS, AllanRow, read_allan, write_allan
 pub use atomic::{write_atomic, write_bytes_atomic};
 pub use axes::{AXIS_PREFIX, AxisColumn, read_axis_columns};
 pub use error::TableError;
-pub use estimates::{ESTIMATES_KEY, EstimateRow, read_estimates, write_estimates};
+pub use estimates::{ESTIMATES_KEY, EstimateRow, UNIT_COLUMN, read_estimates, write_estimates};
 pub use merge::merge_parquet;
 pub use named::by_spelling;
 pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};

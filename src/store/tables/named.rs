@@ -5,8 +5,10 @@
 //! [`Quantity`](crate::model::coefficients::Quantity); in the files they are the
 //! [`Named`] spellings (`"paper"`, `"closed-form"`, `"dk_x"`, ...). Reading turns a spelling back
 //! into the enum, and a spelling this version does not know is an error naming the file, the
-//! column, the row and the value. Rows sort by the spellings, as the string columns of the files
-//! do (so `D_xy` comes before `dk_x`), never by the enums' order.
+//! column, the row and the value. In the tables, methods and solvers sort by their spellings
+//! (which is also the enums' order) and quantities in the model's order (`dk_x` .. `D_xz`, then
+//! the `v_*`: issue 13), not as strings (which would put `D_xy` before `dk_x`); the reports of
+//! `compare` still list cells by [`by_spelling`].
 
 use std::cmp::Ordering;
 

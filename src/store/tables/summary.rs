@@ -3,7 +3,8 @@
 //!
 //! [`write_summary`] checks the estimates file, groups it with a streaming polars query,
 //! completes the statistics polars does not give (sem, rms; std undefined below two values),
-//! sorts the groups by [`SUMMARY_KEY`] (method, solver and quantity by their spellings) and
+//! sorts the groups by [`SUMMARY_KEY`] (method and solver by their spellings, quantities in the
+//! model's order), adds the quantity's `unit` column and
 //! refuses any NaN or infinity before writing; [`read_summary`] reads the file back.
 
 use std::cmp::Ordering;
@@ -13,10 +14,11 @@ use polars::io::HiveOptions;
 use polars::prelude::*;
 
 use super::TableError;
-use super::estimates::SPEC as ESTIMATES_SPEC;
+use super::estimates::{SPEC as ESTIMATES_SPEC, UNIT_COLUMN};
 use super::frame::{
-    ColumnSpec, Columns, Kind, axis_columns, axis_names, column_of, frame, panic_message,
-    read_axes, read_footer, read_frame, validate_schema, verify_streaming, write_frame,
+    ColumnSpec, Columns, Kind, axis_columns, axis_names, checksum_columns, column_of, frame,
+    panic_message, read_axes, read_footer, read_frame, validate_schema, verify_streaming,
+    write_frame,
 };
 use super::named::by_spelling;
 use crate::model::calibration::Solver;
@@ -251,7 +253,7 @@ impl SummaryRow {
             .then(self.pass.cmp(&o.pass))
             .then_with(|| by_spelling(self.method, o.method))
             .then_with(|| by_spelling(self.solver, o.solver))
-            .then_with(|| by_spelling(self.quantity, o.quantity))
+            .then(self.quantity.cmp(&o.quantity))
     }
 }
 
@@ -300,14 +302,10 @@ fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, T
 fn checked_axes(estimates: &Path) -> Result<Vec<String>, TableError> {
     let footer = read_footer(estimates)?;
     validate_schema(estimates, "estimates", &footer.schema, ESTIMATES_SPEC)?;
-    let axes = axis_names(&footer.schema);
-    let spec_columns: Vec<&str> = ESTIMATES_SPEC
-        .iter()
-        .map(|(n, _)| *n)
-        .chain(axes.iter().map(String::as_str))
-        .collect();
-    verify_streaming(estimates, &spec_columns)?;
-    Ok(axes)
+    let columns = checksum_columns(&footer.schema, ESTIMATES_SPEC);
+    let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
+    verify_streaming(estimates, &columns)?;
+    Ok(axis_names(&footer.schema))
 }
 
 /// The aggregations of a group: the truth, the counts, and per error column its count, mean,
@@ -472,6 +470,10 @@ pub fn write_summary_rows(path: &Path, rows: &[SummaryRow]) -> Result<(), TableE
         Column::new(
             "quantity".into(),
             column_of(rows, |r| r.quantity.spelling()),
+        ),
+        Column::new(
+            UNIT_COLUMN.into(),
+            column_of(rows, |r| r.quantity.unit().spelling()),
         ),
         Column::new("truth".into(), column_of(rows, |r| r.truth)),
         Column::new("n".into(), column_of(rows, |r| r.n)),

@@ -8,6 +8,7 @@ use polars::prelude::*;
 use super::*;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
+use crate::model::names::Named;
 use crate::model::spec::Method;
 
 /// A small deterministic generator (the tests must not depend on the crate's RNG choices).
@@ -246,12 +247,37 @@ fn parquet_types_are_the_documented_ones() {
             "method",
             "solver",
             "quantity",
+            "unit",
             "truth",
             "estimate",
             "abs_error",
             "rel_error"
         ]
     );
+    // The unit of every row is its quantity's (issue 13).
+    let quantity = df.column("quantity").unwrap().str().unwrap().clone();
+    let unit = df.column("unit").unwrap().str().unwrap().clone();
+    for i in 0..df.height() {
+        let q = Quantity::from_name(quantity.get(i).unwrap()).unwrap();
+        assert_eq!(unit.get(i), Some(q.unit().spelling()));
+    }
+}
+
+#[test]
+fn tables_without_the_unit_column_still_read() {
+    // Tables of fogcal before issue 13 (the committed baseline of then) have no `unit`.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("estimates.parquet");
+    let rows = estimate_rows(&mut Lcg(3));
+    write_estimates(&p, &rows).unwrap();
+    let mut df = ParquetReader::new(std::fs::File::open(&p).unwrap())
+        .finish()
+        .unwrap()
+        .drop("unit")
+        .unwrap();
+    let old = dir.path().join("old.parquet");
+    super::frame::write_frame(&old, &mut df).unwrap();
+    assert_eq!(read_estimates(&old).unwrap(), rows);
 }
 
 #[test]
@@ -450,7 +476,7 @@ fn close(a: Option<f64>, b: Option<f64>) -> bool {
     }
 }
 
-type GroupKey = (u32, u32, &'static str, &'static str, &'static str);
+type GroupKey = (u32, u32, &'static str, &'static str, Quantity);
 
 fn row_stats(r: &SummaryRow) -> [[Option<f64>; 9]; 2] {
     [
@@ -490,7 +516,8 @@ fn summary_matches_plain_rust() {
     let summary = read_summary(&sum_path).unwrap();
 
     // Reference: group in plain Rust (BTreeMap sorts by key: sigma_index numerically, then
-    // pass, then the strings; sigma_rad_s and arw are functions of sigma_index here).
+    // pass, then the strings of method and solver, then the quantities in the model's order;
+    // sigma_rad_s and arw are functions of sigma_index here).
     let mut groups: std::collections::BTreeMap<GroupKey, Vec<&EstimateRow>> = Default::default();
     for r in &rows {
         groups
@@ -499,7 +526,7 @@ fn summary_matches_plain_rust() {
                 r.pass,
                 r.method.name(),
                 r.solver.name(),
-                r.quantity.name(),
+                r.quantity,
             ))
             .or_default()
             .push(r);
@@ -513,7 +540,7 @@ fn summary_matches_plain_rust() {
                 s.pass,
                 s.method.name(),
                 s.solver.name(),
-                s.quantity.name()
+                s.quantity
             ),
             *key
         );

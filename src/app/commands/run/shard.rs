@@ -109,7 +109,7 @@ pub enum ShardSpecError {
         count: usize,
     },
     /// `--shard slurm/N` in a task whose id is no shard index.
-    #[error("--shard slurm/{n}: SLURM_ARRAY_TASK_ID = {id} is not a shard index (0..={}): submit with --array=0-{} or a subset of it", n - 1, n - 1)]
+    #[error("--shard slurm/{n}: SLURM_ARRAY_TASK_ID = {id} is not a shard index (0 to {}): submit with --array=0-{} or a subset of it", n - 1, n - 1)]
     NotAShardIndex {
         /// N.
         n: usize,
@@ -273,7 +273,7 @@ mod tests {
         }
         assert_eq!(
             "13/13".parse::<ShardSpec>().unwrap_err().to_string(),
-            "\"13/13\": shard index 13 is out of range for 13 shards (0..=12)"
+            "\"13/13\": shard index 13 is out of range for 13 shards (0 to 12)"
         );
         assert_eq!(
             "a/3".parse::<ShardSpec>().unwrap_err().to_string(),
@@ -366,7 +366,7 @@ mod tests {
             (
                 ShardSpec::SlurmOf(3),
                 &[("SLURM_ARRAY_TASK_ID", "3")],
-                "SLURM_ARRAY_TASK_ID = 3 is not a shard index (0..=2)",
+                "SLURM_ARRAY_TASK_ID = 3 is not a shard index (0 to 2)",
             ),
             (
                 ShardSpec::SlurmOf(3),

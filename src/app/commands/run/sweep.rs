@@ -15,6 +15,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime};
 
 use crate::app::commands::run::select::UnitSelector;
+use crate::app::commands::run::throughput::{self, Measured};
 use crate::app::error::Error;
 use crate::app::memory::MemoryLog;
 use crate::app::progress::Reporter;
@@ -22,6 +23,7 @@ use crate::config::Config;
 use crate::engine::plan;
 use crate::engine::scheduler::{self, Progress, SweepOptions, UnitResult, UnitStatus};
 use crate::model::experiment::{Experiment, UnitNoise};
+use crate::model::names::counted;
 use crate::store::StoreError;
 use crate::store::assemble::write_run_tables;
 use crate::store::checkpoint::{self, Scan};
@@ -62,7 +64,7 @@ pub struct RunOptions {
 pub enum SweepError {
     /// The estimate exceeds `--max-minutes`.
     #[error(
-        "sweep {sweep:?} holds {steps:.3e} IMU steps, an estimated {minutes:.1} min on {threads} threads, more than --max-minutes {max_minutes}: check the sweep file, then pass --yes to run it"
+        "sweep {sweep:?} holds {steps:.3e} IMU steps, an estimated {minutes:.1} min on {} ({basis}), more than --max-minutes {max_minutes}: check the sweep file, then pass --yes to run it", counted(*threads as u64, "thread")
     )]
     TooLong {
         /// The sweep's name.
@@ -73,11 +75,13 @@ pub enum SweepError {
         minutes: f64,
         /// The threads.
         threads: usize,
+        /// What the estimate rests on: the calibration's throughput, or the assumed one.
+        basis: String,
         /// `--max-minutes`.
         max_minutes: f64,
     },
     /// A `--only` unit the sweep (or shard) does not have.
-    #[error("--only {selector}: the sweep has no such unit (noise levels {levels:?} rad/s, grid points 0..{points}, seeds 0..{seeds}){}", if *in_shard { " in this shard" } else { "" })]
+    #[error("--only {selector}: the sweep has no such unit (noise levels {levels:?} rad/s, grid points 0 to {}, seeds 0 to {}){}", points.saturating_sub(1), seeds.saturating_sub(1), if *in_shard { " in this shard" } else { "" })]
     NoSuchUnit {
         /// The selector as given.
         selector: String,
@@ -116,15 +120,6 @@ pub enum SweepError {
         /// The command that reproduces the run.
         command: String,
     },
-}
-
-/// The throughput the time estimate assumes, IMU steps per second per thread: measured 26.7 M in
-/// release on the project's machine (docs/performance.md), rounded down; debug builds are slower.
-const STEPS_PER_SECOND_PER_THREAD: f64 = if cfg!(debug_assertions) { 5e6 } else { 2e7 };
-
-/// The estimated wall time of `steps` IMU steps on `threads` threads, s.
-pub fn estimated_seconds(steps: f64, threads: usize) -> f64 {
-    steps / (STEPS_PER_SECOND_PER_THREAD * threads.max(1) as f64)
 }
 
 /// What a finished (or interrupted) run did.
@@ -182,6 +177,8 @@ struct Run<'a> {
     start: Instant,
     /// Units (and their tasks) resumed from checkpoints.
     resumed: (usize, u64),
+    /// The `--max-minutes` guard's calibration, if it ran one.
+    calibration: Option<Measured>,
 }
 
 /// What the simulation of the pending units gave.
@@ -216,17 +213,20 @@ pub fn run_units(
         start_time,
         start,
         resumed: (0, 0),
+        calibration: None,
     };
-    refuse_long_runs(&run)?;
+    run.calibration = refuse_long_runs(&run, cancel)?;
     let lock = open_folder(&run)?;
     let scan = checkpoint::scan(&run.dir, &run.units);
     report_discarded(&scan);
     run.resumed = (scan.done.len(), run.size.tasks(&scan.done));
     let pending = select(&run, scan.pending)?;
-    if !opts.quiet {
-        announce(&run, &pending);
-    }
-    let sim = simulate(&run, pending, cancel)?;
+    let announced_s = if opts.quiet {
+        None
+    } else {
+        Some(announce(&run, &pending))
+    };
+    let sim = simulate(&run, pending, announced_s, cancel)?;
     let interrupted = cancel.load(Ordering::SeqCst);
     // With --only, the tables wait until every unit has its checkpoint.
     let missing_units = if interrupted {
@@ -290,19 +290,76 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
 }
 
 /// Refuses a run far longer than meant (a typo like `seeds = 100000`) before touching anything.
-fn refuse_long_runs(run: &Run<'_>) -> Result<(), SweepError> {
-    let steps = run.size.steps(&run.units);
-    let estimate = estimated_seconds(steps, run.size.threads);
-    if estimate > 60.0 * run.opts.max_minutes && !run.opts.yes {
+/// Near the limit the assumed throughput is not trusted: a short calibration (the sweep's first
+/// tasks, thrown away) measures this machine as loaded now; returns it, if it ran.
+fn refuse_long_runs(run: &Run<'_>, cancel: &AtomicBool) -> Result<Option<Measured>, SweepError> {
+    let (steps, threads) = (run.size.steps(&run.units), run.size.threads);
+    let limit_s = 60.0 * run.opts.max_minutes;
+    let assumed = throughput::assumed_seconds(steps, threads);
+    if run.opts.yes || !throughput::needs_calibration(assumed, limit_s) {
+        return Ok(None);
+    }
+    let calibration = calibrate(run, cancel)?;
+    let estimate = throughput::guard_seconds(steps, threads, Some(calibration));
+    if estimate > limit_s {
         return Err(SweepError::TooLong {
             sweep: run.cfg.name.clone(),
             steps,
             minutes: estimate / 60.0,
-            threads: run.size.threads,
+            threads,
+            basis: basis(Some(calibration), threads),
             max_minutes: run.opts.max_minutes,
         });
     }
-    Ok(())
+    Ok(Some(calibration))
+}
+
+/// Runs the first units of the sweep for [`throughput::CALIBRATION_S`] (at least until a task
+/// finishes) on the run's threads, writing nothing, and measures the IMU steps they did.
+fn calibrate(run: &Run<'_>, cancel: &AtomicBool) -> Result<Measured, SweepError> {
+    let stop = AtomicBool::new(false);
+    let progress = Progress::default();
+    let (tx, rx) = mpsc::sync_channel::<UnitResult>(2 * run.size.threads.max(1));
+    let options = SweepOptions {
+        threads: run.size.threads,
+        max_units_in_flight: 0,
+    };
+    let start = Instant::now();
+    let pool = std::thread::scope(|s| {
+        let units = run.units.clone();
+        let worker = s.spawn(|| scheduler::run(&run.exps, units, options, &stop, &progress, tx));
+        // Results are thrown away; the loop ends when the scheduler has stopped.
+        while let Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) =
+            rx.recv_timeout(Duration::from_millis(50))
+        {
+            let measured = progress.steps.load(Ordering::Relaxed) > 0
+                && start.elapsed().as_secs_f64() >= throughput::CALIBRATION_S;
+            if measured || cancel.load(Ordering::SeqCst) {
+                stop.store(true, Ordering::SeqCst);
+            }
+        }
+        worker.join().expect("calibration thread")
+    });
+    pool?;
+    Ok(Measured {
+        steps: progress.steps.load(Ordering::Relaxed),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// What an estimate rests on, for messages.
+fn basis(calibration: Option<Measured>, threads: usize) -> String {
+    match calibration.and_then(|m| m.steps_per_second().map(|rate| (m, rate))) {
+        Some((m, rate)) => format!(
+            "measured {rate:.2e} IMU steps/s in a {:.1} s calibration",
+            m.seconds
+        ),
+        None => format!(
+            "assumed {:.0e} IMU steps/s per thread x {}, to be corrected once the first tasks are timed",
+            throughput::ASSUMED_STEPS_PER_SECOND_PER_THREAD,
+            counted(threads as u64, "thread")
+        ),
+    }
 }
 
 /// Takes the folder's lock (telling when a stale one is taken over) and prepares the folder.
@@ -354,31 +411,39 @@ fn select(run: &Run<'_>, mut pending: Vec<UnitNoise>) -> Result<Vec<UnitNoise>, 
     Ok(pending)
 }
 
-/// The start line: what will run, and how long it should take.
-fn announce(run: &Run<'_>, pending: &[UnitNoise]) {
+/// The start line: what will run, and a first estimate of how long it should take (from the
+/// calibration if the guard ran one, else the assumed throughput).
+fn announce(run: &Run<'_>, pending: &[UnitNoise]) -> f64 {
     let (cfg, size) = (run.cfg, &run.size);
     let resumed = run.resumed.0;
+    let steps = size.steps(pending);
+    let estimate = throughput::guard_seconds(steps, size.threads, run.calibration);
+    let points = if cfg.axes.is_empty() {
+        "noise level"
+    } else {
+        "grid point"
+    };
     eprintln!(
-        "fogcal: sweep {:?}: {} units ({} {} x {} seeds), {} tasks, {:.3e} IMU steps, {} threads, estimated {:.1} s{}",
+        "fogcal: sweep {:?}: {} ({} x {}), {} tasks, {:.3e} IMU steps, {}, first estimate {:.1} s ({}){}",
         cfg.name,
-        run.units.len(),
-        cfg.points.len(),
-        if cfg.axes.is_empty() {
-            "noise levels"
-        } else {
-            "grid points"
-        },
-        cfg.seeds,
+        counted(run.units.len() as u64, "unit"),
+        counted(cfg.points.len() as u64, points),
+        counted(u64::from(cfg.seeds), "seed"),
         size.tasks(&run.units),
         size.steps(&run.units),
-        size.threads,
-        estimated_seconds(size.steps(pending), size.threads),
+        counted(size.threads as u64, "thread"),
+        estimate,
+        basis(run.calibration, size.threads),
         if resumed > 0 {
-            format!("; {resumed} units resumed from checkpoints")
+            format!(
+                "; {} resumed from checkpoints",
+                counted(resumed as u64, "unit")
+            )
         } else {
             String::new()
         }
     );
+    estimate
 }
 
 /// Runs the `pending` units on the scheduler, checkpointing each as it finishes, with progress.
@@ -386,11 +451,17 @@ fn announce(run: &Run<'_>, pending: &[UnitNoise]) {
 fn simulate(
     run: &Run<'_>,
     pending: Vec<UnitNoise>,
+    announced_s: Option<f64>,
     cancel: &AtomicBool,
 ) -> Result<Simulated, Error> {
     let (resumed_tasks, tasks_total) = (run.resumed.1, run.size.tasks(&run.units));
     let progress = Progress::default();
     let mut reporter = Reporter::new(tasks_total, resumed_tasks, run.opts.quiet);
+    let mut eta = Eta {
+        announced_s,
+        steps: run.size.steps(&pending),
+        start: Instant::now(),
+    };
     let mut memory = MemoryLog::new(10);
     let units_run = pending.len();
     // Bounded: finished units wait in the pool, not in memory, when checkpoints lag behind.
@@ -419,7 +490,11 @@ fn simulate(
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
             let done = resumed_tasks + progress.tasks_done.load(Ordering::Relaxed);
-            reporter.update(done);
+            let measured = eta.measured(&progress);
+            if let Some(message) = eta.correction(measured, run.size.threads) {
+                reporter.message(&message);
+            }
+            reporter.update(done, throughput::remaining_seconds(eta.steps, measured));
             memory.progress(done, tasks_total);
         }
         worker.join().expect("scheduler thread")
@@ -438,6 +513,39 @@ fn simulate(
         steps: progress.steps.load(Ordering::Relaxed),
         memory,
     })
+}
+
+/// The estimate of the start line, corrected once from the run's own throughput.
+struct Eta {
+    /// The start line's estimate, s (`None` with `--quiet`, or once corrected).
+    announced_s: Option<f64>,
+    /// IMU steps of the pending units.
+    steps: f64,
+    /// When the simulation started.
+    start: Instant,
+}
+
+impl Eta {
+    /// The steps done so far and the time they took.
+    fn measured(&self, progress: &Progress) -> Measured {
+        Measured {
+            steps: progress.steps.load(Ordering::Relaxed),
+            seconds: self.start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// A message, once, when the measured throughput puts the whole run far from the start
+    /// line's estimate.
+    fn correction(&mut self, measured: Measured, threads: usize) -> Option<String> {
+        let announced = self.announced_s?;
+        let total = throughput::corrected_total_seconds(announced, self.steps, measured)?;
+        self.announced_s = None;
+        Some(format!(
+            "fogcal: measured {:.2e} IMU steps/s on {}: the run should take about {total:.0} s in all, not the {announced:.1} s first estimated",
+            measured.steps_per_second()?,
+            counted(threads as u64, "thread")
+        ))
+    }
 }
 
 /// Checkpoints a finished unit; a failed one (or one with non-finite results) is returned.
