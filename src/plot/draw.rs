@@ -3,7 +3,7 @@
 //! colours, title block, axis look, tick labels), and [`FigureRef`], one figure of any kind with
 //! its file stem. The figures across the grid are drawn in `draw_grid`.
 
-use plotters::chart::MeshStyle;
+use plotters::chart::{MeshStyle, SeriesAnno};
 use plotters::coord::Shift;
 use plotters::coord::cartesian::Cartesian2d;
 use plotters::coord::combinators::LogCoord;
@@ -13,6 +13,7 @@ use super::data::{Curve, FigureSet, GridFigure, GridRatioFigure, GroupFigure, Pa
 use super::draw_grid;
 use super::error::DrawError;
 use super::font::{FAMILY, register_font};
+use super::style::{self, Marker, QuantityStyle};
 
 /// Size of every figure, pixels.
 pub const SIZE: (u32, u32) = (1400, 640);
@@ -220,8 +221,12 @@ fn group_panel<DB: DrawingBackend>(
         FIGURE_MESH.apply(&mut mesh);
         mesh.draw().map_err(err)?;
     }
-    for (i, curve) in panel.curves.iter().enumerate() {
-        curve_with_band(&mut chart, curve, COLOURS[i % COLOURS.len()], y0)?;
+    // Every band first, light and outlined, so that no band covers another's line.
+    for curve in &panel.curves {
+        band(&mut chart, curve, style::of(curve.quantity).colour, y0)?;
+    }
+    for curve in &panel.curves {
+        curve_line(&mut chart, curve, style::of(curve.quantity))?;
     }
     chart
         .configure_series_labels()
@@ -233,48 +238,114 @@ fn group_panel<DB: DrawingBackend>(
         .map_err(err)
 }
 
-/// One coefficient's line (rms, with markers and a legend entry) over its band (p05 to p95,
-/// clipped at the bottom of the axis `y0`).
-fn curve_with_band<DB: DrawingBackend>(
+/// One coefficient's band (p05 to p95, clipped at the bottom of the axis `y0`): a light fill
+/// (overlapping bands stay light, issue 13) and a thin dashed outline of its colour, so that
+/// each band can be followed where bands overlap.
+fn band<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>,
     curve: &Curve,
     colour: RGBColor,
     y0: f64,
 ) -> DrawResult<()> {
-    // The band: p95 left to right, then p05 right to left.
-    let band: Vec<(f64, f64)> = curve
+    let upper: Vec<(f64, f64)> = curve
         .points
         .iter()
         .map(|p| (p.sigma_rad_s, p.p95_pct.max(y0)))
-        .chain(
-            curve
-                .points
-                .iter()
-                .rev()
-                .map(|p| (p.sigma_rad_s, p.p05_pct.max(y0))),
-        )
         .collect();
+    let lower: Vec<(f64, f64)> = curve
+        .points
+        .iter()
+        .map(|p| (p.sigma_rad_s, p.p05_pct.max(y0)))
+        .collect();
+    // The polygon: p95 left to right, then p05 right to left.
+    let polygon: Vec<(f64, f64)> = upper.iter().chain(lower.iter().rev()).copied().collect();
     chart
         .draw_series(std::iter::once(Polygon::new(
-            band,
-            colour.mix(0.15).filled(),
+            polygon,
+            colour.mix(BAND_FILL).filled(),
         )))
         .map_err(err)?;
+    for edge in [upper, lower] {
+        chart
+            .draw_series(DashedLineSeries::new(
+                edge,
+                6,
+                4,
+                colour.mix(0.7).stroke_width(1),
+            ))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Opacity of a band's fill: light enough that two or three overlapping bands do not blend into
+/// a muddy colour.
+const BAND_FILL: f64 = 0.07;
+
+/// One coefficient's line (rms), with its markers and its legend entry, in its style.
+fn curve_line<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>,
+    curve: &Curve,
+    style: QuantityStyle,
+) -> DrawResult<()> {
     let line: Vec<(f64, f64)> = curve
         .points
         .iter()
         .filter(|p| p.rms_pct > 0.0)
         .map(|p| (p.sigma_rad_s, p.rms_pct))
         .collect();
-    chart
-        .draw_series(LineSeries::new(line.clone(), colour.stroke_width(3)))
-        .map_err(err)?
+    styled_line(chart, &line, style)?
         .label(curve.quantity.name())
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], colour.stroke_width(3)));
-    chart
-        .draw_series(line.iter().map(|&p| Circle::new(p, 4, colour.filled())))
-        .map_err(err)?;
+        .legend(move |(x, y)| style.legend_sample((x, y), 28));
+    markers(chart, &line, style)
+}
+
+/// The markers of `style` at `points` (one series per marker kind: plotters' dynamic elements
+/// would need a `'static` backend).
+fn markers<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    points: &[(f64, f64)],
+    style: QuantityStyle,
+) -> DrawResult<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let (c, at) = (style.colour, points.iter().copied());
+    match style.marker {
+        Marker::Circle => chart.draw_series(at.map(|p| Circle::new(p, 5, c.filled()))),
+        Marker::Triangle => chart.draw_series(at.map(|p| TriangleMarker::new(p, 7, c.filled()))),
+        Marker::Square => chart.draw_series(
+            at.map(|p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], c.filled())),
+        ),
+        Marker::Cross => chart.draw_series(at.map(|p| Cross::new(p, 5, c.stroke_width(3)))),
+    }
+    .map_err(err)?;
     Ok(())
+}
+
+/// A line through `points` in `style` (solid or dashed), without markers.
+fn styled_line<'c, 'a, DB, X, Y>(
+    chart: &'c mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    points: &[(f64, f64)],
+    style: QuantityStyle,
+) -> DrawResult<&'c mut SeriesAnno<'a, DB>>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let stroke = style.colour.stroke_width(3);
+    if style.dashed {
+        chart
+            .draw_series(DashedLineSeries::new(points.to_vec(), 12, 6, stroke))
+            .map_err(err)
+    } else {
+        chart
+            .draw_series(LineSeries::new(points.to_vec(), stroke))
+            .map_err(err)
+    }
 }
 
 /// Draws the method comparison (ratio of rms errors) onto `root`.
@@ -316,7 +387,7 @@ fn ratio_chart<DB: DrawingBackend>(
     fig: &RatioFigure,
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
-) -> DrawResult<Vec<(String, RGBColor)>> {
+) -> DrawResult<Vec<(String, Option<QuantityStyle>)>> {
     let mut chart = ChartBuilder::on(area)
         .margin(15)
         .x_label_area_size(55)
@@ -341,31 +412,31 @@ fn ratio_chart<DB: DrawingBackend>(
             BLACK.stroke_width(2),
         ))
         .map_err(err)?;
-    let mut legend: Vec<(String, RGBColor)> = vec![("equal accuracy".into(), BLACK)];
-    for (i, (q, points)) in fig.curves.iter().enumerate() {
-        let colour = COLOURS[i % COLOURS.len()];
-        chart
-            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(3)))
-            .map_err(err)?;
-        chart
-            .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
-            .map_err(err)?;
-        legend.push((q.name().to_string(), colour));
+    let mut legend: Vec<(String, Option<QuantityStyle>)> = vec![("equal accuracy".into(), None)];
+    for (q, points) in &fig.curves {
+        let style = style::of(*q);
+        styled_line(&mut chart, points, style)?;
+        markers(&mut chart, points, style)?;
+        legend.push((q.name().to_string(), Some(style)));
     }
     Ok(legend)
 }
 
-/// A legend in its own area: one line sample and label per entry, top down.
+/// A legend in its own area: one sample (line and marker; a dashed black line without a style)
+/// and label per entry, top down.
 fn side_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    entries: &[(String, RGBColor)],
+    entries: &[(String, Option<QuantityStyle>)],
 ) -> DrawResult<()> {
-    for (i, (label, colour)) in entries.iter().enumerate() {
+    for (i, (label, style)) in entries.iter().enumerate() {
         let y = 30 + 28 * i as i32;
-        area.draw(&PathElement::new(
-            vec![(10, y), (40, y)],
-            colour.stroke_width(3),
-        ))
+        match style {
+            Some(style) => area.draw(&style.legend_sample((10, y), 30)),
+            None => area.draw(&PathElement::new(
+                vec![(10, y), (40, y)],
+                BLACK.stroke_width(3),
+            )),
+        }
         .map_err(err)?;
         area.draw(&Text::new(
             label.clone(),

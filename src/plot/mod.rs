@@ -9,7 +9,8 @@
 //! - `groups` (the quantities that share a figure), `spread` (the band from the estimates),
 //!   `sigma` (the figures against sigma of one axis combination) and `grid` (the figures across
 //!   the grid of a sweep with extra axes);
-//! - [`draw`] and `draw_grid` draw them with plotters on any backend; [`font`] ships the font;
+//! - [`draw`] and `draw_grid` draw them with plotters on any backend, `style` gives each
+//!   quantity its colour, marker and line; [`font`] ships the font;
 //!   [`allan`] draws the Allan deviation figure of `fogcal allan`;
 //! - [`PlotError`] and the errors of the steps.
 
@@ -23,6 +24,7 @@ mod grid;
 mod groups;
 mod sigma;
 mod spread;
+mod style;
 
 pub use error::{DrawError, FigureDataError, PlotError, RenderError};
 pub use font::register_font;

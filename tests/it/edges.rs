@@ -1,6 +1,7 @@
-//! Issue 13, rough edges found by a new user: items 4 (round grid values), 9 (the width and units
-//! of `fogcal summary`), 10 (the `unit` column and the order of the quantities), 11 (the time
-//! estimate) and 12 (`--help` and the docs' synopses agree), end to end on the binary.
+//! Issue 13, rough edges found by a new user: items 4 (round grid values), 5 (the colours of the
+//! figures), 9 (the width and units of `fogcal summary`), 10 (the `unit` column and the order of
+//! the quantities), 11 (the time estimate) and 12 (`--help` and the docs' synopses agree), end to
+//! end on the binary.
 
 use std::collections::BTreeSet;
 use std::ffi::OsStr;
@@ -336,4 +337,62 @@ fn issue_13_the_max_minutes_guard_refuses_on_a_measured_throughput() {
     );
     // The calibration wrote nothing.
     assert!(!out.exists(), "a refused run created its folder");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Item 5: 15 quantities, 15 colours; light bands
+
+/// The values of attribute `attr` of the elements `<tag ...>` of an SVG file.
+fn svg_attrs(svg: &str, tag: &str, attr: &str) -> Vec<String> {
+    svg.split(&format!("<{tag} "))
+        .skip(1)
+        .filter_map(|element| {
+            // With a space before the first attribute too.
+            let element = format!(" {}", element.split('>').next().unwrap());
+            let value = element.split(&format!(" {attr}=\"")).nth(1)?;
+            Some(value.split('"').next().unwrap().to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn issue_13_figures_give_the_15_quantities_15_colours_and_light_bands() {
+    let dir = tempdir();
+    let out = one_seed_run(dir.path());
+    let figures = dir.path().join("figures");
+    fogcal_ok([
+        OsStr::new("plot"),
+        out.as_os_str(),
+        OsStr::new("--solver"),
+        OsStr::new("vector"),
+        OsStr::new("--out"),
+        figures.as_os_str(),
+        OsStr::new("--quiet"),
+    ]);
+    // Figure 5 of the vector solver: a line per quantity, each of its own colour.
+    let fig5 =
+        std::fs::read_to_string(figures.join("fig5_methods_traditional_vs_paper.svg")).unwrap();
+    let lines: BTreeSet<String> = fig5
+        .split("<polyline ")
+        .skip(1)
+        .map(|e| e.split('>').next().unwrap())
+        .filter(|e| e.contains("stroke-width=\"3\""))
+        .filter_map(|e| e.split("stroke=\"").nth(1).map(|v| v[..7].to_string()))
+        .filter(|c| c != "#000000")
+        .collect();
+    assert_eq!(lines.len(), 15, "colours of fig5's lines: {lines:?}");
+    // Figure 2: the 5-95 % bands are light (overlaps stay light) and outlined.
+    let fig2 = std::fs::read_to_string(figures.join("fig2_scale_factors.svg")).unwrap();
+    let fills: Vec<f64> = svg_attrs(&fig2, "polygon", "opacity")
+        .iter()
+        .map(|o| o.parse().unwrap())
+        .filter(|&o: &f64| o < 1.0)
+        .collect();
+    assert_eq!(fills.len(), 6, "3 bands x 2 panels: {fills:?}");
+    assert!(fills.iter().all(|&o| o <= 0.1), "band opacities {fills:?}");
+    let thin = fig2
+        .split("<polyline ")
+        .filter(|e| e.contains("stroke-width=\"1\"") && e.contains("opacity=\"0.7\""))
+        .count();
+    assert!(thin >= 6, "no band outlines in fig2");
 }
