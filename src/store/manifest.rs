@@ -417,8 +417,13 @@ mod tests {
         assert_eq!(m.units_failed, m.failed_units.len());
         assert_eq!(m.configured_solver(), Some("closed-form"));
         assert!(m.shards.is_none());
-        // It predates the memory samples.
-        assert!(m.memory.is_empty());
+        // Baselines made before the memory samples have none; a regenerated one (issue 13) has
+        // them, in the order of the run.
+        assert!(
+            m.memory.windows(2).all(
+                |w| w[0].percent_done <= w[1].percent_done && w[0].rss_mib <= w[1].peak_rss_mib
+            )
+        );
     }
 
     #[test]
