@@ -13,6 +13,7 @@ mod axes;
 mod cli_verify;
 mod compare;
 mod config_fuzz;
+mod edges;
 mod first_use;
 mod lanes;
 mod layering;
