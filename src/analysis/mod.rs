@@ -3,4 +3,5 @@
 pub mod allan;
 pub mod allan_study;
 pub mod compare;
+pub mod predict;
 pub mod verify;

@@ -94,6 +94,9 @@ enum Command {
     Plot(crate::app::commands::plot::PlotArgs),
     /// Write a self-contained report (HTML, or Markdown with figure files) of a finished run.
     Report(crate::app::commands::report::ReportArgs),
+    /// Predict the spread of every estimate and its Cramer-Rao bound from the noise model,
+    /// without Monte Carlo (to first order in the noise).
+    Predict(crate::app::commands::predict::PredictArgs),
 }
 
 // No `Default`: a derived one would not be clap's defaults (it gave `--max-minutes 0`); the
@@ -205,6 +208,7 @@ fn run(cli: Cli) -> Result<ExitCode, Error> {
         Some(Command::Compare(args)) => crate::app::commands::compare::run(&args),
         Some(Command::Plot(args)) => crate::app::commands::plot::run(&args),
         Some(Command::Report(args)) => crate::app::commands::report::run(&args),
+        Some(Command::Predict(args)) => crate::app::commands::predict::run(&args),
         Some(Command::Allan {
             config,
             out,

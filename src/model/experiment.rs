@@ -806,14 +806,14 @@ impl KahanSum3 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::model::noise::{GaussMarkov, correlation_cholesky};
     use crate::model::spec::test_spec;
     use crate::model::units::{arcsec_to_rad, deg_per_h_to_rad_per_s, rrw_deg_per_h_sqrt_h_to_si};
 
     /// Every noise model of [`crate::model::noise`] at once.
-    fn colored() -> NoiseModel {
+    pub(crate) fn colored() -> NoiseModel {
         let l = correlation_cholesky(&[[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 1.0]]).unwrap();
         NoiseModel {
             white_cholesky: Some(l),

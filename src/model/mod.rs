@@ -1,6 +1,7 @@
 //! The model: pure numerics of the calibration experiment.
 
 pub mod alignment;
+pub mod bound;
 pub mod calibration;
 pub mod coefficients;
 pub mod error_model;
@@ -12,6 +13,7 @@ pub mod navigator;
 pub mod noise;
 pub mod output_errors;
 pub mod polyfit;
+pub mod prediction;
 pub mod site;
 pub mod spec;
 pub mod streams;

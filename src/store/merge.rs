@@ -519,6 +519,7 @@ pub fn merge(dir: &Path) -> Result<MergeReport, Error> {
             &inputs("estimates.parquet"),
             &staging,
             &scratch,
+            &cfg,
         )
         .map_err(|e| Error::Other(e.to_string()))?;
         let mut memory = crate::app::memory::MemoryLog::new(100);

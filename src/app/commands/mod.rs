@@ -2,5 +2,6 @@
 
 pub mod compare;
 pub mod plot;
+pub mod predict;
 pub mod report;
 pub mod run;

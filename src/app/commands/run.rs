@@ -593,7 +593,7 @@ pub fn run_units(
         runs_in.push(runs);
         est_in.push(est);
     }
-    write_tables(&runs_in, &est_in, &out, &ckpt).map_err(tables_err)?;
+    write_tables(&runs_in, &est_in, &out, &ckpt, cfg).map_err(tables_err)?;
     if done.is_empty() {
         for p in runs_in.iter().chain(&est_in) {
             let _ = std::fs::remove_file(p);
@@ -648,12 +648,14 @@ pub fn run_units(
 
 /// Writes `runs.parquet`, `estimates.parquet` and `summary.parquet` into `out` from the partial
 /// files `runs_in` / `est_in` (checkpoints, or the tables of shards), concatenated in the order
-/// given; `scratch` holds the intermediate files.
+/// given; `scratch` holds the intermediate files. The summary gets the prediction columns of
+/// `cfg` ([`crate::analysis::predict::summary_predictions`]).
 pub(crate) fn write_tables(
     runs_in: &[PathBuf],
     est_in: &[PathBuf],
     out: &Path,
     scratch: &Path,
+    cfg: &Config,
 ) -> Result<(), tables::TableError> {
     // Units are in key order (`engine::plan::units`) and each checkpoint is sorted within its unit
     // (`records::rows`), so concatenation in this order is the sorted table: no sort keys, which
@@ -666,6 +668,7 @@ pub(crate) fn write_tables(
     // estimates. So the summary is written next to the checkpoints and copied through it.
     let summary_tmp = scratch.join("summary.parquet");
     tables::write_summary(&out.join("estimates.parquet"), &summary_tmp)?;
+    tables::add_prediction_columns(&summary_tmp, &crate::analysis::predict::summary_predictions(cfg))?;
     let copied = tables::merge_parquet(
         std::slice::from_ref(&summary_tmp),
         &out.join("summary.parquet"),

@@ -169,11 +169,12 @@ pub(crate) fn read_frame(
     let (footer, reader) = open_footer(path)?;
     // Check the schema before decoding, so that a foreign file gets a schema error.
     validate_schema(path, table, &footer.schema, spec)?;
-    // The sweep-axis columns (issue 7) are decoded too: they are part of the content checksum.
-    let columns: Vec<String> = spec
-        .iter()
-        .map(|(n, _)| n.to_string())
-        .chain(axis_names(&footer.schema))
+    // Every column is decoded, not only the spec's: the content checksum covers them all (the
+    // sweep axes of issue 7, the prediction columns that issue 15 adds to the summary).
+    let columns: Vec<String> = footer
+        .schema
+        .iter_names()
+        .map(|n| n.to_string())
         .collect();
     let df = guarded(path, || reader.with_columns(Some(columns)).finish())?;
     validate_schema(path, table, df.schema(), spec)?;

@@ -70,6 +70,7 @@ mod error;
 mod estimates;
 mod frame;
 mod merge;
+mod predicted;
 mod runs;
 mod summary;
 
@@ -79,6 +80,10 @@ pub use axes::{AXIS_PREFIX, AxisColumn, read_axis_columns};
 pub use error::TableError;
 pub use estimates::{ESTIMATES_KEY, EstimateRow, read_estimates, write_estimates};
 pub use merge::merge_parquet;
+pub use predicted::{
+    PREDICTION_COLUMNS, PredictedRow, PredictionColumns, add_prediction_columns,
+    read_predicted, read_prediction_columns, write_predicted,
+};
 pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};
 pub use summary::{SUMMARY_KEY, SummaryRow, read_summary, write_summary, write_summary_rows};
 

@@ -1,0 +1,213 @@
+//! The prediction of every grid point of a sweep: `fogcal predict`, and the prediction columns
+//! that `fogcal run` adds to `summary.parquet`.
+//!
+//! For each grid point, pass, method, solver and quantity: the first-order standard deviation
+//! of the estimate ([`crate::model::prediction`]) and the Cramér-Rao bound
+//! ([`crate::model::bound`]), in the units of the tables (scale factors dimensionless, biases
+//! deg/h, angles deg), and relative to the truth.
+//!
+//! Grid points that differ only in their noise (white level, noise model, seeds) share their
+//! linearised chain: it is computed once per distinct experiment and serves all of them. The
+//! expensive part (one backward pass per pass and orientation) runs on rayon's pool.
+
+use rayon::prelude::*;
+
+use crate::config::Config;
+use crate::model::noise::NoiseModel;
+use crate::model::prediction::covariance::correlation_times;
+use crate::model::prediction::{Plan, PredictError, QuantityPrediction};
+use crate::model::spec::ExperimentSpec;
+use crate::store::tables::PredictedRow;
+
+/// Why the prediction of a sweep failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("grid point {point}: {source}")]
+pub struct PointError {
+    /// Index of the grid point (`sigma_index`).
+    pub point: usize,
+    #[source]
+    pub source: PredictError,
+}
+
+/// The experiment without what only the noise of its units changes: grid points with the same
+/// key share the linearised chain.
+fn chain_key(spec: &ExperimentSpec) -> ExperimentSpec {
+    ExperimentSpec {
+        noise_model: NoiseModel::white(),
+        master_seed: 0,
+        common_random_numbers: false,
+        ..spec.clone()
+    }
+}
+
+/// The predictions of every grid point, pass, method, solver and quantity of `cfg`, sorted by
+/// the keys of `predicted.parquet`.
+pub fn predict(cfg: &Config) -> Result<Vec<PredictedRow>, PointError> {
+    let mut rows = Vec::new();
+    for group in groups(cfg) {
+        rows.extend(predict_group(cfg, &group)?);
+    }
+    rows.sort_by(|a, b| {
+        (a.sigma_index, a.pass, &a.method, &a.solver, &a.quantity).cmp(&(
+            b.sigma_index,
+            b.pass,
+            &b.method,
+            &b.solver,
+            &b.quantity,
+        ))
+    });
+    Ok(rows)
+}
+
+/// The predictions for the summary of a run: those of [`predict`], leaving out the grid points
+/// whose noiseless chain cannot be computed (their summary rows get null prediction columns).
+pub fn summary_predictions(cfg: &Config) -> Vec<PredictedRow> {
+    groups(cfg)
+        .iter()
+        .filter_map(|g| predict_group(cfg, g).ok())
+        .flatten()
+        .collect()
+}
+
+/// The grid points, grouped by [`chain_key`], in grid order.
+fn groups(cfg: &Config) -> Vec<Vec<usize>> {
+    let mut keys: Vec<ExperimentSpec> = Vec::new();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, p) in cfg.points.iter().enumerate() {
+        let key = chain_key(&p.spec);
+        match keys.iter().position(|k| *k == key) {
+            Some(g) => groups[g].push(i),
+            None => {
+                keys.push(key);
+                groups.push(vec![i]);
+            }
+        }
+    }
+    groups
+}
+
+fn predict_group(cfg: &Config, points: &[usize]) -> Result<Vec<PredictedRow>, PointError> {
+    let first = points[0];
+    let err = |point: usize| move |source| PointError { point, source };
+    let plan = Plan::new(&cfg.points[first].spec).map_err(err(first))?;
+    let models: Vec<NoiseModel> = points.iter().map(|&i| cfg.points[i].spec.noise_model).collect();
+    let taus = correlation_times(&models);
+    let sums = (0..plan.orientation_count())
+        .into_par_iter()
+        .map(|k| plan.orientation_sums(k, &taus))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(err(first))?;
+    let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
+    let propagation = plan.propagation(&gains);
+    let traditional = plan.traditional_basis(&taus);
+    let alignment = plan.alignment_basis(&taus);
+    let mut rows = Vec::new();
+    for &i in points {
+        let point = &cfg.points[i];
+        let axes = cfg.axis_columns(i);
+        let predictions = plan
+            .predict(
+                &sums,
+                &propagation,
+                &traditional,
+                alignment.as_ref(),
+                point.level.sigma_rad_s,
+                &point.spec.noise_model,
+            )
+            .map_err(err(i))?;
+        rows.extend(predictions.iter().map(|q| row(cfg, i, &axes, q)));
+    }
+    Ok(rows)
+}
+
+/// A prediction in the units of the tables.
+fn row(cfg: &Config, point: usize, axes: &[(String, f64)], q: &QuantityPrediction) -> PredictedRow {
+    let level = cfg.points[point].level;
+    let unit = q.quantity.unit();
+    let truth = unit.from_internal(q.truth);
+    let std = unit.from_internal(q.std);
+    let bound = q.bound.map(|b| unit.from_internal(b));
+    let relative = |x: f64| (truth != 0.0).then(|| x / truth.abs());
+    PredictedRow {
+        sigma_index: point as u32,
+        sigma_rad_s: level.sigma_rad_s,
+        arw_rad_sqrt_s: level.arw_rad_sqrt_s,
+        pass: q.pass,
+        method: q.method.name().to_string(),
+        solver: q.solver.name().to_string(),
+        quantity: q.quantity.name().to_string(),
+        truth,
+        abs_error_std_predicted: std,
+        rel_error_std_predicted: relative(std),
+        abs_error_std_bound: bound,
+        rel_error_std_bound: bound.and_then(relative),
+        axes: axes.to_vec(),
+    }
+}
+
+/// The text table of `fogcal predict`: one block per (method, solver) of the last pass, a row
+/// per grid point, a column per quantity; each cell the predicted standard deviation of the
+/// relative error in percent and, in parentheses, its Cramér-Rao bound (`abs` and the absolute
+/// values, in the quantity's unit, where the truth is 0).
+pub fn to_text(cfg: &Config, rows: &[PredictedRow]) -> String {
+    use std::collections::BTreeSet;
+    use std::fmt::Write;
+    let Some(pass) = rows.iter().map(|r| r.pass).max() else {
+        return String::new();
+    };
+    let last: Vec<&PredictedRow> = rows.iter().filter(|r| r.pass == pass).collect();
+    let blocks: BTreeSet<(&str, &str)> = last
+        .iter()
+        .map(|r| (r.method.as_str(), r.solver.as_str()))
+        .collect();
+    let mut out = String::new();
+    for (method, solver) in blocks {
+        let block: Vec<&&PredictedRow> = last
+            .iter()
+            .filter(|r| r.method == method && r.solver == solver)
+            .collect();
+        let quantities: Vec<&str> = crate::model::coefficients::Quantity::ALL
+            .iter()
+            .map(|q| q.name())
+            .filter(|q| block.iter().any(|r| r.quantity == *q))
+            .collect();
+        let _ = writeln!(
+            out,
+            "\nmethod {method}, solver {solver}, pass {pass}: predicted std of the relative error, % (Cramer-Rao bound)"
+        );
+        let _ = write!(out, "{:>11}", "sigma rad/s");
+        for a in &cfg.axes {
+            let _ = write!(out, " {:>12}", a.column());
+        }
+        for q in &quantities {
+            let _ = write!(out, " {q:>21}");
+        }
+        let _ = writeln!(out);
+        for (i, point) in cfg.points.iter().enumerate() {
+            let _ = write!(out, "{:>11.3e}", point.level.sigma_rad_s);
+            for v in &point.axis_values {
+                let _ = write!(out, " {v:>12.4e}");
+            }
+            for q in &quantities {
+                let r = block.iter().find(|r| r.sigma_index == i as u32 && r.quantity == *q);
+                let fmt = |x: Option<f64>, scale: f64| x.map_or("-".into(), |x| format!("{:.2e}", x * scale));
+                let text = match r {
+                    Some(r) if r.rel_error_std_predicted.is_some() => format!(
+                        "{} ({})",
+                        fmt(r.rel_error_std_predicted, 100.0),
+                        fmt(r.rel_error_std_bound, 100.0)
+                    ),
+                    Some(r) => format!(
+                        "abs {} ({})",
+                        fmt(Some(r.abs_error_std_predicted), 1.0),
+                        fmt(r.abs_error_std_bound, 1.0)
+                    ),
+                    None => "-".into(),
+                };
+                let _ = write!(out, " {text:>21}");
+            }
+            let _ = writeln!(out);
+        }
+    }
+    out
+}

@@ -1,0 +1,282 @@
+//! The prediction of accuracy without Monte Carlo (issue 15) on disk: `predicted.parquet`
+//! (`fogcal predict --out DIR`), and the same four columns in `summary.parquet`.
+//!
+//! # `predicted.parquet` ([`PredictedRow`]): one row per (grid point, pass, method, solver, quantity)
+//!
+//! | column | type | meaning |
+//! |---|---|---|
+//! | `sigma_index`, `sigma_rad_s`, `arw_rad_sqrt_s`, `pass`, `method`, `solver`, `quantity` | as in `summary` | keys; rows sorted by them |
+//! | `truth` | Float64 | true value, unit of the quantity |
+//! | `abs_error_std_predicted` | Float64 | predicted standard deviation of the estimate (= of its absolute error), unit of the quantity |
+//! | `rel_error_std_predicted` | nullable Float64 | the same relative to `abs(truth)` (dimensionless); null where the truth is 0 |
+//! | `abs_error_std_bound` | nullable Float64 | the Cramér-Rao bound on that standard deviation; null where the samples cannot identify the quantity |
+//! | `rel_error_std_bound` | nullable Float64 | the same relative to `abs(truth)`; null where the truth is 0 |
+//! | `axis_*` | Float64 | the sweep axes beyond sigma, as in `summary` |
+//!
+//! # In `summary.parquet`
+//! [`add_prediction_columns`] adds the four prediction columns (all nullable Float64) to a
+//! written summary, after its statistics and before its `axis_*` columns, matched on
+//! (`sigma_index`, `pass`, `method`, `solver`, `quantity`): null where the prediction could not
+//! be computed (the noiseless chain of the grid point fails). [`read_prediction_columns`] reads
+//! them back (and reads `predicted.parquet` too).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use polars::prelude::*;
+
+use super::TableError;
+use super::frame::{
+    AXIS_PREFIX, ColumnSpec, Columns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
+    write_frame,
+};
+
+/// The predicted spread of one estimate and its bound (units of the quantity).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PredictedRow {
+    /// Index of the grid point.
+    pub sigma_index: u32,
+    /// Per-sample white gyro noise, rad/s.
+    pub sigma_rad_s: f64,
+    /// The same as angle random walk, rad/sqrt(s).
+    pub arw_rad_sqrt_s: f64,
+    /// Feedback pass, 0 = first identification.
+    pub pass: u32,
+    /// Identification method.
+    pub method: String,
+    /// Solver.
+    pub solver: String,
+    /// Estimated quantity.
+    pub quantity: String,
+    /// True value, unit of the quantity.
+    pub truth: f64,
+    /// Predicted standard deviation of the estimate (first order), unit of the quantity.
+    pub abs_error_std_predicted: f64,
+    /// `abs_error_std_predicted / abs(truth)`; `None` where the truth is 0.
+    pub rel_error_std_predicted: Option<f64>,
+    /// The Cramér-Rao bound on the standard deviation; `None` if the quantity is unidentifiable.
+    pub abs_error_std_bound: Option<f64>,
+    /// `abs_error_std_bound / abs(truth)`; `None` where the truth is 0.
+    pub rel_error_std_bound: Option<f64>,
+    /// The sweep axes beyond sigma: `(axis_<name>, value)`.
+    pub axes: Vec<(String, f64)>,
+}
+
+/// The four prediction columns of one row of `summary.parquet` (or `predicted.parquet`), with
+/// the keys that match them to [`super::SummaryRow`]s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PredictionColumns {
+    pub sigma_index: u32,
+    pub pass: u32,
+    pub method: String,
+    pub solver: String,
+    pub quantity: String,
+    pub abs_error_std_predicted: Option<f64>,
+    pub rel_error_std_predicted: Option<f64>,
+    pub abs_error_std_bound: Option<f64>,
+    pub rel_error_std_bound: Option<f64>,
+}
+
+/// The names of the prediction columns, in table order.
+pub const PREDICTION_COLUMNS: [&str; 4] = [
+    "abs_error_std_predicted",
+    "rel_error_std_predicted",
+    "abs_error_std_bound",
+    "rel_error_std_bound",
+];
+
+const SPEC: &[ColumnSpec] = &[
+    ("sigma_index", Kind::U32),
+    ("sigma_rad_s", Kind::F64),
+    ("arw_rad_sqrt_s", Kind::F64),
+    ("pass", Kind::U32),
+    ("method", Kind::Str),
+    ("solver", Kind::Str),
+    ("quantity", Kind::Str),
+    ("truth", Kind::F64),
+    ("abs_error_std_predicted", Kind::F64),
+    ("rel_error_std_predicted", Kind::OptF64),
+    ("abs_error_std_bound", Kind::OptF64),
+    ("rel_error_std_bound", Kind::OptF64),
+];
+
+/// What a summary needs to match its rows: the keys and the prediction columns (nullable).
+const SUMMARY_SPEC: &[ColumnSpec] = &[
+    ("sigma_index", Kind::U32),
+    ("pass", Kind::U32),
+    ("method", Kind::Str),
+    ("solver", Kind::Str),
+    ("quantity", Kind::Str),
+    ("abs_error_std_predicted", Kind::OptF64),
+    ("rel_error_std_predicted", Kind::OptF64),
+    ("abs_error_std_bound", Kind::OptF64),
+    ("rel_error_std_bound", Kind::OptF64),
+];
+
+type Key = (u32, u32, String, String, String);
+
+fn key(r: &PredictedRow) -> Key {
+    (
+        r.sigma_index,
+        r.pass,
+        r.method.clone(),
+        r.solver.clone(),
+        r.quantity.clone(),
+    )
+}
+
+/// Writes `predicted.parquet` (atomically, zstd Parquet), rows sorted by the keys.
+pub fn write_predicted(path: &Path, rows: &[PredictedRow]) -> Result<(), TableError> {
+    let mut rows = rows.to_vec();
+    rows.sort_by_key(key);
+    let mut columns = vec![
+        Column::new("sigma_index".into(), column_of(&rows, |r| r.sigma_index)),
+        Column::new("sigma_rad_s".into(), column_of(&rows, |r| r.sigma_rad_s)),
+        Column::new(
+            "arw_rad_sqrt_s".into(),
+            column_of(&rows, |r| r.arw_rad_sqrt_s),
+        ),
+        Column::new("pass".into(), column_of(&rows, |r| r.pass)),
+        Column::new("method".into(), column_of(&rows, |r| r.method.as_str())),
+        Column::new("solver".into(), column_of(&rows, |r| r.solver.as_str())),
+        Column::new("quantity".into(), column_of(&rows, |r| r.quantity.as_str())),
+        Column::new("truth".into(), column_of(&rows, |r| r.truth)),
+        Column::new(
+            "abs_error_std_predicted".into(),
+            column_of(&rows, |r| r.abs_error_std_predicted),
+        ),
+        Column::new(
+            "rel_error_std_predicted".into(),
+            column_of(&rows, |r| r.rel_error_std_predicted),
+        ),
+        Column::new(
+            "abs_error_std_bound".into(),
+            column_of(&rows, |r| r.abs_error_std_bound),
+        ),
+        Column::new(
+            "rel_error_std_bound".into(),
+            column_of(&rows, |r| r.rel_error_std_bound),
+        ),
+    ];
+    columns.extend(axis_columns(&rows, |r| &r.axes));
+    let mut df = frame(path, rows.len(), columns)?;
+    write_frame(path, &mut df)
+}
+
+/// Reads `predicted.parquet`, checking its schema.
+pub fn read_predicted(path: &Path) -> Result<Vec<PredictedRow>, TableError> {
+    let df = read_frame(path, "predicted", SPEC)?;
+    let c = Columns { path, df: &df };
+    let (sigma_index, sigma_rad_s, arw) = (
+        c.u32("sigma_index")?,
+        c.f64("sigma_rad_s")?,
+        c.f64("arw_rad_sqrt_s")?,
+    );
+    let (pass, method, solver, quantity) = (
+        c.u32("pass")?,
+        c.str("method")?,
+        c.str("solver")?,
+        c.str("quantity")?,
+    );
+    let (truth, abs_pred) = (c.f64("truth")?, c.f64("abs_error_std_predicted")?);
+    let rel_pred = c.opt_f64("rel_error_std_predicted")?;
+    let abs_bound = c.opt_f64("abs_error_std_bound")?;
+    let rel_bound = c.opt_f64("rel_error_std_bound")?;
+    let mut axes = read_axes(&c)?.into_iter();
+    Ok(method
+        .into_iter()
+        .zip(solver)
+        .zip(quantity)
+        .enumerate()
+        .map(|(i, ((method, solver), quantity))| PredictedRow {
+            sigma_index: sigma_index[i],
+            sigma_rad_s: sigma_rad_s[i],
+            arw_rad_sqrt_s: arw[i],
+            pass: pass[i],
+            method,
+            solver,
+            quantity,
+            truth: truth[i],
+            abs_error_std_predicted: abs_pred[i],
+            rel_error_std_predicted: rel_pred[i],
+            abs_error_std_bound: abs_bound[i],
+            rel_error_std_bound: rel_bound[i],
+            axes: axes.next().unwrap_or_default(),
+        })
+        .collect())
+}
+
+/// Adds the four prediction columns to the written summary `path` (rewritten atomically), from
+/// `rows` matched on (`sigma_index`, `pass`, `method`, `solver`, `quantity`); a summary row
+/// without a prediction gets nulls. The columns go after the statistics, before `axis_*`.
+pub fn add_prediction_columns(path: &Path, rows: &[PredictedRow]) -> Result<(), TableError> {
+    let mut df = read_frame(path, "summary", &SUMMARY_SPEC[..5])?;
+    let by_key: HashMap<Key, &PredictedRow> = rows.iter().map(|r| (key(r), r)).collect();
+    let c = Columns { path, df: &df };
+    let (sigma_index, pass) = (c.u32("sigma_index")?, c.u32("pass")?);
+    let (method, solver, quantity) = (c.str("method")?, c.str("solver")?, c.str("quantity")?);
+    let found: Vec<Option<&PredictedRow>> = (0..df.height())
+        .map(|i| {
+            let k = (
+                sigma_index[i],
+                pass[i],
+                method[i].clone(),
+                solver[i].clone(),
+                quantity[i].clone(),
+            );
+            by_key.get(&k).copied()
+        })
+        .collect();
+    let values: [Vec<Option<f64>>; 4] = [
+        found.iter().map(|r| r.map(|r| r.abs_error_std_predicted)).collect(),
+        found.iter().map(|r| r.and_then(|r| r.rel_error_std_predicted)).collect(),
+        found.iter().map(|r| r.and_then(|r| r.abs_error_std_bound)).collect(),
+        found.iter().map(|r| r.and_then(|r| r.rel_error_std_bound)).collect(),
+    ];
+    let first_axis = df
+        .get_column_names()
+        .iter()
+        .position(|n| n.starts_with(AXIS_PREFIX))
+        .unwrap_or(df.width());
+    let insert_err = |source| TableError::ParquetWrite {
+        path: path.to_path_buf(),
+        source,
+    };
+    for (offset, (name, v)) in PREDICTION_COLUMNS.iter().zip(values).enumerate() {
+        if df.get_column_index(name).is_some() {
+            df.drop_in_place(name).map_err(insert_err)?;
+        }
+        df.insert_column(first_axis + offset, Column::new((*name).into(), v))
+            .map_err(insert_err)?;
+    }
+    write_frame(path, &mut df)
+}
+
+/// Reads the prediction columns of a `summary.parquet` (null where there is no prediction) or
+/// of a `predicted.parquet`; a summary written before issue 15 has none of them, which is an
+/// error naming the missing column.
+pub fn read_prediction_columns(path: &Path) -> Result<Vec<PredictionColumns>, TableError> {
+    let df = read_frame(path, "summary", SUMMARY_SPEC)?;
+    let c = Columns { path, df: &df };
+    let (sigma_index, pass) = (c.u32("sigma_index")?, c.u32("pass")?);
+    let (method, solver, quantity) = (c.str("method")?, c.str("solver")?, c.str("quantity")?);
+    let [a, b, d, e] = PREDICTION_COLUMNS.map(|n| c.opt_f64(n));
+    let (a, b, d, e) = (a?, b?, d?, e?);
+    Ok(method
+        .into_iter()
+        .zip(solver)
+        .zip(quantity)
+        .enumerate()
+        .map(|(i, ((method, solver), quantity))| PredictionColumns {
+            sigma_index: sigma_index[i],
+            pass: pass[i],
+            method,
+            solver,
+            quantity,
+            abs_error_std_predicted: a[i],
+            rel_error_std_predicted: b[i],
+            abs_error_std_bound: d[i],
+            rel_error_std_bound: e[i],
+        })
+        .collect())
+}
