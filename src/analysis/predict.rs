@@ -13,6 +13,8 @@
 use rayon::prelude::*;
 
 use crate::config::Config;
+use crate::model::coefficients::Quantity;
+use crate::model::names::Named;
 use crate::model::noise::NoiseModel;
 use crate::model::prediction::covariance::correlation_times;
 use crate::model::prediction::{Plan, PredictError, QuantityPrediction};
@@ -47,15 +49,16 @@ pub fn predict(cfg: &Config) -> Result<Vec<PredictedRow>, PointError> {
     for group in groups(cfg) {
         rows.extend(predict_group(cfg, &group)?);
     }
-    rows.sort_by(|a, b| {
-        (a.sigma_index, a.pass, &a.method, &a.solver, &a.quantity).cmp(&(
-            b.sigma_index,
-            b.pass,
-            &b.method,
-            &b.solver,
-            &b.quantity,
-        ))
-    });
+    let key = |r: &PredictedRow| {
+        (
+            r.sigma_index,
+            r.pass,
+            r.method.spelling(),
+            r.solver.spelling(),
+            r.quantity.spelling(),
+        )
+    };
+    rows.sort_by(|a, b| key(a).cmp(&key(b)));
     Ok(rows)
 }
 
@@ -90,7 +93,10 @@ fn predict_group(cfg: &Config, points: &[usize]) -> Result<Vec<PredictedRow>, Po
     let first = points[0];
     let err = |point: usize| move |source| PointError { point, source };
     let plan = Plan::new(&cfg.points[first].spec).map_err(err(first))?;
-    let models: Vec<NoiseModel> = points.iter().map(|&i| cfg.points[i].spec.noise_model).collect();
+    let models: Vec<NoiseModel> = points
+        .iter()
+        .map(|&i| cfg.points[i].spec.noise_model)
+        .collect();
     let taus = correlation_times(&models);
     let sums = (0..plan.orientation_count())
         .into_par_iter()
@@ -133,9 +139,9 @@ fn row(cfg: &Config, point: usize, axes: &[(String, f64)], q: &QuantityPredictio
         sigma_rad_s: level.sigma_rad_s,
         arw_rad_sqrt_s: level.arw_rad_sqrt_s,
         pass: q.pass,
-        method: q.method.name().to_string(),
-        solver: q.solver.name().to_string(),
-        quantity: q.quantity.name().to_string(),
+        method: q.method,
+        solver: q.solver,
+        quantity: q.quantity,
         truth,
         abs_error_std_predicted: std,
         rel_error_std_predicted: relative(std),
@@ -158,17 +164,16 @@ pub fn to_text(cfg: &Config, rows: &[PredictedRow]) -> String {
     let last: Vec<&PredictedRow> = rows.iter().filter(|r| r.pass == pass).collect();
     let blocks: BTreeSet<(&str, &str)> = last
         .iter()
-        .map(|r| (r.method.as_str(), r.solver.as_str()))
+        .map(|r| (r.method.spelling(), r.solver.spelling()))
         .collect();
     let mut out = String::new();
     for (method, solver) in blocks {
         let block: Vec<&&PredictedRow> = last
             .iter()
-            .filter(|r| r.method == method && r.solver == solver)
+            .filter(|r| r.method.spelling() == method && r.solver.spelling() == solver)
             .collect();
-        let quantities: Vec<&str> = crate::model::coefficients::Quantity::ALL
-            .iter()
-            .map(|q| q.name())
+        let quantities: Vec<Quantity> = Quantity::ALL
+            .into_iter()
             .filter(|q| block.iter().any(|r| r.quantity == *q))
             .collect();
         let _ = writeln!(
@@ -180,7 +185,7 @@ pub fn to_text(cfg: &Config, rows: &[PredictedRow]) -> String {
             let _ = write!(out, " {:>12}", a.column());
         }
         for q in &quantities {
-            let _ = write!(out, " {q:>21}");
+            let _ = write!(out, " {:>21}", q.spelling());
         }
         let _ = writeln!(out);
         for (i, point) in cfg.points.iter().enumerate() {
@@ -189,8 +194,12 @@ pub fn to_text(cfg: &Config, rows: &[PredictedRow]) -> String {
                 let _ = write!(out, " {v:>12.4e}");
             }
             for q in &quantities {
-                let r = block.iter().find(|r| r.sigma_index == i as u32 && r.quantity == *q);
-                let fmt = |x: Option<f64>, scale: f64| x.map_or("-".into(), |x| format!("{:.2e}", x * scale));
+                let r = block
+                    .iter()
+                    .find(|r| r.sigma_index == i as u32 && r.quantity == *q);
+                let fmt = |x: Option<f64>, scale: f64| {
+                    x.map_or("-".into(), |x| format!("{:.2e}", x * scale))
+                };
                 let text = match r {
                     Some(r) if r.rel_error_std_predicted.is_some() => format!(
                         "{} ({})",

@@ -70,10 +70,16 @@ pub fn record_information(
         return cov.try_inverse().map(|inv| inv * samples as f64);
     }
     let (rotation, variances) = if model.white_cholesky.is_none() {
-        (Matrix3::identity(), Vector3::repeat(sigma_rad_s * sigma_rad_s))
+        (
+            Matrix3::identity(),
+            Vector3::repeat(sigma_rad_s * sigma_rad_s),
+        )
     } else if isotropic(model) {
         let eig = r.symmetric_eigen();
-        (eig.eigenvectors, eig.eigenvalues * (sigma_rad_s * sigma_rad_s))
+        (
+            eig.eigenvectors,
+            eig.eigenvalues * (sigma_rad_s * sigma_rad_s),
+        )
     } else {
         return joint_information(sigma_rad_s, &r, model, dt_s, samples);
     };
@@ -116,7 +122,11 @@ impl Axis {
         let (gm_var, gm_phi, gm_drive) = m.bias_instability.map_or((0.0, 0.0, 0.0), |g| {
             let (s, tau) = (g.sigma_rad_s[axis], g.tau_s[axis]);
             // 1 - phi^2 through expm1: exact also where dt << tau (as the generator does).
-            (s * s, (-dt / tau).exp(), -s * s * (-2.0 * dt / tau).exp_m1())
+            (
+                s * s,
+                (-dt / tau).exp(),
+                -s * s * (-2.0 * dt / tau).exp_m1(),
+            )
         });
         let k = m.rate_random_walk.map_or(0.0, |k| k[axis]);
         let q = m.quantization_rad.map_or(0.0, |q| q[axis]);
@@ -161,7 +171,12 @@ fn scalar_information(p: &Axis, dt: f64, samples: usize) -> Option<f64> {
         let c = cov;
         let phi = p.gm_phi;
         cov = [
-            [phi * phi * c[0][0] + p.gm_drive, phi * c[0][1], 0.0, phi * c[0][2]],
+            [
+                phi * phi * c[0][0] + p.gm_drive,
+                phi * c[0][1],
+                0.0,
+                phi * c[0][2],
+            ],
             [phi * c[1][0], c[1][1] + p.walk, 0.0, c[1][2]],
             [0.0, 0.0, p.quant, 0.0],
             [phi * c[2][0], c[2][1], 0.0, c[2][2]],

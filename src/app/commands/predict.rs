@@ -1,19 +1,26 @@
-//! The `fogcal predict` command: the predicted spread of every estimate of a sweep and its
-//! Cramér-Rao bound, without Monte Carlo ([`crate::analysis::predict`]), as text, JSON or
-//! `DIR/predicted.parquet`.
+//! `fogcal predict`: the predicted spread of every estimate of a sweep and its Cramér-Rao bound,
+//! without Monte Carlo ([`crate::analysis::predict`]), as text, JSON or `DIR/predicted.parquet`.
+//!
+//! The output folder follows the rules of the other commands: it may be missing or empty; one
+//! that holds an earlier `predicted.parquet` only is overwritten with `--force`; anything else is
+//! refused. The table is written atomically.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::analysis::predict;
-use crate::config::{Config, PAPER_TOML, RawConfig};
-use crate::error::Error;
-use crate::store::tables::{self, PredictedRow};
+use crate::analysis::predict::{self, PointError};
+use crate::config::{Config, ConfigError, PAPER_TOML};
+use crate::model::names::Named;
+use crate::store::tables::{self, PredictedRow, TableError};
 
+/// The file `fogcal predict --out DIR` writes.
+pub const PREDICTED_FILE: &str = "predicted.parquet";
+
+/// The arguments of `fogcal predict`.
 #[derive(Debug, clap::Args)]
 pub struct PredictArgs {
     /// Sweep/configuration file (default: the embedded sweeps/paper.toml).
@@ -24,6 +31,37 @@ pub struct PredictArgs {
     /// Also write DIR/predicted.parquet (every pass).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Overwrite an earlier predicted.parquet in --out.
+    #[arg(long, requires = "out")]
+    pub force: bool,
+}
+
+/// Why `fogcal predict` stops (exit status 2).
+#[derive(Debug, thiserror::Error)]
+pub enum PredictCommandError {
+    /// The sweep file is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The noiseless chain of a grid point cannot be linearised.
+    #[error("cannot predict: {0} (fogcal verify on this sweep shows the failing chain)")]
+    Predict(#[from] PointError),
+    /// The table cannot be written.
+    #[error(transparent)]
+    Table(#[from] TableError),
+    /// The output folder is not ours to write.
+    #[error("{0}")]
+    Refused(String),
+    /// The output folder cannot be read or created.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Io {
+        /// What was tried.
+        action: &'static str,
+        /// The folder.
+        path: PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// One prediction in `--json` (the columns of `predicted.parquet`, the axes by name).
@@ -33,9 +71,9 @@ struct JsonRow<'a> {
     sigma_rad_s: f64,
     arw_rad_sqrt_s: f64,
     pass: u32,
-    method: &'a str,
-    solver: &'a str,
-    quantity: &'a str,
+    method: &'static str,
+    solver: &'static str,
+    quantity: &'static str,
     truth: f64,
     abs_error_std_predicted: f64,
     rel_error_std_predicted: Option<f64>,
@@ -57,9 +95,9 @@ fn json_row(r: &PredictedRow) -> JsonRow<'_> {
         sigma_rad_s: r.sigma_rad_s,
         arw_rad_sqrt_s: r.arw_rad_sqrt_s,
         pass: r.pass,
-        method: &r.method,
-        solver: &r.solver,
-        quantity: &r.quantity,
+        method: r.method.spelling(),
+        solver: r.solver.spelling(),
+        quantity: r.quantity.spelling(),
         truth: r.truth,
         abs_error_std_predicted: r.abs_error_std_predicted,
         rel_error_std_predicted: r.rel_error_std_predicted,
@@ -70,22 +108,27 @@ fn json_row(r: &PredictedRow) -> JsonRow<'_> {
 }
 
 /// Runs the command: exit 0, or an error (exit 2) for a bad configuration, a chain that cannot
-/// be computed or an unwritable output folder.
-pub fn run(args: &PredictArgs) -> Result<ExitCode, Error> {
-    let raw = match &args.config {
-        Some(p) => RawConfig::from_file(p)?,
-        None => RawConfig::from_toml(PAPER_TOML, "sweeps/paper.toml (embedded)")?,
-    };
+/// be linearised or an output folder that is not ours.
+pub fn run(args: &PredictArgs) -> Result<ExitCode, PredictCommandError> {
+    let raw = super::load_raw(
+        args.config.as_ref(),
+        PAPER_TOML,
+        "sweeps/paper.toml (embedded)",
+    )?;
     let cfg = Config::validate(raw)?;
+    if let Some(dir) = &args.out {
+        check_folder(dir, args.force)?;
+    }
     let start = Instant::now();
-    let rows = predict::predict(&cfg).map_err(|e| Error::Other(format!("cannot predict: {e}")))?;
+    let rows = predict::predict(&cfg)?;
     let elapsed = start.elapsed().as_secs_f64();
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            Error::Other(format!("cannot create the output folder {}: {e}", dir.display()))
+        std::fs::create_dir_all(dir).map_err(|source| PredictCommandError::Io {
+            action: "create",
+            path: dir.clone(),
+            source,
         })?;
-        tables::write_predicted(&dir.join("predicted.parquet"), &rows)
-            .map_err(|e| Error::Other(e.to_string()))?;
+        tables::write_predicted(&dir.join(PREDICTED_FILE), &rows)?;
     }
     if args.json {
         let report = JsonReport {
@@ -107,4 +150,49 @@ pub fn run(args: &PredictArgs) -> Result<ExitCode, Error> {
         rows.len()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The folder rules: missing or empty, or (with `--force`) holding only an earlier
+/// `predicted.parquet` (and the temporary file of an interrupted write).
+fn check_folder(out: &Path, force: bool) -> Result<(), PredictCommandError> {
+    if !out.exists() {
+        return Ok(());
+    }
+    if !out.is_dir() {
+        return Err(PredictCommandError::Refused(format!(
+            "--out {}: not a folder",
+            out.display()
+        )));
+    }
+    let names: Vec<String> = std::fs::read_dir(out)
+        .map_err(|source| PredictCommandError::Io {
+            action: "read",
+            path: out.to_path_buf(),
+            source,
+        })?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    let ours = |n: &str| n == PREDICTED_FILE || n.starts_with(&format!(".{PREDICTED_FILE}.tmp-"));
+    let foreign: Vec<&str> = names
+        .iter()
+        .map(String::as_str)
+        .filter(|n| !ours(n))
+        .collect();
+    if !foreign.is_empty() {
+        let shown: Vec<&str> = foreign.iter().take(5).copied().collect();
+        return Err(PredictCommandError::Refused(format!(
+            "output folder {} is not empty and is not the output of fogcal predict (it holds {}{}): choose a new or empty folder with --out",
+            out.display(),
+            shown.join(", "),
+            if foreign.len() > 5 { ", ..." } else { "" }
+        )));
+    }
+    if !names.is_empty() && !force {
+        return Err(PredictCommandError::Refused(format!(
+            "output folder {} holds an earlier output of fogcal predict: use --force to overwrite it, or --out to choose another folder",
+            out.display()
+        )));
+    }
+    Ok(())
 }

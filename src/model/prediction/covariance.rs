@@ -88,7 +88,10 @@ impl CovarianceBasis {
             white: [[Matrix3::zeros(); 3]; 3],
             walk: [Matrix3::zeros(); 3],
             steps: [Matrix3::zeros(); 3],
-            markov: taus.iter().map(|&(a, t)| (a, t, Matrix3::zeros())).collect(),
+            markov: taus
+                .iter()
+                .map(|&(a, t)| (a, t, Matrix3::zeros()))
+                .collect(),
         }
     }
 
@@ -212,7 +215,8 @@ impl PairSums {
                 for (t, &(a, _)) in self.taus.iter().enumerate() {
                     let (ma, mb) = (m[r].column(a), m[s].column(a));
                     let (ha, hb) = (&self.markov[r][t], &self.markov[s][t]);
-                    p.markov[t].2 += ma * hb.transpose() + ha * mb.transpose() - ma * mb.transpose();
+                    p.markov[t].2 +=
+                        ma * hb.transpose() + ha * mb.transpose() - ma * mb.transpose();
                 }
             }
         }
@@ -246,10 +250,16 @@ pub(crate) mod tests {
     /// The covariance of `n` samples of gyro noise (3n x 3n, index `3 i + a` for sample `i + 1`
     /// and body axis `a`), written from the definitions of the noise models, entry by entry.
     pub(crate) fn dense_covariance(sigma: f64, m: &NoiseModel, dt: f64, n: usize) -> DMatrix<f64> {
-        let r = m.white_cholesky.map_or(Matrix3::identity(), |l| l * l.transpose());
+        let r = m
+            .white_cholesky
+            .map_or(Matrix3::identity(), |l| l * l.transpose());
         DMatrix::from_fn(3 * n, 3 * n, |p, q| {
             let (i, a, j, b) = (p / 3, p % 3, q / 3, q % 3);
-            let mut c = if i == j { sigma * sigma * r[(a, b)] } else { 0.0 };
+            let mut c = if i == j {
+                sigma * sigma * r[(a, b)]
+            } else {
+                0.0
+            };
             if a == b {
                 if let Some(g) = &m.bias_instability {
                     let lag = i.abs_diff(j) as f64;
@@ -331,9 +341,18 @@ pub(crate) mod tests {
             let (wa, wb) = (stacked(&a), stacked(&b));
             for (sums, exact) in [
                 (&single, &wa * &sigma_n * wa.transpose()),
-                (&pairs[PairSums::pair_index(2, 0, 0)], &wa * &sigma_n * wa.transpose()),
-                (&pairs[PairSums::pair_index(2, 0, 1)], &wa * &sigma_n * wb.transpose()),
-                (&pairs[PairSums::pair_index(2, 1, 1)], &wb * &sigma_n * wb.transpose()),
+                (
+                    &pairs[PairSums::pair_index(2, 0, 0)],
+                    &wa * &sigma_n * wa.transpose(),
+                ),
+                (
+                    &pairs[PairSums::pair_index(2, 0, 1)],
+                    &wa * &sigma_n * wb.transpose(),
+                ),
+                (
+                    &pairs[PairSums::pair_index(2, 1, 1)],
+                    &wb * &sigma_n * wb.transpose(),
+                ),
             ] {
                 let got = sums.covariance(sigma, m).unwrap();
                 let scale = exact.abs().max();
@@ -355,7 +374,10 @@ pub(crate) mod tests {
         };
         assert_eq!(
             single.covariance(sigma, &other).unwrap_err(),
-            MissingCorrelationTime { axis: 0, tau_s: 7.0 }
+            MissingCorrelationTime {
+                axis: 0,
+                tau_s: 7.0
+            }
         );
     }
 

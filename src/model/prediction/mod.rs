@@ -140,7 +140,9 @@ fn feedback_map(exp: &Experiment, spec: &ExperimentSpec) -> Result<DMatrix<f64>,
         calibration::estimate(solver, &spec.site, exp.orientations(), d).map(|e| e.feedback())
     })
     .map_err(|e| PredictError::Solver(solver, e))?;
-    Ok(DMatrix::from_fn(12, 3 * k, |i, j| coefficient_vector(&columns[j])[i]))
+    Ok(DMatrix::from_fn(12, 3 * k, |i, j| {
+        coefficient_vector(&columns[j])[i]
+    }))
 }
 
 /// `(N row by row, C)`.
@@ -249,7 +251,12 @@ impl Plan {
 
     /// The weights of `method`'s drift in orientation `k` (0-based) of `pass` (materialised:
     /// for tests and explicit noise; [`Self::orientation_sums`] does not store them).
-    pub fn weights(&self, pass: u32, method: Method, k: usize) -> Result<DriftWeights, PredictError> {
+    pub fn weights(
+        &self,
+        pass: u32,
+        method: Method,
+        k: usize,
+    ) -> Result<DriftWeights, PredictError> {
         let used = self.noiseless[pass as usize].used.get(method);
         self.chain
             .weights(method, k, used)
@@ -259,7 +266,11 @@ impl Plan {
     /// The paper method's sums of orientation `k` over every pass, for the bias-instability
     /// correlation times `taus` ([`covariance::correlation_times`]): the expensive part, one
     /// backward pass through the linearised chain of every pass.
-    pub fn orientation_sums(&self, k: usize, taus: &[(usize, f64)]) -> Result<OrientationSums, PredictError> {
+    pub fn orientation_sums(
+        &self,
+        k: usize,
+        taus: &[(usize, f64)],
+    ) -> Result<OrientationSums, PredictError> {
         let used: Vec<GyroErrors> = self.noiseless.iter().map(|p| p.used.paper).collect();
         let mut sums = PairSums::new(used.len(), self.spec.dt(), taus);
         let mut gains = vec![Matrix3::zeros(); used.len()];
@@ -288,7 +299,11 @@ impl Plan {
     /// weights in every orientation and pass.
     pub fn traditional_basis(&self, taus: &[(usize, f64)]) -> CovarianceBasis {
         let n = self.chain.steps();
-        CovarianceBasis::new(&vec![Matrix3::identity() / n as f64; n], self.spec.dt(), taus)
+        CovarianceBasis::new(
+            &vec![Matrix3::identity() / n as f64; n],
+            self.spec.dt(),
+            taus,
+        )
     }
 
     /// The sums of the alignment record's total, `I` on every alignment sample (`None` without
@@ -385,9 +400,9 @@ impl Plan {
                         .expect("every mapped solver is evaluated");
                     for (q, c) in &map.rows {
                         let var = match method {
-                            Method::Traditional => (0..sums.len())
-                                .map(|k| quadratic(c, k, &trad, c, k))
-                                .sum(),
+                            Method::Traditional => {
+                                (0..sums.len()).map(|k| quadratic(c, k, &trad, c, k)).sum()
+                            }
                             Method::Paper => {
                                 paper_variance(c, &propagation[p], &paper, self.noiseless.len())
                             }
@@ -427,9 +442,11 @@ impl Plan {
                 let mut out = Vec::with_capacity(o.pairs.len());
                 for r in 0..passes {
                     for s in r..passes {
-                        let mut c = o.pairs[PairSums::pair_index(passes, r, s)]
-                            .covariance(sigma, model)?;
-                        if let (Some(v), Some(a), Some(b)) = (&total, &o.alignment[r], &o.alignment[s]) {
+                        let mut c =
+                            o.pairs[PairSums::pair_index(passes, r, s)].covariance(sigma, model)?;
+                        if let (Some(v), Some(a), Some(b)) =
+                            (&total, &o.alignment[r], &o.alignment[s])
+                        {
                             c += a * v * b.transpose();
                         }
                         out.push(c);
@@ -451,7 +468,12 @@ fn quadratic(x: &DVector<f64>, k: usize, m: &Matrix3<f64>, y: &DVector<f64>, l: 
 /// `Var(c^T D_p)` of the paper method: `sum_k sum_(r, s <= p) a_rk^T C_k(r, s) a_sk` with
 /// `a_r = T_pr^T c`.
 /// `n` is the number of passes of the sums.
-fn paper_variance(c: &DVector<f64>, t: &[DMatrix<f64>], cov: &[Vec<Matrix3<f64>>], n: usize) -> f64 {
+fn paper_variance(
+    c: &DVector<f64>,
+    t: &[DMatrix<f64>],
+    cov: &[Vec<Matrix3<f64>>],
+    n: usize,
+) -> f64 {
     let passes = t.len();
     let a: Vec<DVector<f64>> = t.iter().map(|t| t.transpose() * c).collect();
     let mut var = 0.0;
@@ -471,9 +493,9 @@ fn paper_variance(c: &DVector<f64>, t: &[DMatrix<f64>], cov: &[Vec<Matrix3<f64>>
 mod tests {
     use super::*;
     use crate::model::alignment::Alignment;
-    use nalgebra::DMatrix;
     use crate::model::prediction::sensitivity::tests::{regenerated_noise, short_spec};
     use crate::model::streams::Phase;
+    use nalgebra::DMatrix;
 
     /// The first-order error of every estimate of a unit for its regenerated noise, against
     /// the errors of the real chain (noisy minus noiseless `Experiment::run_unit`): the largest
@@ -505,7 +527,11 @@ mod tests {
         let mut worst = vec![0.0f64; plan.passes() as usize];
         for method in Method::ALL {
             let weights: Vec<Vec<DriftWeights>> = (0..records.len())
-                .map(|k| (0..plan.passes()).map(|p| plan.weights(p, method, k).unwrap()).collect())
+                .map(|k| {
+                    (0..plan.passes())
+                        .map(|p| plan.weights(p, method, k).unwrap())
+                        .collect()
+                })
                 .collect();
             // The direct drift errors of every pass, then the feedback's propagation.
             let direct: Vec<DVector<f64>> = (0..plan.passes() as usize)
@@ -689,7 +715,14 @@ mod tests {
             }
             .sqrt();
             let rel = (p.std - exact).abs() / exact;
-            assert!(rel < 1e-10, "pass {} {} {}: {:e} vs {exact:e}", p.pass, p.solver, p.quantity.name(), p.std);
+            assert!(
+                rel < 1e-10,
+                "pass {} {} {}: {:e} vs {exact:e}",
+                p.pass,
+                p.solver,
+                p.quantity.name(),
+                p.std
+            );
             checked += 1;
         }
         assert_eq!(checked, 4 * (9 + 9 + 15));
@@ -735,14 +768,22 @@ mod tests {
                 let bound = p.bound.expect("the standard set identifies every quantity");
                 let what = format!(
                     "lat {lat}, {m:?}, yaw_reset {yaw_reset}, {alignment:?}, pass {} {} {} {}: {:e} < {bound:e}",
-                    p.pass, p.method, p.solver, p.quantity.name(), p.std
+                    p.pass,
+                    p.method,
+                    p.solver,
+                    p.quantity.name(),
+                    p.std
                 );
                 assert!(p.std >= bound * (1.0 - 1e-9), "{what}");
                 let white = m.bias_instability.is_none()
                     && m.rate_random_walk.is_none()
                     && m.quantization_rad.is_none();
                 let all_samples = alignment == Alignment::Reference;
-                if white && all_samples && p.method == Method::Traditional && p.solver == Solver::Vector {
+                if white
+                    && all_samples
+                    && p.method == Method::Traditional
+                    && p.solver == Solver::Vector
+                {
                     assert!(p.std <= bound * (1.0 + 1e-9), "efficient: {what}");
                 }
             }

@@ -89,7 +89,9 @@ impl DriftWeights {
     /// with sensor alignment, whose heading error absorbs part of a constant east drift.
     pub fn constant_gain(&self) -> Matrix3<f64> {
         let auto: Matrix3<f64> = self.autonomous.iter().sum();
-        auto + self.alignment.map_or(Matrix3::zeros(), |(m, n)| m * n as f64)
+        auto + self
+            .alignment
+            .map_or(Matrix3::zeros(), |(m, n)| m * n as f64)
     }
 
     /// The first-order drift error for explicit noise samples (autonomous, and alignment when
@@ -225,7 +227,11 @@ impl LinearChain {
         let mut g = SMatrix::<f64, 7, 3>::zeros();
         for &(f, axis) in outputs {
             for j in 0..c {
-                let direct = if j == f { self.derivative_weights[i] } else { 0.0 };
+                let direct = if j == f {
+                    self.derivative_weights[i]
+                } else {
+                    0.0
+                };
                 g[(j, axis)] = direct - self.value_weights[i] * self.a_full[(f, j)];
             }
         }
@@ -279,7 +285,10 @@ impl LinearChain {
             let c = r.column(UP);
             Matrix2x3::new(0.0, c[EAST], -c[UP], c[UP], -c[NORTH], 0.0)
         };
-        let (h0, h1) = (tilt(&(i3 + old.attitude.matrix_minus_identity())), tilt(&r_new));
+        let (h0, h1) = (
+            tilt(&(i3 + old.attitude.matrix_minus_identity())),
+            tilt(&r_new),
+        );
         let half_g_h = 0.5 * p.gravity * h;
         let w_up = 2.0 * p.u[UP] + old.v_e * tk;
         let v = Matrix2::new(0.0, -(w_up + old.v_e * tk), w_up, old.v_n * tk);
@@ -291,7 +300,8 @@ impl LinearChain {
         phi.fixed_view_mut::<3, 2>(0, 3).copy_from(&a_pv);
         phi.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_p);
         phi.fixed_view_mut::<2, 2>(3, 3).copy_from(&k_v);
-        phi.fixed_view_mut::<2, 3>(5, 0).copy_from(&(k_p * (0.5 * h)));
+        phi.fixed_view_mut::<2, 3>(5, 0)
+            .copy_from(&(k_p * (0.5 * h)));
         phi.fixed_view_mut::<2, 2>(5, 3)
             .copy_from(&((Matrix2::identity() + k_v) * (0.5 * h)));
         phi.fixed_view_mut::<2, 2>(5, 5)
@@ -299,7 +309,9 @@ impl LinearChain {
         let mut gamma = SMatrix::<f64, STATE, 3>::zeros();
         gamma.fixed_view_mut::<3, 3>(0, 0).copy_from(&b_p);
         gamma.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_d);
-        gamma.fixed_view_mut::<2, 3>(5, 0).copy_from(&(k_d * (0.5 * h)));
+        gamma
+            .fixed_view_mut::<2, 3>(5, 0)
+            .copy_from(&(k_d * (0.5 * h)));
         (phi, gamma)
     }
 }
@@ -381,8 +393,8 @@ impl PassAdjoint {
         // The initial attitude perturbation is a rotation about Up: d F / d alpha is the
         // adjoint's row of phi_up at i = 0.
         let d_nav_d_alpha = self.lambda.row(1).transpose();
-        let m = self.back * d_nav_d_alpha * grad.transpose() * self.gain
-            / chain.alignment_steps as f64;
+        let m =
+            self.back * d_nav_d_alpha * grad.transpose() * self.gain / chain.alignment_steps as f64;
         Some((m, chain.alignment_steps))
     }
 }
@@ -422,14 +434,14 @@ fn left_jacobian_inverse(eps: &Vector3<f64>) -> Matrix3<f64> {
 pub(crate) mod tests {
     use super::*;
     use crate::model::coefficients::Misalignment;
-    use crate::model::prediction::covariance::{self, CovarianceBasis};
     use crate::model::experiment::{Estimates, Experiment, Scratch, UnitNoise};
     use crate::model::identification;
     use crate::model::imu::GyroRecord;
     use crate::model::noise::NoiseModel;
-    use crate::model::streams::{Phase, StreamKey};
     use crate::model::output_errors;
+    use crate::model::prediction::covariance::{self, CovarianceBasis};
     use crate::model::spec::test_spec;
+    use crate::model::streams::{Phase, StreamKey};
 
     /// A short run: 60 s at 10 Hz, 600 samples.
     pub(crate) fn short_spec(yaw_reset: bool, alignment: Alignment) -> ExperimentSpec {
@@ -602,12 +614,19 @@ pub(crate) mod tests {
                     traditional: used,
                 };
                 let run = |e: &Experiment, u: &UnitNoise, s: &mut Scratch| {
-                    e.run_orientation(k, 0, u, &estimates, s).unwrap().paper.total_body
+                    e.run_orientation(k, 0, u, &estimates, s)
+                        .unwrap()
+                        .paper
+                        .total_body
                 };
                 let noisy = run(&exp, &noise, &mut scratch);
                 let noiseless = run(&quiet_exp, &quiet, &mut scratch);
                 let auto = regenerated_noise(&spec, k, &noise, Phase::Autonomous, 600);
-                let na = if alignment == Alignment::Sensors { 50 } else { 0 };
+                let na = if alignment == Alignment::Sensors {
+                    50
+                } else {
+                    0
+                };
                 let align = regenerated_noise(&spec, k, &noise, Phase::Alignment, na);
                 let replayed = replay.drift(k, &used, &auto, &align);
                 let effect = (noisy - noiseless).norm();
@@ -689,10 +708,17 @@ pub(crate) mod tests {
                     .zip(&w.autonomous)
                     .map(|(a, b)| (a - b).abs().max())
                     .fold(0.0, f64::max);
-                assert!(worst <= 1e-7 * scale, "yaw_reset {yaw_reset}, {alignment:?}, k {k}: {:e}", worst / scale);
+                assert!(
+                    worst <= 1e-7 * scale,
+                    "yaw_reset {yaw_reset}, {alignment:?}, k {k}: {:e}",
+                    worst / scale
+                );
                 // The covariance of the drift error from the impulse responses and the noise
                 // covariance written out entry by entry, against the prediction's sums.
-                for model in [NoiseModel::white(), crate::model::experiment::tests::colored()] {
+                for model in [
+                    NoiseModel::white(),
+                    crate::model::experiment::tests::colored(),
+                ] {
                     let (sigma, dt, n) = (1e-7, spec.dt(), spec.autonomous_samples);
                     let dense = covariance::tests::dense_covariance(sigma, &model, dt, n);
                     let wi = covariance::tests::stacked(&imp);
@@ -714,7 +740,9 @@ pub(crate) mod tests {
                         assert!(rel < 1e-6, "{model:?}, component {c}: {got} vs {exact}");
                     }
                     let scale = exact.abs().max();
-                    assert!((got - Matrix3::from_fn(|r, c| exact[(r, c)])).abs().max() < 1e-6 * scale);
+                    assert!(
+                        (got - Matrix3::from_fn(|r, c| exact[(r, c)])).abs().max() < 1e-6 * scale
+                    );
                 }
                 match (imp_align, w.alignment) {
                     (None, None) => {}

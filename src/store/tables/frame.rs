@@ -171,11 +171,7 @@ pub(crate) fn read_frame(
     validate_schema(path, table, &footer.schema, spec)?;
     // Every column is decoded, not only the spec's: the content checksum covers them all (the
     // sweep axes of issue 7, the prediction columns that issue 15 adds to the summary).
-    let columns: Vec<String> = footer
-        .schema
-        .iter_names()
-        .map(|n| n.to_string())
-        .collect();
+    let columns: Vec<String> = footer.schema.iter_names().map(|n| n.to_string()).collect();
     let df = guarded(path, || reader.with_columns(Some(columns)).finish())?;
     validate_schema(path, table, df.schema(), spec)?;
     if df.height() != footer.rows {

@@ -30,6 +30,10 @@ use super::frame::{
     AXIS_PREFIX, ColumnSpec, Columns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
     write_frame,
 };
+use crate::model::calibration::Solver;
+use crate::model::coefficients::Quantity;
+use crate::model::names::Named;
+use crate::model::spec::Method;
 
 /// The predicted spread of one estimate and its bound (units of the quantity).
 #[derive(Debug, Clone, PartialEq)]
@@ -43,11 +47,11 @@ pub struct PredictedRow {
     /// Feedback pass, 0 = first identification.
     pub pass: u32,
     /// Identification method.
-    pub method: String,
+    pub method: Method,
     /// Solver.
-    pub solver: String,
+    pub solver: Solver,
     /// Estimated quantity.
-    pub quantity: String,
+    pub quantity: Quantity,
     /// True value, unit of the quantity.
     pub truth: f64,
     /// Predicted standard deviation of the estimate (first order), unit of the quantity.
@@ -66,14 +70,23 @@ pub struct PredictedRow {
 /// the keys that match them to [`super::SummaryRow`]s.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PredictionColumns {
+    /// Index of the grid point.
     pub sigma_index: u32,
+    /// Feedback pass.
     pub pass: u32,
-    pub method: String,
-    pub solver: String,
-    pub quantity: String,
+    /// Identification method.
+    pub method: Method,
+    /// Solver.
+    pub solver: Solver,
+    /// Estimated quantity.
+    pub quantity: Quantity,
+    /// Predicted std of the estimate, unit of the quantity.
     pub abs_error_std_predicted: Option<f64>,
+    /// The same relative to `abs(truth)`.
     pub rel_error_std_predicted: Option<f64>,
+    /// The Cramér-Rao bound on that std.
     pub abs_error_std_bound: Option<f64>,
+    /// The same relative to `abs(truth)`.
     pub rel_error_std_bound: Option<f64>,
 }
 
@@ -113,22 +126,24 @@ const SUMMARY_SPEC: &[ColumnSpec] = &[
     ("rel_error_std_bound", Kind::OptF64),
 ];
 
-type Key = (u32, u32, String, String, String);
+/// The keys that match a prediction to a summary row; rows sort by them (the enums by their
+/// spellings, as in the other tables).
+type Key = (u32, u32, &'static str, &'static str, &'static str);
 
 fn key(r: &PredictedRow) -> Key {
     (
         r.sigma_index,
         r.pass,
-        r.method.clone(),
-        r.solver.clone(),
-        r.quantity.clone(),
+        r.method.spelling(),
+        r.solver.spelling(),
+        r.quantity.spelling(),
     )
 }
 
 /// Writes `predicted.parquet` (atomically, zstd Parquet), rows sorted by the keys.
 pub fn write_predicted(path: &Path, rows: &[PredictedRow]) -> Result<(), TableError> {
     let mut rows = rows.to_vec();
-    rows.sort_by_key(key);
+    rows.sort_by(|a, b| key(a).cmp(&key(b)));
     let mut columns = vec![
         Column::new("sigma_index".into(), column_of(&rows, |r| r.sigma_index)),
         Column::new("sigma_rad_s".into(), column_of(&rows, |r| r.sigma_rad_s)),
@@ -137,9 +152,12 @@ pub fn write_predicted(path: &Path, rows: &[PredictedRow]) -> Result<(), TableEr
             column_of(&rows, |r| r.arw_rad_sqrt_s),
         ),
         Column::new("pass".into(), column_of(&rows, |r| r.pass)),
-        Column::new("method".into(), column_of(&rows, |r| r.method.as_str())),
-        Column::new("solver".into(), column_of(&rows, |r| r.solver.as_str())),
-        Column::new("quantity".into(), column_of(&rows, |r| r.quantity.as_str())),
+        Column::new("method".into(), column_of(&rows, |r| r.method.spelling())),
+        Column::new("solver".into(), column_of(&rows, |r| r.solver.spelling())),
+        Column::new(
+            "quantity".into(),
+            column_of(&rows, |r| r.quantity.spelling()),
+        ),
         Column::new("truth".into(), column_of(&rows, |r| r.truth)),
         Column::new(
             "abs_error_std_predicted".into(),
@@ -174,9 +192,9 @@ pub fn read_predicted(path: &Path) -> Result<Vec<PredictedRow>, TableError> {
     );
     let (pass, method, solver, quantity) = (
         c.u32("pass")?,
-        c.str("method")?,
-        c.str("solver")?,
-        c.str("quantity")?,
+        c.named::<Method>("method")?,
+        c.named::<Solver>("solver")?,
+        c.named::<Quantity>("quantity")?,
     );
     let (truth, abs_pred) = (c.f64("truth")?, c.f64("abs_error_std_predicted")?);
     let rel_pred = c.opt_f64("rel_error_std_predicted")?;
@@ -214,24 +232,40 @@ pub fn add_prediction_columns(path: &Path, rows: &[PredictedRow]) -> Result<(), 
     let by_key: HashMap<Key, &PredictedRow> = rows.iter().map(|r| (key(r), r)).collect();
     let c = Columns { path, df: &df };
     let (sigma_index, pass) = (c.u32("sigma_index")?, c.u32("pass")?);
-    let (method, solver, quantity) = (c.str("method")?, c.str("solver")?, c.str("quantity")?);
+    let (method, solver, quantity) = (
+        c.named::<Method>("method")?,
+        c.named::<Solver>("solver")?,
+        c.named::<Quantity>("quantity")?,
+    );
     let found: Vec<Option<&PredictedRow>> = (0..df.height())
         .map(|i| {
             let k = (
                 sigma_index[i],
                 pass[i],
-                method[i].clone(),
-                solver[i].clone(),
-                quantity[i].clone(),
+                method[i].spelling(),
+                solver[i].spelling(),
+                quantity[i].spelling(),
             );
             by_key.get(&k).copied()
         })
         .collect();
     let values: [Vec<Option<f64>>; 4] = [
-        found.iter().map(|r| r.map(|r| r.abs_error_std_predicted)).collect(),
-        found.iter().map(|r| r.and_then(|r| r.rel_error_std_predicted)).collect(),
-        found.iter().map(|r| r.and_then(|r| r.abs_error_std_bound)).collect(),
-        found.iter().map(|r| r.and_then(|r| r.rel_error_std_bound)).collect(),
+        found
+            .iter()
+            .map(|r| r.map(|r| r.abs_error_std_predicted))
+            .collect(),
+        found
+            .iter()
+            .map(|r| r.and_then(|r| r.rel_error_std_predicted))
+            .collect(),
+        found
+            .iter()
+            .map(|r| r.and_then(|r| r.abs_error_std_bound))
+            .collect(),
+        found
+            .iter()
+            .map(|r| r.and_then(|r| r.rel_error_std_bound))
+            .collect(),
     ];
     let first_axis = df
         .get_column_names()
@@ -259,7 +293,11 @@ pub fn read_prediction_columns(path: &Path) -> Result<Vec<PredictionColumns>, Ta
     let df = read_frame(path, "summary", SUMMARY_SPEC)?;
     let c = Columns { path, df: &df };
     let (sigma_index, pass) = (c.u32("sigma_index")?, c.u32("pass")?);
-    let (method, solver, quantity) = (c.str("method")?, c.str("solver")?, c.str("quantity")?);
+    let (method, solver, quantity) = (
+        c.named::<Method>("method")?,
+        c.named::<Solver>("solver")?,
+        c.named::<Quantity>("quantity")?,
+    );
     let [a, b, d, e] = PREDICTION_COLUMNS.map(|n| c.opt_f64(n));
     let (a, b, d, e) = (a?, b?, d?, e?);
     Ok(method
