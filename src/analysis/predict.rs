@@ -47,7 +47,9 @@ fn chain_key(spec: &ExperimentSpec) -> ExperimentSpec {
 pub fn predict(cfg: &Config) -> Result<Vec<PredictedRow>, PointError> {
     let mut rows = Vec::new();
     for group in groups(cfg) {
-        rows.extend(predict_group(cfg, &group)?);
+        for point in predict_group(cfg, &group)? {
+            rows.extend(point?);
+        }
     }
     let key = |r: &PredictedRow| {
         (
@@ -69,6 +71,8 @@ pub fn summary_predictions(cfg: &Config) -> Vec<PredictedRow> {
         .iter()
         .filter_map(|g| predict_group(cfg, g).ok())
         .flatten()
+        .filter_map(Result::ok)
+        .flatten()
         .collect()
 }
 
@@ -89,7 +93,12 @@ fn groups(cfg: &Config) -> Vec<Vec<usize>> {
     groups
 }
 
-fn predict_group(cfg: &Config, points: &[usize]) -> Result<Vec<PredictedRow>, PointError> {
+/// The predictions of the grid points `points` (one linearised chain): an error of the chain
+/// fails them all, an error of one point (its noise) only that point.
+fn predict_group(
+    cfg: &Config,
+    points: &[usize],
+) -> Result<Vec<Result<Vec<PredictedRow>, PointError>>, PointError> {
     let first = points[0];
     let err = |point: usize| move |source| PointError { point, source };
     let plan = Plan::new(&cfg.points[first].spec).map_err(err(first))?;
@@ -107,23 +116,24 @@ fn predict_group(cfg: &Config, points: &[usize]) -> Result<Vec<PredictedRow>, Po
     let propagation = plan.propagation(&gains);
     let traditional = plan.traditional_basis(&taus);
     let alignment = plan.alignment_basis(&taus);
-    let mut rows = Vec::new();
-    for &i in points {
-        let point = &cfg.points[i];
-        let axes = cfg.axis_columns(i);
-        let predictions = plan
-            .predict(
-                &sums,
-                &propagation,
-                &traditional,
-                alignment.as_ref(),
-                point.level.sigma_rad_s,
-                &point.spec.noise_model,
-            )
-            .map_err(err(i))?;
-        rows.extend(predictions.iter().map(|q| row(cfg, i, &axes, q)));
-    }
-    Ok(rows)
+    Ok(points
+        .iter()
+        .map(|&i| {
+            let point = &cfg.points[i];
+            let axes = cfg.axis_columns(i);
+            let predictions = plan
+                .predict(
+                    &sums,
+                    &propagation,
+                    &traditional,
+                    alignment.as_ref(),
+                    point.level.sigma_rad_s,
+                    &point.spec.noise_model,
+                )
+                .map_err(err(i))?;
+            Ok(predictions.iter().map(|q| row(cfg, i, &axes, q)).collect())
+        })
+        .collect())
 }
 
 /// A prediction in the units of the tables.

@@ -268,6 +268,14 @@ impl CramerRao {
             }
             fisher += h.transpose() * info * h;
         }
+        // A non-finite information (noise too large to square) identifies nothing; nalgebra's
+        // SVD does not terminate on NaN.
+        if fisher.iter().any(|x| !x.is_finite()) {
+            return Self {
+                omega0,
+                svd: Some((SVector::zeros(), SMatrix::identity())),
+            };
+        }
         let svd = fisher.svd(false, true);
         let v = svd.v_t.expect("V requested").transpose();
         Self {

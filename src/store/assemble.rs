@@ -10,12 +10,17 @@ use std::path::{Path, PathBuf};
 
 use crate::model::experiment::UnitNoise;
 use crate::store::run_dir::{self, RunDir};
-use crate::store::tables::{self, TableError};
+use crate::store::tables::{self, PredictedRow, TableError};
 
 /// Writes the tables of the run in `dir` from the checkpoints of the units `done` (in planned
 /// order). With no unit done (every unit failed) the tables are written without rows, so that
-/// they exist (and a shard's still merges with the others).
-pub fn write_run_tables(dir: &RunDir, done: &[UnitNoise]) -> Result<(), TableError> {
+/// they exist (and a shard's still merges with the others). The summary's prediction columns
+/// come from `predictions` (computed by the caller: `crate::analysis::predict`).
+pub fn write_run_tables(
+    dir: &RunDir,
+    done: &[UnitNoise],
+    predictions: &[PredictedRow],
+) -> Result<(), TableError> {
     let files: Vec<_> = done
         .iter()
         .map(|u| dir.checkpoint(u.sigma_index, u.seed))
@@ -30,7 +35,7 @@ pub fn write_run_tables(dir: &RunDir, done: &[UnitNoise]) -> Result<(), TableErr
     };
     let (runs, estimates): (Vec<PathBuf>, Vec<PathBuf>) =
         files.into_iter().map(|f| (f.runs, f.estimates)).unzip();
-    let written = write_tables(&runs, &estimates, dir, &dir.checkpoints());
+    let written = write_tables(&runs, &estimates, dir, &dir.checkpoints(), predictions);
     let _ = std::fs::remove_file(&empty.runs);
     let _ = std::fs::remove_file(&empty.estimates);
     written
@@ -38,12 +43,13 @@ pub fn write_run_tables(dir: &RunDir, done: &[UnitNoise]) -> Result<(), TableErr
 
 /// Writes `runs.parquet`, `estimates.parquet` and `summary.parquet` into `out` from the partial
 /// files `runs_in` / `est_in`, concatenated in the order given; `scratch` holds the intermediate
-/// files.
+/// files; `predictions` fill the summary's prediction columns.
 pub fn write_tables(
     runs_in: &[PathBuf],
     est_in: &[PathBuf],
     out: &RunDir,
     scratch: &Path,
+    predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
     merge_in_stages(runs_in, &out.runs(), scratch, "runs")?;
     merge_in_stages(est_in, &out.estimates(), scratch, "estimates")?;
@@ -52,7 +58,7 @@ pub fn write_tables(
     // on `method` fails); the streaming sink of merge_parquet stores LargeUtf8, as for runs and
     // estimates. So the summary is written next to the checkpoints and copied through it.
     let summary_tmp = run_dir::summary_scratch_file(scratch);
-    tables::write_summary(&out.estimates(), &summary_tmp)?;
+    tables::write_summary_with_predictions(&out.estimates(), &summary_tmp, predictions)?;
     let copied = tables::merge_parquet(std::slice::from_ref(&summary_tmp), &out.summary(), &[]);
     let _ = std::fs::remove_file(&summary_tmp);
     copied

@@ -15,6 +15,7 @@ mod config_fuzz;
 mod lanes;
 mod layering;
 mod plot_axes;
+mod predict;
 mod recovery;
 mod shard;
 mod slurm;

@@ -69,7 +69,13 @@ SUMMARY = KEYS + [
     ("truth", F64),
     ("n", U32),
     ("n_total", U32),
-] + [(f"{c}_{s}", OPT_F64) for c in ["rel_error", "abs_error"] for s in STATS]
+] + [(f"{c}_{s}", OPT_F64) for c in ["rel_error", "abs_error"] for s in STATS] + [
+    # issue 15: the predicted spread and the Cramer-Rao bound
+    ("abs_error_std_predicted", OPT_F64),
+    ("rel_error_std_predicted", OPT_F64),
+    ("abs_error_std_bound", OPT_F64),
+    ("rel_error_std_bound", OPT_F64),
+]
 
 RUNS_KEY = ["sigma_index", "seed", "pass", "orientation", "method"]
 ESTIMATES_KEY = ["sigma_index", "seed", "pass", "method", "solver", "quantity"]

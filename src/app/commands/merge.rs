@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use crate::analysis::predict::summary_predictions;
 use crate::app::env;
 use crate::app::error::Error;
 use crate::app::memory;
@@ -24,7 +25,7 @@ pub struct MergeArgs {
 pub fn run(args: MergeArgs) -> Result<ExitCode, Error> {
     let dir = RunDir::new(&args.dir);
     let me = LockOwner::this_process(env::hostname());
-    let report = merge(&dir, &me, || {
+    let report = merge(&dir, &me, summary_predictions, || {
         memory::sample(100, MemoryStage::TablesWritten)
             .into_iter()
             .collect()

@@ -43,7 +43,7 @@ pub enum PredictCommandError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     /// The noiseless chain of a grid point cannot be linearised.
-    #[error("cannot predict: {0} (fogcal verify on this sweep shows the failing chain)")]
+    #[error("cannot predict: {0}")]
     Predict(#[from] PointError),
     /// The table cannot be written.
     #[error(transparent)]

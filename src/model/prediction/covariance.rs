@@ -192,12 +192,12 @@ impl PairSums {
     pub fn push(&mut self, m: &[Matrix3<f64>]) {
         assert_eq!(m.len(), self.count, "one weight per sequence");
         let mut diff = Vec::with_capacity(self.count);
-        for r in 0..self.count {
-            self.tails[r] += m[r];
-            diff.push(self.previous[r] - m[r]);
-            self.previous[r] = m[r];
+        for (r, mr) in m.iter().enumerate() {
+            self.tails[r] += mr;
+            diff.push(self.previous[r] - mr);
+            self.previous[r] = *mr;
             for (t, &(a, _)) in self.taus.iter().enumerate() {
-                self.markov[r][t] = self.markov[r][t] * self.phis[t] + m[r].column(a);
+                self.markov[r][t] = self.markov[r][t] * self.phis[t] + mr.column(a);
             }
         }
         let mut index = 0;

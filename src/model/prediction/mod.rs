@@ -77,6 +77,15 @@ pub enum PredictError {
     /// The sums were built without a correlation time that a noise model asks for.
     #[error(transparent)]
     CorrelationTime(#[from] MissingCorrelationTime),
+    /// The noise is so large that its variance, or a predicted variance, is not a finite
+    /// number (the sweep's units overflow too).
+    #[error(
+        "the noise sigma = {sigma_rad_s:e} rad/s gives a non-finite variance: use a noise level whose square is finite"
+    )]
+    NonFiniteNoise {
+        /// The white noise level, rad/s.
+        sigma_rad_s: f64,
+    },
 }
 
 /// The linear map of one solver: `estimate_q = sum_k c_qk . d_k` for the total drifts `d_k`
@@ -322,8 +331,8 @@ impl Plan {
             let mut row = Vec::with_capacity(p + 1);
             if p > 0 {
                 let jf = self.feedback_jacobian(p, gains) * &self.feedback;
-                for r in 0..p {
-                    row.push(&jf * &t[p - 1][r]);
+                for previous in t[p - 1].iter().take(p) {
+                    row.push(&jf * previous);
                 }
             }
             row.push(DMatrix::identity(n, n));
@@ -387,6 +396,10 @@ impl Plan {
         sigma_rad_s: f64,
         model: &NoiseModel,
     ) -> Result<Vec<QuantityPrediction>, PredictError> {
+        let non_finite = PredictError::NonFiniteNoise { sigma_rad_s };
+        if !(sigma_rad_s * sigma_rad_s).is_finite() {
+            return Err(non_finite);
+        }
         let bound = self.bound(sigma_rad_s, model);
         let paper = self.paper_covariances(sums, alignment, sigma_rad_s, model)?;
         let trad = traditional.covariance(sigma_rad_s, model)?;
@@ -408,6 +421,9 @@ impl Plan {
                             }
                         };
                         let truth = self.spec.truth.value(*q);
+                        if !var.is_finite() {
+                            return Err(non_finite);
+                        }
                         out.push(QuantityPrediction {
                             pass: p as u32,
                             method,

@@ -71,6 +71,10 @@ use crate::model::turntable::Orientation;
 /// Number of states of the tangent-linear navigator: attitude (3), velocities (2), positions (2).
 const STATE: usize = 7;
 
+/// With sensor alignment, the weight of each alignment sample (all alike: the alignment uses
+/// their mean) and their number; `None` with reference alignment.
+pub type AlignmentWeights = Option<(Matrix3<f64>, usize)>;
+
 /// The weights of the gyro noise samples in one method's identified drift, body axes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DriftWeights {
@@ -78,7 +82,7 @@ pub struct DriftWeights {
     pub autonomous: Vec<Matrix3<f64>>,
     /// With sensor alignment, the weight of each alignment sample (all alike: the alignment
     /// uses their mean) and their number.
-    pub alignment: Option<(Matrix3<f64>, usize)>,
+    pub alignment: AlignmentWeights,
 }
 
 impl DriftWeights {
@@ -201,7 +205,7 @@ impl LinearChain {
         k: usize,
         used: &[GyroErrors],
         mut sink: impl FnMut(&[Matrix3<f64>]),
-    ) -> Result<Vec<Option<(Matrix3<f64>, usize)>>, SingularCompensation> {
+    ) -> Result<Vec<AlignmentWeights>, SingularCompensation> {
         let mut passes = used
             .iter()
             .map(|u| PassAdjoint::new(self, k, u))

@@ -38,6 +38,7 @@ use crate::store::manifest::{
 };
 use crate::store::run_dir::{RunDir, SHARDS, TABLES};
 use crate::store::shard::{SHARD_TABLES, Shard};
+use crate::store::tables::PredictedRow;
 
 /// What a merge wrote.
 #[derive(Debug)]
@@ -52,10 +53,12 @@ pub struct MergeReport {
 
 /// Checks `dir/shards/` and, when every check passes, writes the merged tables into `dir`, as
 /// `me` (the lock's owner). `sample_memory` is called once the tables are written: the samples
-/// of the merge's own memory for the manifest.
+/// of the merge's own memory for the manifest. `predictions` gives the summary's prediction
+/// columns for the shards' configuration (`crate::analysis::predict`, above this layer).
 pub fn merge(
     dir: &RunDir,
     me: &LockOwner,
+    predictions: impl FnOnce(&Config) -> Vec<PredictedRow>,
     sample_memory: impl FnOnce() -> Vec<MemorySample>,
 ) -> Result<MergeReport, MergeError> {
     let names = shard_folders(dir)?;
@@ -63,7 +66,14 @@ pub fn merge(
     let warnings = version_warnings(&checked.good);
     let mut manifest = merged_manifest(&checked.cfg, &checked.good);
     let lock = RunLock::acquire(dir, me)?;
-    write_merged(dir, &checked.good, &mut manifest, sample_memory)?;
+    let predictions = predictions(&checked.cfg);
+    write_merged(
+        dir,
+        &checked.good,
+        &predictions,
+        &mut manifest,
+        sample_memory,
+    )?;
     Ok(MergeReport {
         manifest,
         warnings,
@@ -193,6 +203,7 @@ fn shard_record(g: &Good) -> ShardRecord {
 fn write_merged(
     dir: &RunDir,
     good: &[Good],
+    predictions: &[PredictedRow],
     manifest: &mut Manifest,
     sample_memory: impl FnOnce() -> Vec<MemorySample>,
 ) -> Result<(), StoreError> {
@@ -207,7 +218,13 @@ fn write_merged(
                 .collect()
         };
         let [runs, estimates] = SHARD_TABLES;
-        write_tables(&inputs(runs), &inputs(estimates), &staging, &scratch)?;
+        write_tables(
+            &inputs(runs),
+            &inputs(estimates),
+            &staging,
+            &scratch,
+            predictions,
+        )?;
         manifest.memory = sample_memory();
         let manifest_path = dir.manifest();
         if manifest_path.exists() {

@@ -85,11 +85,14 @@ pub use estimates::{ESTIMATES_KEY, EstimateRow, read_estimates, write_estimates}
 pub use merge::merge_parquet;
 pub use named::by_spelling;
 pub use predicted::{
-    PREDICTION_COLUMNS, PredictedRow, PredictionColumns, add_prediction_columns, read_predicted,
-    read_prediction_columns, write_predicted,
+    PREDICTION_COLUMNS, PredictedRow, PredictionColumns, read_predicted, read_prediction_columns,
+    write_predicted,
 };
 pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};
-pub use summary::{SUMMARY_KEY, SummaryRow, read_summary, write_summary, write_summary_rows};
+pub use summary::{
+    SUMMARY_KEY, SummaryRow, read_summary, write_summary, write_summary_rows,
+    write_summary_with_predictions,
+};
 
 #[cfg(test)]
 mod tests;

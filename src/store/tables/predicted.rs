@@ -14,10 +14,11 @@
 //! | `axis_*` | Float64 | the sweep axes beyond sigma, as in `summary` |
 //!
 //! # In `summary.parquet`
-//! [`add_prediction_columns`] adds the four prediction columns (all nullable Float64) to a
+//! [`insert_prediction_columns`] (called by [`super::write_summary_with_predictions`]) adds the four prediction columns (all nullable Float64) to a
 //! written summary, after its statistics and before its `axis_*` columns, matched on
 //! (`sigma_index`, `pass`, `method`, `solver`, `quantity`): null where the prediction could not
-//! be computed (the noiseless chain of the grid point fails). [`read_prediction_columns`] reads
+//! be computed (the noiseless chain of the grid point fails, or the summary was written without
+//! predictions). [`read_prediction_columns`] reads
 //! them back (and reads `predicted.parquet` too).
 
 use std::collections::HashMap;
@@ -25,11 +26,11 @@ use std::path::Path;
 
 use polars::prelude::*;
 
-use super::TableError;
 use super::frame::{
     AXIS_PREFIX, ColumnSpec, Columns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
     write_frame,
 };
+use super::{SummaryRow, TableError};
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
 use crate::model::names::Named;
@@ -224,27 +225,26 @@ pub fn read_predicted(path: &Path) -> Result<Vec<PredictedRow>, TableError> {
         .collect())
 }
 
-/// Adds the four prediction columns to the written summary `path` (rewritten atomically), from
-/// `rows` matched on (`sigma_index`, `pass`, `method`, `solver`, `quantity`); a summary row
-/// without a prediction gets nulls. The columns go after the statistics, before `axis_*`.
-pub fn add_prediction_columns(path: &Path, rows: &[PredictedRow]) -> Result<(), TableError> {
-    let mut df = read_frame(path, "summary", &SUMMARY_SPEC[..5])?;
-    let by_key: HashMap<Key, &PredictedRow> = rows.iter().map(|r| (key(r), r)).collect();
-    let c = Columns { path, df: &df };
-    let (sigma_index, pass) = (c.u32("sigma_index")?, c.u32("pass")?);
-    let (method, solver, quantity) = (
-        c.named::<Method>("method")?,
-        c.named::<Solver>("solver")?,
-        c.named::<Quantity>("quantity")?,
-    );
-    let found: Vec<Option<&PredictedRow>> = (0..df.height())
-        .map(|i| {
+/// Inserts the four prediction columns into the summary frame `df` of `rows` (in its order),
+/// after the statistics and before the `axis_*` columns, from `predictions` matched on
+/// (`sigma_index`, `pass`, `method`, `solver`, `quantity`); a row without a prediction gets
+/// nulls. `path` names the file in errors.
+pub(crate) fn insert_prediction_columns(
+    path: &Path,
+    df: &mut DataFrame,
+    rows: &[SummaryRow],
+    predictions: &[PredictedRow],
+) -> Result<(), TableError> {
+    let by_key: HashMap<Key, &PredictedRow> = predictions.iter().map(|r| (key(r), r)).collect();
+    let found: Vec<Option<&PredictedRow>> = rows
+        .iter()
+        .map(|r| {
             let k = (
-                sigma_index[i],
-                pass[i],
-                method[i].spelling(),
-                solver[i].spelling(),
-                quantity[i].spelling(),
+                r.sigma_index,
+                r.pass,
+                r.method.spelling(),
+                r.solver.spelling(),
+                r.quantity.spelling(),
             );
             by_key.get(&k).copied()
         })
@@ -272,18 +272,14 @@ pub fn add_prediction_columns(path: &Path, rows: &[PredictedRow]) -> Result<(), 
         .iter()
         .position(|n| n.starts_with(AXIS_PREFIX))
         .unwrap_or(df.width());
-    let insert_err = |source| TableError::ParquetWrite {
-        path: path.to_path_buf(),
-        source,
-    };
     for (offset, (name, v)) in PREDICTION_COLUMNS.iter().zip(values).enumerate() {
-        if df.get_column_index(name).is_some() {
-            df.drop_in_place(name).map_err(insert_err)?;
-        }
         df.insert_column(first_axis + offset, Column::new((*name).into(), v))
-            .map_err(insert_err)?;
+            .map_err(|source| TableError::ParquetWrite {
+                path: path.to_path_buf(),
+                source,
+            })?;
     }
-    write_frame(path, &mut df)
+    Ok(())
 }
 
 /// Reads the prediction columns of a `summary.parquet` (null where there is no prediction) or

@@ -281,9 +281,25 @@ fn spec() -> Vec<ColumnSpec> {
 ///
 /// Undefined statistics are null, never NaN; a NaN or infinity produced from the input (only
 /// possible from a file not written by [`super::write_estimates`]) is an error.
+///
+/// The summary has the four prediction columns of issue 15 ([`super::PREDICTION_COLUMNS`]),
+/// all null here; [`write_summary_with_predictions`] fills them.
 pub fn write_summary(estimates: &Path, output: &Path) -> Result<(), TableError> {
+    write_summary_with_predictions(estimates, output, &[])
+}
+
+/// [`write_summary`], with the prediction columns taken from `predictions` (matched on grid
+/// point, pass, method, solver and quantity; null for a row without one):
+/// [`super::predicted::insert_prediction_columns`].
+pub fn write_summary_with_predictions(
+    estimates: &Path,
+    output: &Path,
+    predictions: &[super::PredictedRow],
+) -> Result<(), TableError> {
     let rows = compute_summary(estimates, output)?;
-    write_summary_rows(output, &rows)
+    let mut df = summary_frame(output, &rows)?;
+    super::predicted::insert_prediction_columns(output, &mut df, &rows, predictions)?;
+    write_frame(output, &mut df)
 }
 
 fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, TableError> {
@@ -457,7 +473,14 @@ fn check_finite_statistics(estimates: &Path, rows: &[SummaryRow]) -> Result<(), 
 }
 
 /// Writes summary rows to `path` (atomically, zstd Parquet) in the given order.
+/// (Without the prediction columns: a table of [`SummaryRow`]s only.)
 pub fn write_summary_rows(path: &Path, rows: &[SummaryRow]) -> Result<(), TableError> {
+    let mut df = summary_frame(path, rows)?;
+    write_frame(path, &mut df)
+}
+
+/// The columns of the summary rows, in table order (`axis_*` last).
+fn summary_frame(path: &Path, rows: &[SummaryRow]) -> Result<DataFrame, TableError> {
     let h = rows.len();
     let mut columns = vec![
         Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
@@ -484,8 +507,7 @@ pub fn write_summary_rows(path: &Path, rows: &[SummaryRow]) -> Result<(), TableE
         }
     }
     columns.extend(axis_columns(rows, |r| &r.axes));
-    let mut df = frame(path, h, columns)?;
-    write_frame(path, &mut df)
+    frame(path, h, columns)
 }
 
 /// Reads a `summary` file, checking its schema.

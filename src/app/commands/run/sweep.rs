@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime};
 
+use crate::analysis::predict::summary_predictions;
 use crate::app::commands::run::select::UnitSelector;
 use crate::app::error::Error;
 use crate::app::memory::MemoryLog;
@@ -265,7 +266,8 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
         .copied()
         .collect();
     let mut memory = sim.memory;
-    write_run_tables(&run.dir, &done).map_err(|e| storage_failure(e.into(), run))?;
+    let predictions = summary_predictions(run.cfg);
+    write_run_tables(&run.dir, &done, &predictions).map_err(|e| storage_failure(e.into(), run))?;
     memory.record(100, MemoryStage::TablesWritten);
     let exp = &run.exps[0];
     let work = Work {
