@@ -9,4 +9,5 @@
 
 pub mod allan;
 pub mod compare;
+pub mod predict;
 pub mod verify;

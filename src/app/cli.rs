@@ -6,7 +6,9 @@ use std::process::ExitCode;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
-use crate::app::commands::{allan, compare, merge, plot, report, run, slurm, summary, verify};
+use crate::app::commands::{
+    allan, compare, merge, plot, predict, report, run, slurm, summary, verify,
+};
 use crate::app::error::Error;
 use crate::app::invocation::Invocation;
 use crate::store::run_dir::RunDir;
@@ -52,6 +54,10 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Write a self-contained report (HTML, or Markdown with figure files) of a finished run.
     Report(report::ReportArgs),
+    /// Predict the spread of every estimate and its Cramér-Rao bound from the noise model,
+    /// without Monte Carlo (first order in the noise): a table, --json, or
+    /// --out DIR/predicted.parquet.
+    Predict(predict::PredictArgs),
 }
 
 /// Entry point of the binary.
@@ -91,6 +97,7 @@ fn dispatch(command: Option<Command>, invocation: Invocation) -> Result<ExitCode
         Some(Command::Compare(args)) => compare::run(&args),
         Some(Command::Plot(args)) => plot::run(&args),
         Some(Command::Report(args)) => report::run(&args),
+        Some(Command::Predict(args)) => Ok(predict::run(&args)?),
         None => run::run(default_run(), &invocation),
     }
 }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use crate::analysis::compare::CompareError;
 use crate::app::commands::allan::AllanCommandError;
+use crate::app::commands::predict::PredictCommandError;
 use crate::app::commands::run::shard::ShardSpecError;
 use crate::app::commands::run::sweep::SweepError;
 use crate::app::output::StdoutError;
@@ -74,6 +75,15 @@ pub enum Error {
     /// The results could not be written to stdout (not a closed pipe: that ends quietly).
     #[error(transparent)]
     Stdout(#[from] StdoutError),
+    /// `fogcal predict`.
+    #[error(transparent)]
+    Predict(Box<PredictCommandError>),
+}
+
+impl From<PredictCommandError> for Error {
+    fn from(e: PredictCommandError) -> Self {
+        Self::Predict(Box::new(e))
+    }
 }
 
 impl From<AllanCommandError> for Error {

@@ -5,6 +5,7 @@
 //! [`spec::ExperimentSpec`]; it uses no other layer of the crate, no file format and no threads.
 
 pub mod alignment;
+pub mod bound;
 pub mod calibration;
 pub mod coefficients;
 pub mod error_model;
@@ -17,6 +18,7 @@ pub mod navigator;
 pub mod noise;
 pub mod output_errors;
 pub mod polyfit;
+pub mod prediction;
 pub mod rng;
 pub mod site;
 pub mod spec;

@@ -18,6 +18,7 @@ mod first_use;
 mod lanes;
 mod layering;
 mod plot_axes;
+mod predict;
 mod recovery;
 mod shard;
 mod slurm;

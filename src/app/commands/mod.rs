@@ -4,6 +4,7 @@ pub mod allan;
 pub mod compare;
 pub mod merge;
 pub mod plot;
+pub mod predict;
 pub mod report;
 pub mod run;
 pub mod slurm;

@@ -75,6 +75,7 @@ mod estimates;
 mod frame;
 mod merge;
 mod named;
+mod predicted;
 mod runs;
 mod summary;
 
@@ -85,8 +86,15 @@ pub use error::TableError;
 pub use estimates::{ESTIMATES_KEY, EstimateRow, UNIT_COLUMN, read_estimates, write_estimates};
 pub use merge::merge_parquet;
 pub use named::by_spelling;
+pub use predicted::{
+    PREDICTION_COLUMNS, PredictedRow, PredictionColumns, read_predicted, read_prediction_columns,
+    write_predicted,
+};
 pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};
-pub use summary::{SUMMARY_KEY, SummaryRow, read_summary, write_summary, write_summary_rows};
+pub use summary::{
+    SUMMARY_KEY, SummaryRow, read_summary, write_summary, write_summary_rows,
+    write_summary_with_predictions,
+};
 
 #[cfg(test)]
 mod tests;
