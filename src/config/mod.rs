@@ -173,9 +173,11 @@ fn base_spec(raw: &RawConfig) -> Result<ExperimentSpec, ConfigError> {
         &site,
         &orientations,
     )?;
+    let accelerometer = validate::accelerometer(&raw.truth, &orientations)?;
     Ok(ExperimentSpec {
         site,
         truth,
+        accelerometer,
         orientations,
         rate_hz: timing.rate_hz,
         alignment: timing.alignment,

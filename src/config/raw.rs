@@ -56,9 +56,34 @@ pub struct RawTruth {
     pub scale_factor: [f64; 3],
     pub bias_deg_per_h: [f64; 3],
     pub misalignment_deg: RawMisalignment,
+    /// `[truth.accelerometer]`: accelerometer errors (issue 16); absent: ideal accelerometers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accelerometer: Option<RawAccelerometer>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// `[truth.accelerometer]`: the twelve coefficients (same structure and signs as the gyros'
+/// eq. 1) and the white noise, in navigation-grade units; every key defaults to zero.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAccelerometer {
+    /// b_x, b_y, b_z, micro-g (g0 = 9.80665 m/s^2).
+    #[serde(default)]
+    pub bias_ug: [f64; 3],
+    /// dk_x, dk_y, dk_z, ppm.
+    #[serde(default)]
+    pub scale_factor_ppm: [f64; 3],
+    /// v_ij, arcsec.
+    #[serde(default)]
+    pub misalignment_arcsec: RawMisalignment,
+    /// Velocity random walk, m/s/sqrt(h) (IEEE Std 1293).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vrw_m_s_sqrt_h: Option<PerAxis>,
+    /// Velocity random walk as a noise density, micro-g/sqrt(Hz) (IEEE Std 1293).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vrw_ug_sqrt_hz: Option<PerAxis>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawMisalignment {
     pub xy: f64,

@@ -5,7 +5,11 @@
 
 use super::error::{ConfigError, err, finite, positive};
 use super::raw::{
-    RawIdentification, RawImu, RawOrientations, RawRun, RawSite, RawTable, RawTruth, StandardSet,
+    PerAxis, RawIdentification, RawImu, RawOrientations, RawRun, RawSite, RawTable, RawTruth,
+    StandardSet,
+};
+use crate::model::accelerometer::{
+    self, AccelerometerErrors, AccelerometerTruth, STANDARD_GRAVITY_M_S2,
 };
 use crate::model::alignment::Alignment;
 use crate::model::calibration::{self, Solver};
@@ -13,7 +17,7 @@ use crate::model::coefficients::{GyroErrors, Misalignment};
 use crate::model::site::Site;
 use crate::model::spec::{Feedback, Method};
 use crate::model::turntable::{self, Orientation};
-use crate::model::units::{deg_per_h_to_rad_per_s, deg_to_rad};
+use crate::model::units::{arcsec_to_rad, deg_per_h_to_rad_per_s, deg_to_rad};
 
 /// Largest accepted gyro sample rate, Hz.
 pub const MAX_RATE_HZ: f64 = 1e5;
@@ -116,6 +120,111 @@ pub(crate) fn truth(t: &RawTruth) -> Result<GyroErrors, ConfigError> {
             zy: deg_to_rad(m.zy),
         },
     })
+}
+
+/// Largest accepted accelerometer bias, micro-g (beyond it the error is no calibration error).
+pub const MAX_ACCELEROMETER_BIAS_UG: f64 = 1e5;
+/// Largest accepted accelerometer scale-factor error, ppm.
+pub const MAX_ACCELEROMETER_SCALE_PPM: f64 = 1e5;
+/// Largest accepted accelerometer misalignment, arcsec (1 deg).
+pub const MAX_ACCELEROMETER_MISALIGNMENT_ARCSEC: f64 = 3600.0;
+
+/// `[truth.accelerometer]` (issue 16), converted once to SI: micro-g to m/s^2 with
+/// `g0 = 9.80665 m/s^2`, ppm to 1e-6, arcsec to rad, velocity random walk to m/s/sqrt(s)
+/// (`m/s/sqrt(h) / 60`; `micro-g/sqrt(Hz) * 1e-6 g0`). Absent: `None` (ideal accelerometers).
+/// The orientations must identify all twelve coefficients.
+pub(crate) fn accelerometer(
+    t: &RawTruth,
+    orientations: &[Orientation],
+) -> Result<Option<AccelerometerTruth>, ConfigError> {
+    let Some(a) = &t.accelerometer else {
+        return Ok(None);
+    };
+    let bounded = |key: String, x: f64, max: f64, unit: &str| -> Result<f64, ConfigError> {
+        if finite(&key, x)?.abs() > max {
+            return Err(err(
+                &key,
+                x,
+                format!("must be at most {max} {unit} in magnitude"),
+            ));
+        }
+        Ok(x)
+    };
+    let mut bias = [0.0; 3];
+    let mut scale = [0.0; 3];
+    for i in 0..3 {
+        let b = bounded(
+            format!("truth.accelerometer.bias_ug[{i}]"),
+            a.bias_ug[i],
+            MAX_ACCELEROMETER_BIAS_UG,
+            "micro-g",
+        )?;
+        bias[i] = b * 1e-6 * STANDARD_GRAVITY_M_S2;
+        let k = bounded(
+            format!("truth.accelerometer.scale_factor_ppm[{i}]"),
+            a.scale_factor_ppm[i],
+            MAX_ACCELEROMETER_SCALE_PPM,
+            "ppm",
+        )?;
+        scale[i] = k * 1e-6;
+    }
+    let m = &a.misalignment_arcsec;
+    let angle = |name: &str, v: f64| {
+        bounded(
+            format!("truth.accelerometer.misalignment_arcsec.{name}"),
+            v,
+            MAX_ACCELEROMETER_MISALIGNMENT_ARCSEC,
+            "arcsec",
+        )
+        .map(arcsec_to_rad)
+    };
+    let misalignment_rad = Misalignment {
+        xy: angle("xy", m.xy)?,
+        yx: angle("yx", m.yx)?,
+        zx: angle("zx", m.zx)?,
+        xz: angle("xz", m.xz)?,
+        yz: angle("yz", m.yz)?,
+        zy: angle("zy", m.zy)?,
+    };
+    let vrw = |key: &str, v: &PerAxis, to_si: f64| -> Result<[f64; 3], ConfigError> {
+        let values = v.values();
+        for (i, &x) in values.iter().enumerate() {
+            let k = match v {
+                PerAxis::All(_) => key.to_string(),
+                PerAxis::Each(_) => format!("{key}[{i}]"),
+            };
+            if finite(&k, x)? < 0.0 {
+                return Err(err(&k, x, "must not be negative"));
+            }
+        }
+        Ok(values.map(|x| x * to_si))
+    };
+    let vrw_m_s_sqrt_s = match (&a.vrw_m_s_sqrt_h, &a.vrw_ug_sqrt_hz) {
+        (Some(_), Some(_)) => {
+            return Err(err(
+                "truth.accelerometer.vrw_ug_sqrt_hz",
+                "given",
+                "give only one of truth.accelerometer.vrw_m_s_sqrt_h and truth.accelerometer.vrw_ug_sqrt_hz",
+            ));
+        }
+        (Some(v), None) => vrw("truth.accelerometer.vrw_m_s_sqrt_h", v, 1.0 / 60.0)?,
+        (None, Some(v)) => vrw(
+            "truth.accelerometer.vrw_ug_sqrt_hz",
+            v,
+            1e-6 * STANDARD_GRAVITY_M_S2,
+        )?,
+        (None, None) => [0.0; 3],
+    };
+    accelerometer::check_identifiable(orientations)
+        .map_err(|e| err("table.orientations", "the configured set", e.to_string()))?;
+    Ok(Some(AccelerometerTruth {
+        errors: AccelerometerErrors {
+            scale_factor: scale,
+            bias_m_s2: bias,
+            misalignment_rad,
+        },
+        vrw_m_s_sqrt_s,
+    }))
 }
 
 /// `[table]`: the standard set, or an explicit list of distinct orientations.

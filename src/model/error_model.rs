@@ -47,6 +47,17 @@ pub fn full(site: &Site) -> SMatrix<f64, 7, 7> {
     m
 }
 
+/// The accelerometer input matrix `B_a` of the 7-state model (issue 16): the residual
+/// accelerometer error in navigation axes `d_a = (north, up, east)` (m/s^2) enters the velocity
+/// rows, `dV_e' += d_a_e`, `dV_n' += d_a_n`; the vertical channel is held, so `d_a_up` does not
+/// enter (the paper's method takes it from the averaged accelerometer outputs).
+pub fn accelerometer_input() -> SMatrix<f64, 7, 3> {
+    let mut b = SMatrix::<f64, 7, 3>::zeros();
+    b[(0, 2)] = 1.0;
+    b[(2, 0)] = 1.0;
+    b
+}
+
 /// The 6x6 matrix A_1 of the reduced model (yaw reset).
 pub fn reduced(site: &Site) -> Matrix6<f64> {
     full(site).fixed_view::<6, 6>(0, 0).into_owned()

@@ -29,6 +29,9 @@ mod batch;
 
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 
+use crate::model::accelerometer::{
+    self, AccelerometerErrors, AccelerometerRecord, AccelerometerTruth, Unidentifiable,
+};
 use crate::model::alignment::{self, Alignment};
 use crate::model::calibration::{self, CalibrationError, Estimate, Solver};
 use crate::model::coefficients::GyroErrors;
@@ -40,7 +43,7 @@ use crate::model::navigator::{Compensation, NavParams, SingularCompensation};
 use crate::model::noise::NoiseModel;
 use crate::model::output_errors::{FULL, REDUCED};
 use crate::model::polyfit::{ChebyshevFit, FitError};
-use crate::model::site::{Site, UP};
+use crate::model::site::{EAST, NORTH, Site, UP};
 use crate::model::spec::{ExperimentSpec, Feedback, Method};
 use crate::model::streams::{Phase, StreamKey};
 use crate::model::turntable::Orientation;
@@ -65,6 +68,12 @@ pub enum RunError {
     },
     #[error("polynomial fit: {0}")]
     Fit(#[from] FitError),
+    #[error("pass {pass}, method {method}: {source}")]
+    AccelerometerCalibration {
+        pass: u32,
+        method: &'static str,
+        source: Unidentifiable,
+    },
 }
 
 /// The coefficient estimates the computer uses in a pass, one per method.
@@ -72,6 +81,11 @@ pub enum RunError {
 pub struct Estimates {
     pub paper: GyroErrors,
     pub traditional: GyroErrors,
+    /// The accelerometer coefficients the paper's computer uses (zero without
+    /// accelerometer errors in the truth).
+    pub paper_accelerometer: AccelerometerErrors,
+    /// The traditional method's accelerometer estimate, compensating its averaged outputs.
+    pub traditional_accelerometer: AccelerometerErrors,
 }
 
 impl Estimates {
@@ -80,6 +94,16 @@ impl Estimates {
         Self {
             paper: GyroErrors::zero(),
             traditional: GyroErrors::zero(),
+            paper_accelerometer: AccelerometerErrors::zero(),
+            traditional_accelerometer: AccelerometerErrors::zero(),
+        }
+    }
+
+    /// A method's accelerometer estimate.
+    pub fn accelerometer(&self, m: Method) -> &AccelerometerErrors {
+        match m {
+            Method::Paper => &self.paper_accelerometer,
+            Method::Traditional => &self.traditional_accelerometer,
         }
     }
 
@@ -120,8 +144,21 @@ pub struct OrientationOutcome {
     pub traditional: MethodDrift,
     /// Polynomial-fit residual RMS per state of `X` (the seventh is 0 under yaw reset).
     pub fit_residual_rms: [f64; FULL],
-    /// `F` components that a consistent model gives as zero: rows dV_e, dV_n, dr_n, dr_e.
+    /// `F` components that a consistent model gives as zero: rows dV_e, dV_n, dr_n, dr_e
+    /// (with accelerometer errors, the velocity rows carry the accelerometer error instead).
     pub model_consistency: [f64; 4],
+    /// The accelerometer errors of both methods (m/s^2), with accelerometer errors in the truth.
+    pub accelerometer: Option<AccelerometerDrifts>,
+}
+
+/// Both methods' accelerometer errors in one orientation (issue 16), as [`MethodDrift`] for the
+/// gyros, m/s^2: the paper's from the velocity rows of `F` (north `F_3`, east `F_1`) with the Up
+/// component from the averaged accelerometer outputs, the traditional one from the averaged
+/// outputs minus the known gravity projection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AccelerometerDrifts {
+    pub paper: MethodDrift,
+    pub traditional: MethodDrift,
 }
 
 impl OrientationOutcome {
@@ -160,6 +197,9 @@ pub struct PassOutcome {
     pub methods: Vec<MethodPass>,
     /// The estimates for the next pass.
     pub next: Estimates,
+    /// The accelerometer coefficients estimated in this pass (paper, traditional), with
+    /// accelerometer errors in the truth.
+    pub accelerometer: Option<[AccelerometerErrors; 2]>,
 }
 
 impl PassOutcome {
@@ -186,6 +226,17 @@ struct Prepared {
     c_t: Matrix3<f64>,
     eps0: Vector3<f64>,
     rec: GyroRecord,
+    /// The accelerometers' part, with accelerometer errors in the truth.
+    acc: Option<AccelerometerRun>,
+}
+
+/// An orientation run's accelerometers: their record and both methods' compensations.
+struct AccelerometerRun {
+    rec: AccelerometerRecord,
+    /// The true specific force, body axes.
+    f_k: Vector3<f64>,
+    paper_comp: Compensation,
+    trad_comp: Compensation,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -199,6 +250,7 @@ struct Setup {
 pub struct Experiment {
     site: Site,
     truth: GyroErrors,
+    accelerometer: Option<AccelerometerTruth>,
     setups: Vec<Setup>,
     orientations: Vec<Orientation>,
     nav: NavParams,
@@ -243,6 +295,15 @@ impl Experiment {
                 omega_k: o.earth_rate_body(&spec.site),
             })
             .collect();
+        if spec.accelerometer.is_some() {
+            accelerometer::check_identifiable(&spec.orientations).map_err(|source| {
+                RunError::AccelerometerCalibration {
+                    pass: 0,
+                    method: "paper",
+                    source,
+                }
+            })?;
+        }
         let solvers = Solver::ALL
             .into_iter()
             .filter(|&s| calibration::check_solver(s, &spec.site, &spec.orientations).is_ok())
@@ -250,6 +311,7 @@ impl Experiment {
         Ok(Self {
             site: spec.site,
             truth: spec.truth,
+            accelerometer: spec.accelerometer,
             setups,
             orientations: spec.orientations.clone(),
             nav: NavParams::new(&spec.site, spec.dt(), spec.yaw_reset),
@@ -306,6 +368,11 @@ impl Experiment {
     /// The true coefficients.
     pub fn truth(&self) -> &GyroErrors {
         &self.truth
+    }
+
+    /// The true accelerometer errors, if the truth has any.
+    pub fn accelerometer_truth(&self) -> Option<&AccelerometerTruth> {
+        self.accelerometer.as_ref()
     }
 
     fn key(&self, noise: &UnitNoise, orientation: u32, phase: Phase) -> StreamKey {
@@ -428,6 +495,11 @@ impl Experiment {
         let trad_comp = Compensation::new(&used.traditional, &setup.omega_k)
             .map_err(comp_err(Method::Traditional))?;
         let c_t = setup.orientation.c_b_n;
+        let acc = self
+            .accelerometer
+            .as_ref()
+            .map(|truth| self.prepare_accelerometers(truth, &setup, noise, number, pass, used))
+            .transpose()?;
         let eps0 = match self.alignment {
             Alignment::Reference => Vector3::zeros(),
             Alignment::Sensors => {
@@ -437,7 +509,17 @@ impl Experiment {
                     sum.add(&rec.next_error());
                 }
                 let mean = sum.value() / self.alignment_steps as f64;
-                alignment::coarse_alignment_error(&self.site, &(c_t * paper_comp.residual(&mean)))
+                let drift = c_t * paper_comp.residual(&mean);
+                match (&self.accelerometer, &acc) {
+                    (Some(truth), Some(a)) => {
+                        let force = c_t
+                            * a.paper_comp.residual(
+                                &self.alignment_force_error(truth, &setup, noise, number),
+                            );
+                        alignment::coarse_alignment_error_with_force(&self.site, &drift, &force)
+                    }
+                    _ => alignment::coarse_alignment_error(&self.site, &drift),
+                }
             }
         };
         let rec = self.record(&setup, noise, number, Phase::Autonomous);
@@ -449,7 +531,61 @@ impl Experiment {
             c_t,
             eps0,
             rec,
+            acc,
         })
+    }
+
+    /// The accelerometers of an orientation run: record and both methods' compensations.
+    fn prepare_accelerometers(
+        &self,
+        truth: &AccelerometerTruth,
+        setup: &Setup,
+        noise: &UnitNoise,
+        number: u32,
+        pass: u32,
+        used: &Estimates,
+    ) -> Result<AccelerometerRun, RunError> {
+        let f_k = accelerometer::specific_force_body(&setup.orientation, &self.site);
+        let comp = |method: Method| {
+            let e = used.accelerometer(method);
+            Compensation::from_parts(&e.n_matrix(), &e.bias(), &f_k).map_err(|source| {
+                RunError::Compensation {
+                    orientation: number,
+                    pass,
+                    method: method.name(),
+                    source,
+                }
+            })
+        };
+        Ok(AccelerometerRun {
+            rec: AccelerometerRecord::new(
+                truth,
+                &setup.orientation,
+                &self.site,
+                self.dt,
+                self.key(noise, number, Phase::AccelerometerAutonomous),
+            ),
+            f_k,
+            paper_comp: comp(Method::Paper)?,
+            trad_comp: comp(Method::Traditional)?,
+        })
+    }
+
+    /// The mean raw accelerometer error over the alignment interval, body axes, m/s^2.
+    fn alignment_force_error(
+        &self,
+        truth: &AccelerometerTruth,
+        setup: &Setup,
+        noise: &UnitNoise,
+        number: u32,
+    ) -> Vector3<f64> {
+        let key = self.key(noise, number, Phase::AccelerometerAlignment);
+        let mut rec = AccelerometerRecord::new(truth, &setup.orientation, &self.site, self.dt, key);
+        let mut sum = KahanSum3::default();
+        for _ in 0..self.alignment_steps {
+            sum.add(&rec.next_error());
+        }
+        sum.value() / self.alignment_steps as f64
     }
 
     /// Identification (the fit diagnostic, `F`) and reconstruction of one simulated orientation.
@@ -483,6 +619,22 @@ impl Experiment {
         }
         let paper_body = c_t.transpose() * paper_nav;
         let trad_residual = lane.trad_comp.residual(&mean_error);
+        let accelerometer = match (&lane.acc, &sim.mean_force_error) {
+            (Some(acc), Some(mean)) => Some(accelerometer_drifts(
+                acc,
+                c_t,
+                used,
+                [input.f[2], input.f[0]],
+                mean,
+            )),
+            _ => None,
+        };
+        if accelerometer.is_some_and(|a| !a.paper.total_body.iter().all(|x| x.is_finite())) {
+            return Err(RunError::NonFinite {
+                orientation: number,
+                pass,
+            });
+        }
         Ok(OrientationOutcome {
             orientation: number,
             paper: MethodDrift {
@@ -499,6 +651,7 @@ impl Experiment {
             },
             fit_residual_rms,
             model_consistency: consistency(&input.f),
+            accelerometer,
         })
     }
 
@@ -562,13 +715,54 @@ impl Experiment {
                 estimates,
             });
         }
+        let accelerometer = self.reduce_accelerometers(pass, &orientations, &mut next)?;
         Ok(PassOutcome {
             pass,
             used,
             orientations,
             methods,
             next,
+            accelerometer,
         })
+    }
+
+    /// Both methods' accelerometer coefficients from the orientations' total accelerometer
+    /// errors ([`accelerometer::calibrate`]), also set as the next pass's estimates in `next`.
+    fn reduce_accelerometers(
+        &self,
+        pass: u32,
+        orientations: &[OrientationOutcome],
+        next: &mut Estimates,
+    ) -> Result<Option<[AccelerometerErrors; 2]>, RunError> {
+        if self.accelerometer.is_none() {
+            return Ok(None);
+        }
+        let mut out = [AccelerometerErrors::zero(); 2];
+        for (slot, method) in out.iter_mut().zip(Method::ALL) {
+            let errors: Vec<_> = orientations
+                .iter()
+                .map(|o| {
+                    let a = o
+                        .accelerometer
+                        .as_ref()
+                        .expect("every run has accelerometers");
+                    match method {
+                        Method::Paper => a.paper.total_body,
+                        Method::Traditional => a.traditional.total_body,
+                    }
+                })
+                .collect();
+            *slot = accelerometer::calibrate(&self.site, &self.orientations, &errors).map_err(
+                |source| RunError::AccelerometerCalibration {
+                    pass,
+                    method: method.name(),
+                    source,
+                },
+            )?;
+        }
+        next.paper_accelerometer = out[0];
+        next.traditional_accelerometer = out[1];
+        Ok(Some(out))
     }
 
     /// Every pass of one unit, sequentially, at the widest width this CPU has (what `verify` and
@@ -622,11 +816,44 @@ fn diagnostic_stride(steps: usize, degree: usize) -> usize {
 struct Simulated<const C: usize> {
     /// Mean raw gyro error over the interval, body axes, rad/s.
     mean_error: Vector3<f64>,
+    /// Mean raw accelerometer error over the interval, body axes, m/s^2 (with accelerometer
+    /// errors in the truth).
+    mean_force_error: Option<Vector3<f64>>,
     /// Means over the samples of the fitted polynomials and of their derivatives.
     mean_x: SVector<f64, C>,
     mean_dx: SVector<f64, C>,
     /// The diagnostic fit's residual RMS per state.
     fit_residual_rms: [f64; C],
+}
+
+/// Both methods' accelerometer errors of one orientation: the paper's residual in navigation
+/// axes from the velocity rows of `F` (`f_v = [north, east]`) and the Up component of the
+/// averaged compensated outputs, the traditional one from the averaged compensated outputs;
+/// each rebuilt into the total error with the estimate in use, exactly as for the gyros.
+fn accelerometer_drifts(
+    acc: &AccelerometerRun,
+    c_t: &Matrix3<f64>,
+    used: &Estimates,
+    f_v: [f64; 2],
+    mean: &Vector3<f64>,
+) -> AccelerometerDrifts {
+    let rebuild = |e: &AccelerometerErrors, residual: &Vector3<f64>| {
+        Compensation::reconstruct_parts(&e.n_matrix(), &e.bias(), residual, &acc.f_k)
+    };
+    let mut paper_nav = c_t * acc.paper_comp.residual(mean);
+    paper_nav[NORTH] = f_v[0];
+    paper_nav[EAST] = f_v[1];
+    let trad_residual = acc.trad_comp.residual(mean);
+    AccelerometerDrifts {
+        paper: MethodDrift {
+            residual_nav: paper_nav,
+            total_body: rebuild(&used.paper_accelerometer, &(c_t.transpose() * paper_nav)),
+        },
+        traditional: MethodDrift {
+            residual_nav: c_t * trad_residual,
+            total_body: rebuild(&used.traditional_accelerometer, &trad_residual),
+        },
+    }
 }
 
 /// The components of `F` that a consistent model gives as zero: rows dV_e, dV_n, dr_n, dr_e.
@@ -763,5 +990,202 @@ mod tests {
             (shift_paper - shift_trad).norm() < shift_trad.norm(),
             "{shift_paper} vs {shift_trad}"
         );
+    }
+
+    /// The largest relative error (absolute where the truth is 0, against the largest truth of
+    /// the group) of the accelerometer estimate `est` against `truth`.
+    fn worst_accelerometer_error(est: &AccelerometerErrors, truth: &AccelerometerErrors) -> f64 {
+        let (x, y) = (est.values(), truth.values());
+        let mut worst = 0.0f64;
+        for group in [0..3, 3..6, 6..12] {
+            let scale = y[group.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for i in group {
+                let e = (x[i] - y[i]).abs() / if y[i] != 0.0 { y[i].abs() } else { scale };
+                worst = worst.max(e);
+            }
+        }
+        worst
+    }
+
+    fn worst_gyro_error(est: &GyroErrors, truth: &GyroErrors) -> f64 {
+        use crate::model::coefficients::Quantity;
+        Quantity::ALL
+            .iter()
+            .map(|&q| ((est.value(q) - truth.value(q)) / truth.value(q)).abs())
+            .filter(|e| e.is_finite())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn noiseless_runs_recover_gyro_and_accelerometer_coefficients_together() {
+        // Issue 16: both methods, both alignments, two latitudes; the feedback of both sets of
+        // estimates converges to round-off.
+        for (lat, alignment) in [(58.0, Alignment::Reference), (-30.0, Alignment::Sensors)] {
+            let mut spec = test_spec(120.0);
+            spec.site = crate::model::site::test_site(lat);
+            spec.alignment = alignment;
+            spec.alignment_samples = 1000;
+            spec.accelerometer = Some(accelerometer::test_truth(0.0));
+            let exp = Experiment::new(&spec).unwrap();
+            let noise = UnitNoise {
+                sigma_index: 0,
+                sigma_rad_s: 0.0,
+                seed: 0,
+            };
+            let passes = exp.run_unit(&noise).unwrap();
+            let truth = spec.accelerometer.unwrap().errors;
+            let first = passes[0].accelerometer.unwrap();
+            let last = passes.last().unwrap();
+            let [paper, trad] = last.accelerometer.unwrap();
+            let (e_paper, e_trad) = (
+                worst_accelerometer_error(&paper, &truth),
+                worst_accelerometer_error(&trad, &truth),
+            );
+            let e_first = worst_accelerometer_error(&first[0], &truth);
+            assert!(
+                e_paper < 1e-9,
+                "lat {lat}: paper {e_paper:e} (first pass {e_first:e})"
+            );
+            assert!(e_trad < 1e-12, "lat {lat}: traditional {e_trad:e}");
+            let gyro = last.method(Method::Paper).estimate(Solver::Vector).unwrap();
+            let e_gyro = worst_gyro_error(&gyro.full.unwrap(), &spec.truth);
+            assert!(e_gyro < 1e-9, "lat {lat}: paper gyros {e_gyro:e}");
+        }
+    }
+
+    #[test]
+    fn accelerometer_errors_leave_the_traditional_gyro_estimates_exactly_and_the_paper_s_nearly() {
+        // The gyro draws do not change (own streams); the traditional method never sees the
+        // accelerometers; the paper's gyro estimates move only at second order.
+        let mut spec = test_spec(60.0);
+        spec.iterations = 1;
+        let noise = UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: 1e-7,
+            seed: 2,
+        };
+        let ideal = Experiment::new(&spec).unwrap().run_unit(&noise).unwrap();
+        spec.accelerometer = Some(accelerometer::test_truth(0.02 / 60.0));
+        let with = Experiment::new(&spec).unwrap().run_unit(&noise).unwrap();
+        for (a, b) in ideal.iter().zip(&with) {
+            assert_eq!(
+                a.method(Method::Traditional).estimates,
+                b.method(Method::Traditional).estimates
+            );
+            let (x, y) = (
+                a.method(Method::Paper)
+                    .estimate(Solver::Vector)
+                    .unwrap()
+                    .full
+                    .unwrap(),
+                b.method(Method::Paper)
+                    .estimate(Solver::Vector)
+                    .unwrap()
+                    .full
+                    .unwrap(),
+            );
+            // The shift of each coefficient against the largest truth of its group.
+            use crate::model::coefficients::Quantity;
+            let group = |q: Quantity| -> &'static [Quantity] {
+                match q.unit() {
+                    crate::model::coefficients::DisplayUnit::Dimensionless => &Quantity::ALL[0..3],
+                    crate::model::coefficients::DisplayUnit::DegPerHour => &Quantity::ALL[3..6],
+                    _ => &Quantity::ALL[9..15],
+                }
+            };
+            let shift = Quantity::ALL[..]
+                .iter()
+                .filter(|q| !Quantity::SCALAR[6..].contains(q))
+                .map(|&q| {
+                    let scale = group(q)
+                        .iter()
+                        .map(|&r| spec.truth.value(r).abs())
+                        .fold(0.0, f64::max);
+                    (y.value(q) - x.value(q)).abs() / scale
+                })
+                .fold(0.0, f64::max);
+            eprintln!(
+                "pass {}: largest paper gyro shift {shift:e} of the group's truth",
+                a.pass
+            );
+            assert!(shift > 0.0 && shift < 1e-3, "pass {}: {shift:e}", a.pass);
+        }
+    }
+
+    #[test]
+    fn velocity_random_walk_alone_scales_the_accelerometer_errors_and_leaves_traditional_gyros() {
+        // Issue 16: ideal gyros, no accelerometer coefficients, VRW at 1x and 2x on the same
+        // draws (common random numbers). The traditional accelerometer errors are linear in the
+        // noise exactly, the paper's to the fit's precision; the traditional gyro estimates do
+        // not move at all; the paper's move linearly in the VRW, through the transport-rate
+        // terms of the tilt rows (docs/studies/accelerometers.md), and stay tiny.
+        let mut spec = test_spec(60.0);
+        spec.iterations = 0;
+        spec.truth = GyroErrors::zero();
+        let noise = UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: 0.0,
+            seed: 5,
+        };
+        let run = |vrw: f64| {
+            let mut spec = spec.clone();
+            if vrw > 0.0 {
+                let mut truth = accelerometer::test_truth(vrw);
+                truth.errors = AccelerometerErrors::zero();
+                spec.accelerometer = Some(truth);
+            }
+            Experiment::new(&spec)
+                .unwrap()
+                .run_unit(&noise)
+                .unwrap()
+                .remove(0)
+        };
+        let (ideal, one, two) = (run(0.0), run(0.02 / 60.0), run(0.04 / 60.0));
+        for m in [0, 1] {
+            let (a, b) = (
+                one.accelerometer.unwrap()[m].values(),
+                two.accelerometer.unwrap()[m].values(),
+            );
+            for i in 0..12 {
+                assert!(
+                    a[i] != 0.0,
+                    "method {m}, {}",
+                    accelerometer::COEFFICIENT_NAMES[i]
+                );
+                let ratio = b[i] / a[i];
+                let tol = if m == 1 { 1e-9 } else { 1e-4 };
+                assert!(
+                    (ratio - 2.0).abs() < tol,
+                    "method {m} {}: {ratio}",
+                    accelerometer::COEFFICIENT_NAMES[i]
+                );
+            }
+        }
+        let gyro = |p: &PassOutcome, m: Method| {
+            p.method(m).estimate(Solver::Vector).unwrap().full.unwrap()
+        };
+        assert_eq!(
+            gyro(&ideal, Method::Traditional),
+            gyro(&one, Method::Traditional)
+        );
+        assert_eq!(
+            gyro(&ideal, Method::Traditional),
+            gyro(&two, Method::Traditional)
+        );
+        use crate::model::coefficients::Quantity;
+        let shift = |p: &PassOutcome| -> Vec<f64> {
+            Quantity::ALL
+                .iter()
+                .map(|&q| gyro(p, Method::Paper).value(q) - gyro(&ideal, Method::Paper).value(q))
+                .collect()
+        };
+        let (s1, s2) = (shift(&one), shift(&two));
+        let largest = s1.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(largest > 0.0 && largest < 1e-6, "{s1:?}");
+        for (q, (x, y)) in Quantity::ALL.iter().zip(s1.iter().zip(&s2)) {
+            if x.abs() > 1e-3 * largest {
+                assert!((y / x - 2.0).abs() < 0.05, "{q}: {x:e} -> {y:e}");
+            }
+        }
     }
 }

@@ -4,6 +4,7 @@
 //! calibration, and [`experiment`], which chains them pass by pass. Built from
 //! [`spec::ExperimentSpec`]; it uses no other layer of the crate, no file format and no threads.
 
+pub mod accelerometer;
 pub mod alignment;
 pub mod calibration;
 pub mod coefficients;

@@ -8,6 +8,7 @@
 //! specification: it comes with each unit of work ([`crate::model::experiment::UnitNoise`]),
 //! because it is the sweep's primary axis and the streams scale with it.
 
+use crate::model::accelerometer::AccelerometerTruth;
 use crate::model::alignment::Alignment;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::GyroErrors;
@@ -71,6 +72,8 @@ pub struct ExperimentSpec {
     pub site: Site,
     /// The true gyro error coefficients (eq. 1).
     pub truth: GyroErrors,
+    /// The accelerometer errors (`None`: ideal accelerometers, the paper's case).
+    pub accelerometer: Option<AccelerometerTruth>,
     /// The table orientations, in order.
     pub orientations: Vec<Orientation>,
     /// Gyro sample rate = integration rate, Hz.
@@ -153,6 +156,7 @@ pub(crate) fn test_spec(autonomous_s: f64) -> ExperimentSpec {
                 zy: deg_to_rad(-0.0142),
             },
         },
+        accelerometer: None,
         orientations: crate::model::turntable::standard_orientations(),
         rate_hz: 100.0,
         alignment: Alignment::Reference,

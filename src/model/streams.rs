@@ -11,6 +11,9 @@
 //! 256-bit Xoshiro256++ seed (little-endian words). `sigma_slot` is `u64::MAX` under common random
 //! numbers (the same draws serve every sigma of a seed) and the sigma index otherwise.
 //!
+//! The accelerometers' records (issue 16) have keys of their own phases (2 alignment,
+//! 3 autonomous, [`Phase`]), so their draws never touch the gyros' streams.
+//!
 //! That stream is the white noise's. The other noise processes of a record ([`crate::model::noise`])
 //! each draw from a stream of their own, derived from the same key by absorbing one more word,
 //! the process number `p` ([`Process`]: 1 bias instability, 2 rate random walk, 3 quantization):
@@ -28,6 +31,10 @@ pub enum Phase {
     Alignment = 0,
     /// Gyro samples of the autonomous interval.
     Autonomous = 1,
+    /// Accelerometer samples of the alignment interval ([`crate::model::accelerometer`]).
+    AccelerometerAlignment = 2,
+    /// Accelerometer samples of the autonomous interval.
+    AccelerometerAutonomous = 3,
 }
 
 /// The key of one gyro record.

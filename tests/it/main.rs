@@ -7,6 +7,7 @@
 
 mod support;
 
+mod accelerometers;
 mod allan;
 mod axes;
 mod cli_verify;

@@ -19,6 +19,8 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{Experiment, Prepared, Simulated};
+#[cfg(test)]
+use crate::model::accelerometer::AccelerometerRecord;
 use crate::model::imu::GyroRecord;
 use crate::model::lanes::{Kernel, Lanes, each3};
 use crate::model::navigator::{NavLanes, NavState};
@@ -146,6 +148,101 @@ impl Drift {
     }
 }
 
+/// The residual accelerometer error of one run in navigation axes, sample by sample (issue 16),
+/// folded like [`Drift`]: `d_a^n = C_t r(b + N f_k) + C_t (I + N^)^-1 diag(sigma) z` for the
+/// accelerometer record's standard normals `z`.
+pub(super) struct ForceError {
+    sigma: [f64; 3],
+    systematic: Vector3<f64>,
+    da0: Vector3<f64>,
+    gain: Matrix3<f64>,
+    z_sum: Vector3<f64>,
+}
+
+impl ForceError {
+    /// For a run with accelerometer errors.
+    pub(super) fn new(run: &Prepared) -> Option<Self> {
+        let acc = run.acc.as_ref()?;
+        let sigma = acc.rec.sigma_m_s2();
+        let systematic = acc.rec.systematic();
+        Some(Self {
+            sigma,
+            systematic,
+            da0: run.c_t * acc.paper_comp.residual(&systematic),
+            gain: run.c_t * acc.paper_comp.inverse() * Matrix3::from_diagonal(&sigma.into()),
+            z_sum: Vector3::zeros(),
+        })
+    }
+
+    /// The residual error of the next sample, navigation axes, m/s^2 (the plain formulation
+    /// the lanes reproduce, for the tests).
+    #[cfg(test)]
+    pub(super) fn next(&mut self, rec: &mut AccelerometerRecord) -> Vector3<f64> {
+        if !rec.is_noisy() {
+            return self.da0;
+        }
+        let z = rec.next_normals();
+        self.z_sum += z;
+        self.da0 + self.gain * z
+    }
+
+    /// The mean raw accelerometer error over `steps` samples, body axes, m/s^2.
+    pub(super) fn mean_error(&self, steps: usize) -> Vector3<f64> {
+        self.systematic + self.z_sum.component_mul(&Vector3::from(self.sigma)) / steps as f64
+    }
+}
+
+/// The accelerometer errors of a batch in lanes: `da0 + G z`, `z` drawn in lanes from each
+/// run's accelerometer stream (no draws without noise).
+struct ForceLanes<V: Lanes> {
+    da0: [V; 3],
+    gain: [[V; 3]; 3],
+    normals: Option<NormalLanes<V>>,
+    z_sum: [V; 3],
+}
+
+impl<V: Lanes> ForceLanes<V> {
+    fn new(forces: &[ForceError], runs: &[Prepared]) -> Self {
+        let noisy = runs
+            .iter()
+            .all(|r| r.acc.as_ref().is_some_and(|a| a.rec.is_noisy()));
+        Self {
+            da0: std::array::from_fn(|i| V::from_fn(|l| forces[l].da0[i])),
+            gain: std::array::from_fn(|r| {
+                std::array::from_fn(|c| V::from_fn(|l| forces[l].gain[(r, c)]))
+            }),
+            normals: noisy.then(|| {
+                NormalLanes::<V>::new(|l| runs[l].acc.as_ref().expect("checked").rec.generator())
+            }),
+            z_sum: [V::splat(0.0); 3],
+        }
+    }
+
+    #[inline(always)]
+    fn next(&mut self) -> [V; 3] {
+        let Some(normals) = &mut self.normals else {
+            return self.da0;
+        };
+        let z = normals.next3();
+        let (g, d) = (&self.gain, &self.da0);
+        self.z_sum = each3!(|k| self.z_sum[k] + z[k]);
+        each3!(|r| d[r] + (g[r][0] * z[0] + g[r][1] * z[1] + g[r][2] * z[2]))
+    }
+
+    /// Leave each run's record where its own draws would, and its sums in `forces`.
+    fn finish(&self, forces: &mut [ForceError], runs: &mut [Prepared]) {
+        let Some(normals) = &self.normals else {
+            return;
+        };
+        let z_sum = self.z_sum.map(|s| s.to_array());
+        for (l, (run, force)) in runs.iter_mut().zip(forces).enumerate() {
+            let acc = run.acc.as_mut().expect("checked");
+            acc.rec.set_generator(normals.generator(l));
+            force.z_sum = Vector3::from_fn(|i, _| z_sum[i].as_ref()[l]);
+        }
+    }
+}
+
 /// The means of `X` and of its derivative in lanes, and the kept samples: channel `j` of lane `l`
 /// of kept sample `k` at `kept[(k * C + j) * V::N + l]`.
 struct Accumulator<'a, V: Lanes, const C: usize> {
@@ -205,6 +302,8 @@ fn simulate<V: Lanes, const C: usize>(batch: Batch<'_, C>) -> Vec<Simulated<C>> 
         keep: Keep::new(exp.steps, exp.stride),
         kept,
     };
+    let mut forces: Option<Vec<ForceError>> = runs.iter().map(ForceError::new).collect();
+    let mut force_lanes = forces.as_deref().map(|f| ForceLanes::<V>::new(f, runs));
     acc.record(0, &nav);
     for i in 1..=exp.steps {
         let dn = if white {
@@ -214,8 +313,14 @@ fn simulate<V: Lanes, const C: usize>(batch: Batch<'_, C>) -> Vec<Simulated<C>> 
         } else {
             scalar_drifts::<V>(&mut drifts, runs)
         };
-        nav.step(&exp.nav, dn);
+        match &mut force_lanes {
+            None => nav.step(&exp.nav, dn),
+            Some(f) => nav.step_with_force(&exp.nav, dn, f.next()),
+        }
         acc.record(i, &nav);
+    }
+    if let (Some(f), Some(forces)) = (&force_lanes, &mut forces) {
+        f.finish(forces, runs);
     }
     if white {
         let z_sum = z_sum.map(|s| s.to_array());
@@ -232,6 +337,7 @@ fn simulate<V: Lanes, const C: usize>(batch: Batch<'_, C>) -> Vec<Simulated<C>> 
         .enumerate()
         .map(|(l, (d, rms))| Simulated {
             mean_error: d.mean_error(exp.steps),
+            mean_force_error: forces.as_ref().map(|f| f[l].mean_error(exp.steps)),
             mean_x: std::array::from_fn(|j| mean_x[j].as_ref()[l]).into(),
             mean_dx: std::array::from_fn(|j| mean_dx[j].as_ref()[l]).into(),
             fit_residual_rms: rms,
@@ -266,6 +372,7 @@ mod tests {
     /// written over lanes, and what the committed baseline tables hold).
     fn reference<const C: usize>(exp: &Experiment, run: &mut Prepared) -> Simulated<C> {
         let mut drift = Drift::new(run);
+        let mut force = ForceError::new(run);
         let mut x = NavState::at_rest(run.eps0);
         let mut keep = Keep::new(exp.steps, exp.stride);
         let (mut mean_x, mut mean_dx) = (SVector::<f64, C>::zeros(), SVector::<f64, C>::zeros());
@@ -277,7 +384,13 @@ mod tests {
         for i in 0..=exp.steps {
             if i > 0 {
                 let dn = drift.drift(&mut run.rec);
-                navigator::step(&exp.nav, &mut x, &dn);
+                match (&mut force, &mut run.acc) {
+                    (Some(f), Some(acc)) => {
+                        let da = f.next(&mut acc.rec);
+                        navigator::step_with_force(&exp.nav, &mut x, &dn, &da);
+                    }
+                    _ => navigator::step(&exp.nav, &mut x, &dn),
+                }
             }
             let y = extract(&x);
             let yv = SVector::<f64, C>::from(y);
@@ -289,6 +402,7 @@ mod tests {
         }
         Simulated {
             mean_error: drift.mean_error(exp.steps),
+            mean_force_error: force.map(|f| f.mean_error(exp.steps)),
             mean_x,
             mean_dx,
             fit_residual_rms: exp.diagnostic_fit.fit(&kept).residual_rms,
@@ -342,6 +456,7 @@ mod tests {
     fn bits<const C: usize>(sim: &Simulated<C>) -> Vec<u64> {
         sim.mean_error
             .iter()
+            .chain(sim.mean_force_error.iter().flatten())
             .chain(&sim.mean_x)
             .chain(&sim.mean_dx)
             .chain(&sim.fit_residual_rms)
@@ -386,6 +501,18 @@ mod tests {
         spec.noise_model = colored();
         spec.master_seed = 4;
         check::<{ output_errors::REDUCED }>(&spec, 1e-7, "colored noise");
+        // Accelerometer errors (issue 16): with and without their noise, both models.
+        spec.noise_model = NoiseModel::white();
+        spec.accelerometer = Some(crate::model::accelerometer::test_truth(0.0));
+        check::<{ output_errors::REDUCED }>(&spec, 1e-7, "accelerometer errors");
+        spec.accelerometer = Some(crate::model::accelerometer::test_truth(0.02 / 60.0));
+        check::<{ output_errors::REDUCED }>(&spec, 1e-7, "accelerometer noise");
+        check::<{ output_errors::REDUCED }>(&spec, 0.0, "accelerometer noise alone");
+        spec.yaw_reset = false;
+        check::<{ output_errors::FULL }>(&spec, 1e-7, "accelerometers, full model");
+        spec.yaw_reset = true;
+        spec.noise_model = colored();
+        check::<{ output_errors::REDUCED }>(&spec, 1e-7, "accelerometers, colored gyros");
     }
 
     #[test]

@@ -188,7 +188,12 @@ impl<T: Lanes> Constants<T> {
 
 /// One step by the small-angle formulas; `None` (state untouched) when a lane leaves their range.
 #[inline(always)]
-pub(crate) fn step_series<T: Lanes>(c: &Constants<T>, x: &mut State<T>, dn: [T; 3]) -> Option<()> {
+pub(crate) fn step_series<T: Lanes>(
+    c: &Constants<T>,
+    x: &mut State<T>,
+    dn: [T; 3],
+    da: Option<[T; 3]>,
+) -> Option<()> {
     let k = c.inv_radius;
     let w_en = [x.v_e * k, x.v_e * c.tan_lat * k, -x.v_n * k];
     let nav = quat_from_rotation_vector(each3!(|i| -(c.u[i] + w_en[i]) * c.h))?;
@@ -200,20 +205,38 @@ pub(crate) fn step_series<T: Lanes>(c: &Constants<T>, x: &mut State<T>, dn: [T; 
     if c.yaw_reset && !reset_yaw_series(&mut q) {
         return None;
     }
-    finish_step(c, x, q, w_en[1]);
+    finish_step(c, x, q, w_en[1], da);
     Some(())
 }
 
-/// The velocity and position update once the new attitude `q` is known.
+/// The velocity and position update once the new attitude `q` is known; `da` is the residual
+/// accelerometer error in navigation axes (compensated output minus the true specific force,
+/// `C_true (f_c - f_k)`, m/s^2), `None` for ideal accelerometers (then the arithmetic is exactly
+/// that of a computer without accelerometer errors).
 #[inline(always)]
-pub(crate) fn finish_step<T: Lanes>(c: &Constants<T>, x: &mut State<T>, q: Quat<T>, w_en_up: T) {
+pub(crate) fn finish_step<T: Lanes>(
+    c: &Constants<T>,
+    x: &mut State<T>,
+    q: Quat<T>,
+    w_en_up: T,
+    da: Option<[T; 3]>,
+) {
     // Specific force (E - I) f^n = g (E - I) e_up, horizontal components, averaged over the step.
     let [fn0, fe0] = x.tilt;
     let [fn1, fe1] = tilt_of_up(&q);
+    let mut f_n = c.half_g * (fn0 + fn1);
+    let mut f_e = c.half_g * (fe0 + fe1);
+    if let Some(d) = da {
+        // C_c f_c + g^n = (E - I) f^n + E d^n: the error of the computed specific force, with
+        // E averaged over the step like the gravity term.
+        let [a_n, a_e] = rotation_minus_identity_horizontal(&x.q, &d);
+        let [b_n, b_e] = rotation_minus_identity_horizontal(&q, &d);
+        let half = T::splat(0.5);
+        f_n = f_n + (d[0] + half * (a_n + b_n));
+        f_e = f_e + (d[2] + half * (a_e + b_e));
+    }
     x.q = q;
     x.tilt = [fn1, fe1];
-    let f_n = c.half_g * (fn0 + fn1);
-    let f_e = c.half_g * (fe0 + fe1);
     // (2u + w_en) x V with V = (v_n, 0, v_e): horizontally only its Up component acts.
     let w_up = c.two_u_up + w_en_up;
     let v_n = x.v_n + c.h * (f_n - w_up * x.v_e);
@@ -222,6 +245,23 @@ pub(crate) fn finish_step<T: Lanes>(c: &Constants<T>, x: &mut State<T>, q: Quat<
     x.r_e = x.r_e + c.half_h * (x.v_e + v_e);
     x.v_n = v_n;
     x.v_e = v_e;
+}
+
+/// Horizontal (north, east) components of `(R(q) - I) d = 2 w (v x d) + 2 v x (v x d)`.
+#[inline(always)]
+pub(crate) fn rotation_minus_identity_horizontal<T: Lanes>(q: &Quat<T>, d: &[T; 3]) -> [T; 2] {
+    let cross = |a: &[T; 3], b: &[T; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let w = T::splat(1.0) + q.s;
+    let c1 = cross(&q.v, d);
+    let c2 = cross(&q.v, &c1);
+    let two = T::splat(2.0);
+    [two * (w * c1[0] + c2[0]), two * (w * c1[2] + c2[2])]
 }
 
 /// `V::N` scalar states as one state in lanes, lane `l` from `state(l)`.

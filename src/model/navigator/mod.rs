@@ -298,16 +298,27 @@ pub fn rotation_minus_identity(theta: &Vector3<f64>) -> Matrix3<f64> {
 #[inline(always)]
 pub fn step(p: &NavParams, x: &mut NavState, dn: &Vector3<f64>) {
     let mut s = x.to_lanes();
-    step_lanes(p, &mut s, [dn.x, dn.y, dn.z]);
+    step_lanes(p, &mut s, [dn.x, dn.y, dn.z], None);
+    *x = NavState::from_lanes(&s);
+}
+
+/// [`step`] with accelerometer errors: `da` is the residual accelerometer error in navigation
+/// axes (compensated output minus the true specific force, m/s^2) held over the step; the
+/// computer's specific force is `C_c f_c = E C_true (f_k + r)`, so its velocity equation gains
+/// the horizontal components of `E da`.
+#[inline(always)]
+pub fn step_with_force(p: &NavParams, x: &mut NavState, dn: &Vector3<f64>, da: &Vector3<f64>) {
+    let mut s = x.to_lanes();
+    step_lanes(p, &mut s, [dn.x, dn.y, dn.z], Some([da.x, da.y, da.z]));
     *x = NavState::from_lanes(&s);
 }
 
 /// [`step`] on the lane representation: the series path, or the exact one where a series is out
 /// of its range.
 #[inline(always)]
-fn step_lanes(p: &NavParams, x: &mut lanes::State<f64>, dn: [f64; 3]) {
+fn step_lanes(p: &NavParams, x: &mut lanes::State<f64>, dn: [f64; 3], da: Option<[f64; 3]>) {
     let c = &p.one;
-    if lanes::step_series(c, x, dn).is_some() {
+    if lanes::step_series(c, x, dn, da).is_some() {
         return;
     }
     let k = c.inv_radius;
@@ -319,7 +330,7 @@ fn step_lanes(p: &NavParams, x: &mut lanes::State<f64>, dn: [f64; 3]) {
     if c.yaw_reset {
         reset_yaw(&mut q);
     }
-    lanes::finish_step(c, x, q, w_en[1]);
+    lanes::finish_step(c, x, q, w_en[1], da);
 }
 
 /// `V::N` navigators stepped together in vector lanes (`navigator/lanes.rs`): the same results
@@ -344,20 +355,31 @@ impl<V: Lanes> NavLanes<V> {
     /// components in lanes).
     #[inline(always)]
     pub fn step(&mut self, p: &NavParams, dn: [V; 3]) {
-        if lanes::step_series(&self.c, &mut self.state, dn).is_none() {
-            self.step_exactly(p, dn);
+        if lanes::step_series(&self.c, &mut self.state, dn, None).is_none() {
+            self.step_exactly(p, dn, None);
+        }
+    }
+
+    /// [`Self::step`] with every lane's residual accelerometer error `da` (navigation axes,
+    /// m/s^2), as [`step_with_force`].
+    #[inline(always)]
+    pub fn step_with_force(&mut self, p: &NavParams, dn: [V; 3], da: [V; 3]) {
+        if lanes::step_series(&self.c, &mut self.state, dn, Some(da)).is_none() {
+            self.step_exactly(p, dn, Some(da));
         }
     }
 
     /// [`Self::step`] lane by lane on the scalar path, where a lane left the series' range.
     #[cold]
     #[inline(never)]
-    fn step_exactly(&mut self, p: &NavParams, dn: [V; 3]) {
+    fn step_exactly(&mut self, p: &NavParams, dn: [V; 3], da: Option<[V; 3]>) {
         let dn = dn.map(|d| d.to_array());
+        let da = da.map(|da| da.map(|d| d.to_array()));
         let mut x = [lanes::unpack(&self.state, 0); 8];
         for (l, x) in x.iter_mut().enumerate().take(V::N) {
             *x = lanes::unpack(&self.state, l);
-            step_lanes(p, x, dn.map(|d| d.as_ref()[l]));
+            let da_l = da.as_ref().map(|da| da.map(|d| d.as_ref()[l]));
+            step_lanes(p, x, dn.map(|d| d.as_ref()[l]), da_l);
         }
         self.state = lanes::pack(|l| x[l]);
     }
@@ -402,14 +424,27 @@ impl<V: Lanes> NavLanes<V> {
 /// for a constant residual drift `dn` in navigation axes. [`step`] discretises exactly these
 /// equations; the tests check that [`crate::model::error_model`] is their Jacobian at rest.
 pub fn error_rates(p: &NavParams, x: &[f64; 7], dn: &Vector3<f64>) -> [f64; 7] {
+    error_rates_with_force(p, x, dn, &Vector3::zeros())
+}
+
+/// [`error_rates`] with a constant residual accelerometer error `da` in navigation axes (m/s^2):
+/// the velocity rates gain the horizontal components of `E da` ([`step_with_force`] discretises
+/// these equations).
+pub fn error_rates_with_force(
+    p: &NavParams,
+    x: &[f64; 7],
+    dn: &Vector3<f64>,
+    da: &Vector3<f64>,
+) -> [f64; 7] {
     let [v_e, eps_n, v_n, eps_e, _, _, eps_up] = *x;
     let eps = Vector3::new(eps_n, eps_up, eps_e);
     let d = rotation_minus_identity(&eps);
     let e = Matrix3::identity() + d;
     let w_en = p.transport_rate(v_n, v_e);
     let w_up = 2.0 * p.u.y + w_en.y;
-    let dv_n = p.gravity * d[(0, 1)] - w_up * v_e;
-    let dv_e = p.gravity * d[(2, 1)] + w_up * v_n;
+    let force = e * da;
+    let dv_n = p.gravity * d[(0, 1)] - w_up * v_e + force[0];
+    let dv_e = p.gravity * d[(2, 1)] + w_up * v_n + force[2];
     // vee(dE/dt E^T) = E u - u - w_en + E dn, and deps/dt = J_l(eps)^-1 vee(dE/dt E^T).
     let w = d * p.u - w_en + e * dn;
     let k = eps.cross_matrix();
@@ -440,14 +475,25 @@ pub struct SingularCompensation;
 impl Compensation {
     /// For the estimate `est` and the true rate `omega_k` (body axes) of the orientation.
     pub fn new(est: &GyroErrors, omega_k: &Vector3<f64>) -> Result<Self, SingularCompensation> {
-        let n = est.n_matrix();
+        Self::from_parts(&est.n_matrix(), &est.bias(), omega_k)
+    }
+
+    /// The same exact inverse for any sensor triad of the form of eq. (1): error matrix `n`,
+    /// bias `bias` and true input `signal` (the accelerometers' compensation, with the specific
+    /// force as the signal).
+    pub fn from_parts(
+        n: &Matrix3<f64>,
+        bias: &Vector3<f64>,
+        signal: &Vector3<f64>,
+    ) -> Result<Self, SingularCompensation> {
+        let omega_k = signal;
         let inverse = (Matrix3::identity() + n)
             .try_inverse()
             .filter(|m| m.iter().all(|x| x.is_finite()))
             .ok_or(SingularCompensation)?;
         Ok(Self {
             inverse,
-            offset: inverse * (est.bias() + n * omega_k),
+            offset: inverse * (bias + n * omega_k),
         })
     }
 
@@ -470,8 +516,17 @@ impl Compensation {
         residual: &Vector3<f64>,
         omega_k: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let n = est.n_matrix();
-        residual + n * residual + n * omega_k + est.bias()
+        Self::reconstruct_parts(&est.n_matrix(), &est.bias(), residual, omega_k)
+    }
+
+    /// [`Self::reconstruct`] for any triad of the form of eq. (1) (see [`Self::from_parts`]).
+    pub fn reconstruct_parts(
+        n: &Matrix3<f64>,
+        bias: &Vector3<f64>,
+        residual: &Vector3<f64>,
+        signal: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        residual + n * residual + n * signal + bias
     }
 }
 
@@ -538,6 +593,90 @@ mod tests {
         let x0 = [0.0; 7];
         let f = error_rates(&p, &x0, &Vector3::new(1e-7, 2e-7, 3e-7));
         assert_eq!(f, [0.0, 1e-7, 0.0, 3e-7, 0.0, 0.0, 2e-7]);
+    }
+
+    #[test]
+    fn accelerometer_terms_are_the_jacobian_of_the_computer() {
+        // Issue 16: with a residual accelerometer error the computer's rates still have the
+        // Jacobian A in X (at rest), and their Jacobian in the accelerometer error is B_a.
+        let st = site();
+        let p = NavParams::new(&st, 0.01, false);
+        let b = error_model::accelerometer_input();
+        let zero = Vector3::zeros();
+        let x0 = [0.0; 7];
+        for j in 0..3 {
+            let h = 1e-4;
+            let mut dp = zero;
+            dp[j] = h;
+            let fp = error_rates_with_force(&p, &x0, &zero, &dp);
+            let fm = error_rates_with_force(&p, &x0, &zero, &(-dp));
+            for i in 0..7 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                assert!(
+                    (fd - b[(i, j)]).abs() < 1e-12,
+                    "B_a[{i},{j}] = {}, FD {fd:e}",
+                    b[(i, j)]
+                );
+            }
+        }
+        // With a constant accelerometer error the Jacobian in X is A plus the derivative of the
+        // second-order term (E - I) d_a, which is e_k x d_a for attitude error component k.
+        let a = error_model::full(&st);
+        let da = Vector3::new(3e-4, -2e-4, 5e-4);
+        let steps = [1e-3, 1e-6, 1e-3, 1e-6, 1.0, 1.0, 1e-6];
+        for (j, &hj) in steps.iter().enumerate() {
+            let (mut xp, mut xm) = ([0.0; 7], [0.0; 7]);
+            xp[j] = hj;
+            xm[j] = -hj;
+            let fp = error_rates_with_force(&p, &xp, &zero, &da);
+            let fm = error_rates_with_force(&p, &xm, &zero, &da);
+            // X's attitude states eps_n, eps_e, eps_up are nav components 0, 2, 1.
+            let extra = match j {
+                1 | 3 | 6 => {
+                    let k = [0, 0, 0, 2, 0, 0, 1][j];
+                    let mut e_k = Vector3::zeros();
+                    e_k[k] = 1.0;
+                    e_k.cross(&da)
+                }
+                _ => Vector3::zeros(),
+            };
+            for i in 0..7 {
+                let fd = (fp[i] - fm[i]) / (2.0 * hj);
+                let expected = a[(i, j)]
+                    + match i {
+                        0 => extra[2],
+                        2 => extra[0],
+                        _ => 0.0,
+                    };
+                let allowed = 1e-8 * expected.abs() + 1e-15;
+                assert!(
+                    (fd - expected).abs() <= allowed,
+                    "d rate {i} / d X {j}: {expected:e}, FD {fd:e}"
+                );
+            }
+        }
+        // The discrete step integrates these rates: the velocity gains d_a h over one step.
+        let mut x = NavState::at_rest(zero);
+        let p = NavParams::new(&st, 0.01, true);
+        step_with_force(&p, &mut x, &zero, &da);
+        assert!(
+            (x.v_n - da.x * 0.01).abs() < 1e-12 * da.x.abs(),
+            "{}",
+            x.v_n
+        );
+        assert!(
+            (x.v_e - da.z * 0.01).abs() < 1e-12 * da.z.abs(),
+            "{}",
+            x.v_e
+        );
+        // The lanes and the single step agree with a force too.
+        let mut y = NavState::at_rest(Vector3::new(1e-4, 0.0, -2e-4));
+        let mut lanes = NavLanes::<f64>::new(&p, |_| y);
+        for _ in 0..100 {
+            step_with_force(&p, &mut y, &zero, &da);
+            lanes.step_with_force(&p, [0.0; 3], [da.x, da.y, da.z]);
+        }
+        assert_eq!(lanes.state(0), y);
     }
 
     #[test]

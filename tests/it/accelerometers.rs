@@ -1,0 +1,139 @@
+//! Issue 16: accelerometers with errors, end to end. A sweep with `[truth.accelerometer]` runs,
+//! writes the same tables at every lane width, and moves only the paper method's gyro estimates
+//! (the traditional method never sees the accelerometers, and the gyro draws have streams of
+//! their own); bad accelerometer keys and orientation sets that cannot identify the
+//! accelerometers are refused with the key and the reason.
+
+use std::path::Path;
+
+use crate::support::{assert_same_tables, fogcal_fails, p, run_sweep, smoke_with, tables, tempdir};
+use fogcal::model::spec::Method;
+
+const ACCELEROMETERS: &str = "[truth.accelerometer]
+bias_ug = [50.0, -30.0, 20.0]
+scale_factor_ppm = [30.0, -20.0, 50.0]
+misalignment_arcsec = { xy = 10.0, yx = -8.0, zx = 6.0, xz = -10.0, yz = 12.0, zy = -5.0 }
+vrw_m_s_sqrt_h = 0.02
+
+[imu]";
+
+/// One `(from, to)` edit of a sweep file.
+type Edit<'a> = (&'a str, &'a str);
+
+/// The smoke sweep with navigation-grade accelerometer errors (`extra` replaces the VRW line).
+fn with_accelerometers(dir: &Path, file: &str, extra: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut edits = vec![("[imu]", ACCELEROMETERS)];
+    edits.extend_from_slice(extra);
+    smoke_with(dir, file, &edits)
+}
+
+#[test]
+fn issue_16_every_width_writes_the_same_tables_with_accelerometer_errors() {
+    let dir = tempdir();
+    let sweep = with_accelerometers(dir.path(), "acc.toml", &[]);
+    let reference_dir = dir.path().join("lanes-2");
+    run_sweep(&sweep, &reference_dir, &["--lanes", "2"]);
+    let reference = tables(&reference_dir);
+    for lanes in ["4", "8"] {
+        let out = dir.path().join(format!("lanes-{lanes}"));
+        run_sweep(&sweep, &out, &["--lanes", lanes]);
+        assert_same_tables(&reference, &tables(&out), &format!("--lanes {lanes} vs 2"));
+    }
+    // Against ideal accelerometers: the traditional estimates are the same bits, the paper's
+    // move (but little: second-order coupling, docs/studies/accelerometers.md).
+    let ideal_dir = dir.path().join("ideal");
+    run_sweep(&smoke_with(dir.path(), "ideal.toml", &[]), &ideal_dir, &[]);
+    let ideal = tables(&ideal_dir);
+    assert_eq!(ideal.estimates.len(), reference.estimates.len());
+    let mut moved = 0;
+    for (a, b) in ideal.estimates.iter().zip(&reference.estimates) {
+        assert_eq!(
+            (
+                a.sigma_index,
+                a.seed,
+                a.pass,
+                a.method,
+                a.solver,
+                a.quantity
+            ),
+            (
+                b.sigma_index,
+                b.seed,
+                b.pass,
+                b.method,
+                b.solver,
+                b.quantity
+            )
+        );
+        match a.method {
+            Method::Traditional => assert_eq!(a.estimate.to_bits(), b.estimate.to_bits()),
+            Method::Paper => {
+                if a.estimate != b.estimate {
+                    moved += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        moved > 0,
+        "the paper's gyro estimates see the accelerometers"
+    );
+}
+
+#[test]
+fn issue_16_bad_accelerometer_keys_and_sets_are_refused_with_the_key() {
+    let dir = tempdir();
+    let cases: [(&[Edit], &[&str]); 4] = [
+        (
+            &[("bias_ug = [50.0,", "bias_ug = [5e6,")],
+            &["truth.accelerometer.bias_ug[0]", "micro-g"],
+        ),
+        (
+            &[("vrw_m_s_sqrt_h = 0.02", "vrw_m_s_sqrt_h = -1.0")],
+            &["truth.accelerometer.vrw_m_s_sqrt_h", "negative"],
+        ),
+        (
+            &[(
+                "vrw_m_s_sqrt_h = 0.02",
+                "vrw_m_s_sqrt_h = 0.02\nvrw_ug_sqrt_hz = 20.0",
+            )],
+            &["vrw_ug_sqrt_hz", "only one"],
+        ),
+        (
+            &[("vrw_m_s_sqrt_h", "vrw_m_s_sqrt")],
+            &["vrw_m_s_sqrt", "did you mean"],
+        ),
+    ];
+    for (i, (edits, wanted)) in cases.iter().enumerate() {
+        let sweep = with_accelerometers(dir.path(), &format!("bad{i}.toml"), edits);
+        let (_, err) = fogcal_fails(["run", p(&sweep), "--out", p(&dir.path().join("x"))]);
+        for w in *wanted {
+            assert!(err.contains(w), "case {i}: {w:?} not in {err}");
+        }
+    }
+    // Twelve orientations that turn the body about Up (4 headings) at three tilts about its
+    // north axis: the gyros see the Earth rate in every direction, but the body x axis is never
+    // tilted against gravity, so x's scale factor cannot be separated from its bias.
+    let mut list = String::from("[table]\norientations = [\n");
+    for tilt in [0.0, 45.0, 90.0] {
+        for heading in [0.0, 90.0, 180.0, 270.0] {
+            list.push_str(&format!(
+                "  {{ rotations = [{{ axis = \"up\", angle_deg = {heading:?} }}, {{ axis = \"north\", angle_deg = {tilt:?} }}] }},\n"
+            ));
+        }
+    }
+    list.push_str("]\n\n[imu]");
+    let four = list.as_str();
+    let sweep = with_accelerometers(
+        dir.path(),
+        "four.toml",
+        &[
+            ("[imu]", four),
+            ("solver = \"closed-form\"", "solver = \"vector\""),
+        ],
+    );
+    let (_, err) = fogcal_fails(["run", p(&sweep), "--out", p(&dir.path().join("y"))]);
+    assert!(err.contains("table.orientations"), "{err}");
+    assert!(err.contains("accelerometer coefficients"), "{err}");
+    assert!(err.contains("acc_k_x"), "{err}");
+}
