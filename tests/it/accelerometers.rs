@@ -137,3 +137,29 @@ fn issue_16_bad_accelerometer_keys_and_sets_are_refused_with_the_key() {
     assert!(err.contains("accelerometer coefficients"), "{err}");
     assert!(err.contains("acc_k_x"), "{err}");
 }
+
+#[test]
+fn issue_16_without_the_key_the_resolved_configuration_is_unchanged() {
+    // The manifest records the resolved configuration and hashes it into the run's identity:
+    // a sweep without [truth.accelerometer] must serialise as before (no new key), and one with
+    // it must keep every value.
+    let smoke =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml")).unwrap();
+    let raw = fogcal::config::RawConfig::from_toml(&smoke, "smoke").unwrap();
+    assert!(raw.truth.accelerometer.is_none());
+    let text = toml::to_string(&raw).unwrap();
+    assert!(!text.contains("accelerometer"), "{text}");
+    let with = smoke.replacen("[imu]", ACCELEROMETERS, 1);
+    let raw = fogcal::config::RawConfig::from_toml(&with, "acc").unwrap();
+    let acc = raw.truth.accelerometer.clone().unwrap();
+    assert_eq!(acc.bias_ug, [50.0, -30.0, 20.0]);
+    let again = fogcal::config::RawConfig::from_toml(&toml::to_string(&raw).unwrap(), "again");
+    assert_eq!(again.unwrap(), raw);
+    let config = fogcal::config::Config::from_toml(&with, "acc").unwrap();
+    let truth = config.spec(0).accelerometer.unwrap();
+    // 50 micro-g with g0 = 9.80665; 30 ppm; 10 arcsec; 0.02 m/s/sqrt(h) = 0.02/60 m/s/sqrt(s).
+    assert!((truth.errors.bias_m_s2[0] - 50e-6 * 9.80665).abs() < 1e-18);
+    assert!((truth.errors.scale_factor[0] - 30e-6).abs() < 1e-18);
+    assert!((truth.errors.misalignment_rad.xy - 10.0_f64.to_radians() / 3600.0).abs() < 1e-18);
+    assert!((truth.vrw_m_s_sqrt_s[2] - 0.02 / 60.0).abs() < 1e-18);
+}

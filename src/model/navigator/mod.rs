@@ -23,6 +23,14 @@
 //! The specific-force term `C f^b + g^n = (E - I) f^n` uses the mean of `E` before and after the
 //! step.
 //!
+//! # Accelerometers with errors
+//! With accelerometer errors (issue 16) the computer integrates the compensated, measured
+//! specific force: `C_c f_c + g^n = (E - I) f^n + E d_a^n`, with `d_a^n = C_true (f_c - f_k)` the
+//! residual accelerometer error in navigation axes; the velocity equation gains the horizontal
+//! components of `E d_a^n`, with `E` averaged over the step like the gravity term
+//! ([`step_with_force`], [`NavLanes::step_with_force`], [`error_rates_with_force`]). Ideal
+//! accelerometers take the path without that term, with the arithmetic of before.
+//!
 //! # Yaw reset
 //! With `yaw_reset` (the reduced model of eq. 6, default) the computed attitude is turned about Up
 //! after every step by the angle that zeroes the Up component of the attitude-error rotation
