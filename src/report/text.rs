@@ -339,7 +339,7 @@ mod tests {
                     r.n = 0;
                 }
                 r.axes = (0..axes)
-                    .map(|a| (format!("axis_p{a}"), f64::from(si) * 0.1))
+                    .map(|a| (format!("axis_p{a}"), AxisValue::Number(f64::from(si) * 0.1)))
                     .collect();
                 rows.push(r);
             }

@@ -362,6 +362,7 @@ mod tests {
     use crate::model::experiment::{Estimates, UnitNoise};
     use crate::model::lanes::{dispatch, dispatch_portable};
     use crate::model::navigator;
+    use crate::model::noise::NoiseModel;
     use crate::model::spec::{ExperimentSpec, test_spec};
     use crate::model::streams::Phase;
     use nalgebra::SVector;

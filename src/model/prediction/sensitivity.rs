@@ -616,6 +616,7 @@ pub(crate) mod tests {
                 let estimates = Estimates {
                     paper: used,
                     traditional: used,
+                    ..Estimates::initial()
                 };
                 let run = |e: &Experiment, u: &UnitNoise, s: &mut Scratch| {
                     e.run_orientation(k, 0, u, &estimates, s)
