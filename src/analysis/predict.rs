@@ -59,7 +59,7 @@ pub fn predict(cfg: &Config) -> Result<Vec<PredictedRow>, PointError> {
             r.pass,
             r.method.spelling(),
             r.solver.spelling(),
-            r.quantity.spelling(),
+            r.quantity,
         )
     };
     rows.sort_by(|a, b| key(a).cmp(&key(b)));

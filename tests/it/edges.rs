@@ -113,6 +113,7 @@ fn issue_13_every_flag_of_every_command_is_in_its_docs_synopsis_and_back() {
     let docs = std::fs::read_to_string(Path::new(ROOT).join("docs/commands.md")).unwrap();
     let commands = [
         "run", "summary", "verify", "compare", "plot", "report", "allan", "merge", "slurm",
+        "predict",
     ];
     // Every command of `fogcal --help` is checked.
     let top = text(&fogcal_ok(["--help"]).stdout);

@@ -128,9 +128,9 @@ const SUMMARY_SPEC: &[ColumnSpec] = &[
     ("rel_error_std_bound", Kind::OptF64),
 ];
 
-/// The keys that match a prediction to a summary row; rows sort by them (the enums by their
-/// spellings, as in the other tables).
-type Key = (u32, u32, &'static str, &'static str, &'static str);
+/// The keys that match a prediction to a summary row; rows sort by them as the summary's do
+/// (method and solver by their spellings, quantities in the model's order).
+type Key = (u32, u32, &'static str, &'static str, Quantity);
 
 fn key(r: &PredictedRow) -> Key {
     (
@@ -138,7 +138,7 @@ fn key(r: &PredictedRow) -> Key {
         r.pass,
         r.method.spelling(),
         r.solver.spelling(),
-        r.quantity.spelling(),
+        r.quantity,
     )
 }
 
@@ -245,7 +245,7 @@ pub(crate) fn insert_prediction_columns(
                 r.pass,
                 r.method.spelling(),
                 r.solver.spelling(),
-                r.quantity.spelling(),
+                r.quantity,
             );
             by_key.get(&k).copied()
         })
