@@ -19,6 +19,7 @@
 
 pub mod assemble;
 pub mod checkpoint;
+pub mod command_folder;
 pub mod error;
 pub mod gyro_record;
 pub mod identity;

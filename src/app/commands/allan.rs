@@ -110,6 +110,9 @@ fn parse_unit(s: &str) -> Result<Unit, String> {
 /// folder, and what to do.
 #[derive(Debug, thiserror::Error)]
 pub enum AllanCommandError {
+    /// The output folder cannot be used.
+    #[error(transparent)]
+    Folder(#[from] crate::store::command_folder::FolderRefusal),
     /// The sweep file is invalid.
     #[error(transparent)]
     Config(#[from] ConfigError),
@@ -222,40 +225,9 @@ fn out_dir(args: &AllanArgs, stem: Option<&std::ffi::OsStr>) -> PathBuf {
 
 /// The folder rules: missing or empty, or (with `--force`) holding only allan's own outputs.
 fn check_folder(out: &Path, force: bool) -> Result<(), AllanCommandError> {
-    if !out.exists() {
-        return Ok(());
-    }
-    if !out.is_dir() {
-        return Err(AllanCommandError::Refused(format!(
-            "--out {}: not a folder",
-            out.display()
-        )));
-    }
-    let names: Vec<String> = std::fs::read_dir(out)
-        .map_err(io("read", out))?
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    let ours = |n: &str| {
-        OUTPUTS.contains(&n) || OUTPUTS.iter().any(|o| n.starts_with(&format!(".{o}.tmp-")))
-    };
-    let foreign: Vec<&String> = names.iter().filter(|n| !ours(n)).collect();
-    if !foreign.is_empty() {
-        let shown: Vec<&str> = foreign.iter().take(5).map(|s| s.as_str()).collect();
-        return Err(AllanCommandError::Refused(format!(
-            "output folder {} is not empty and is not the output of fogcal allan (it holds {}{}): choose a new or empty folder with --out",
-            out.display(),
-            shown.join(", "),
-            if foreign.len() > 5 { ", ..." } else { "" }
-        )));
-    }
-    if !names.is_empty() && !force {
-        return Err(AllanCommandError::Refused(format!(
-            "output folder {} holds an earlier output of fogcal allan: use --force to overwrite it, or --out to choose another folder",
-            out.display()
-        )));
-    }
-    Ok(())
+    Ok(crate::store::command_folder::check(
+        out, "allan", &OUTPUTS, force,
+    )?)
 }
 
 fn recorded(args: &AllanArgs, input: &Path) -> Result<Analysis, AllanCommandError> {

@@ -40,6 +40,9 @@ pub struct PredictArgs {
 /// Why `fogcal predict` stops (exit status 2).
 #[derive(Debug, thiserror::Error)]
 pub enum PredictCommandError {
+    /// The output folder cannot be used.
+    #[error(transparent)]
+    Folder(#[from] crate::store::command_folder::FolderRefusal),
     /// The results cannot be written to stdout.
     #[error(transparent)]
     Stdout(#[from] StdoutError),
@@ -159,44 +162,10 @@ pub fn run(args: &PredictArgs) -> Result<ExitCode, PredictCommandError> {
 /// The folder rules: missing or empty, or (with `--force`) holding only an earlier
 /// `predicted.parquet` (and the temporary file of an interrupted write).
 fn check_folder(out: &Path, force: bool) -> Result<(), PredictCommandError> {
-    if !out.exists() {
-        return Ok(());
-    }
-    if !out.is_dir() {
-        return Err(PredictCommandError::Refused(format!(
-            "--out {}: not a folder",
-            out.display()
-        )));
-    }
-    let names: Vec<String> = std::fs::read_dir(out)
-        .map_err(|source| PredictCommandError::Io {
-            action: "read",
-            path: out.to_path_buf(),
-            source,
-        })?
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    let ours = |n: &str| n == PREDICTED_FILE || n.starts_with(&format!(".{PREDICTED_FILE}.tmp-"));
-    let foreign: Vec<&str> = names
-        .iter()
-        .map(String::as_str)
-        .filter(|n| !ours(n))
-        .collect();
-    if !foreign.is_empty() {
-        let shown: Vec<&str> = foreign.iter().take(5).copied().collect();
-        return Err(PredictCommandError::Refused(format!(
-            "output folder {} is not empty and is not the output of fogcal predict (it holds {}{}): choose a new or empty folder with --out",
-            out.display(),
-            shown.join(", "),
-            if foreign.len() > 5 { ", ..." } else { "" }
-        )));
-    }
-    if !names.is_empty() && !force {
-        return Err(PredictCommandError::Refused(format!(
-            "output folder {} holds an earlier output of fogcal predict: use --force to overwrite it, or --out to choose another folder",
-            out.display()
-        )));
-    }
-    Ok(())
+    Ok(crate::store::command_folder::check(
+        out,
+        "predict",
+        &[PREDICTED_FILE],
+        force,
+    )?)
 }
