@@ -74,9 +74,7 @@ impl AccelerometerErrors {
 
     /// `N_a`, with the signs of eq. (1).
     pub fn n_matrix(&self) -> Matrix3<f64> {
-        let [kx, ky, kz] = self.scale_factor;
-        let v = &self.misalignment_rad;
-        Matrix3::new(kx, v.xy, -v.xz, -v.yx, ky, v.yz, v.zx, -v.zy, kz)
+        self.misalignment_rad.n_matrix(self.scale_factor)
     }
 
     /// `b_a`, m/s^2.
@@ -86,17 +84,11 @@ impl AccelerometerErrors {
 
     /// The inverse of [`Self::n_matrix`] and [`Self::bias`].
     pub fn from_matrix(n: &Matrix3<f64>, bias_m_s2: &Vector3<f64>) -> Self {
+        let (scale_factor, misalignment_rad) = Misalignment::from_n_matrix(n);
         Self {
-            scale_factor: [n[(0, 0)], n[(1, 1)], n[(2, 2)]],
+            scale_factor,
             bias_m_s2: [bias_m_s2.x, bias_m_s2.y, bias_m_s2.z],
-            misalignment_rad: Misalignment {
-                xy: n[(0, 1)],
-                xz: -n[(0, 2)],
-                yx: -n[(1, 0)],
-                yz: n[(1, 2)],
-                zx: n[(2, 0)],
-                zy: -n[(2, 1)],
-            },
+            misalignment_rad,
         }
     }
 

@@ -51,6 +51,33 @@ pub struct Misalignment {
     pub zy: f64,
 }
 
+impl Misalignment {
+    /// The matrix `N` of eq. (1) with the scale-factor errors `scale_factor` on its diagonal and
+    /// these angles off it: `[[k_x, v_xy, -v_xz], [-v_yx, k_y, v_yz], [v_zx, -v_zy, k_z]]` (the
+    /// gyros' `N_d` and the accelerometers' `N_a` alike).
+    pub fn n_matrix(&self, scale_factor: [f64; 3]) -> Matrix3<f64> {
+        let [kx, ky, kz] = scale_factor;
+        Matrix3::new(
+            kx, self.xy, -self.xz, -self.yx, ky, self.yz, self.zx, -self.zy, kz,
+        )
+    }
+
+    /// The inverse of [`Self::n_matrix`]: the diagonal and the angles of `n`.
+    pub fn from_n_matrix(n: &Matrix3<f64>) -> ([f64; 3], Self) {
+        (
+            [n[(0, 0)], n[(1, 1)], n[(2, 2)]],
+            Self {
+                xy: n[(0, 1)],
+                xz: -n[(0, 2)],
+                yx: -n[(1, 0)],
+                yz: n[(1, 2)],
+                zx: n[(2, 0)],
+                zy: -n[(2, 1)],
+            },
+        )
+    }
+}
+
 impl GyroErrors {
     /// No errors at all: an ideal gyro triad (the estimate before the first pass).
     pub fn zero() -> Self {
@@ -63,9 +90,7 @@ impl GyroErrors {
 
     /// `N_d` of eq. (1).
     pub fn n_matrix(&self) -> Matrix3<f64> {
-        let [kx, ky, kz] = self.scale_factor;
-        let v = &self.misalignment_rad;
-        Matrix3::new(kx, v.xy, -v.xz, -v.yx, ky, v.yz, v.zx, -v.zy, kz)
+        self.misalignment_rad.n_matrix(self.scale_factor)
     }
 
     /// `C_d` of eq. (1), rad/s.
@@ -75,17 +100,11 @@ impl GyroErrors {
 
     /// The inverse of [`GyroErrors::n_matrix`] and [`GyroErrors::bias`].
     pub fn from_matrix(n: &Matrix3<f64>, bias_rad_s: &Vector3<f64>) -> Self {
+        let (scale_factor, misalignment_rad) = Misalignment::from_n_matrix(n);
         Self {
-            scale_factor: [n[(0, 0)], n[(1, 1)], n[(2, 2)]],
+            scale_factor,
             bias_rad_s: [bias_rad_s.x, bias_rad_s.y, bias_rad_s.z],
-            misalignment_rad: Misalignment {
-                xy: n[(0, 1)],
-                xz: -n[(0, 2)],
-                yx: -n[(1, 0)],
-                yz: n[(1, 2)],
-                zx: n[(2, 0)],
-                zy: -n[(2, 1)],
-            },
+            misalignment_rad,
         }
     }
 
