@@ -24,5 +24,6 @@ pub mod rng;
 pub mod site;
 pub mod spec;
 pub mod streams;
+pub mod table_sequence;
 pub mod turntable;
 pub mod units;
