@@ -13,6 +13,7 @@ pub mod error_model;
 pub mod experiment;
 pub mod identification;
 pub mod imu;
+pub mod kalman;
 pub mod lanes;
 pub mod names;
 pub mod navigator;
