@@ -25,6 +25,7 @@ pub mod rng;
 pub mod site;
 pub mod spec;
 pub mod streams;
+pub mod systematic;
 pub mod table_sequence;
 pub mod turntable;
 pub mod units;
