@@ -5,8 +5,8 @@
 
 use super::error::{ConfigError, err, finite, positive};
 use super::raw::{
-    PerAxis, RawIdentification, RawImu, RawOrientation, RawOrientations, RawRun, RawSite, RawTable,
-    RawTruth, STANDARD_SET,
+    PerAxis, RawAccelerometer, RawIdentification, RawImu, RawMisalignment, RawOrientation,
+    RawOrientations, RawRun, RawSite, RawTable, RawTruth, STANDARD_SET,
 };
 use crate::model::accelerometer::{
     self, AccelerometerErrors, AccelerometerTruth, STANDARD_GRAVITY_M_S2,
@@ -90,35 +90,40 @@ pub(crate) fn truth(t: &RawTruth) -> Result<GyroErrors, ConfigError> {
     for &b in &t.bias_deg_per_h {
         finite("truth.bias_deg_per_h", b)?;
     }
-    let m = &t.misalignment_deg;
-    for (k, v) in [
-        ("xy", m.xy),
-        ("yx", m.yx),
-        ("zx", m.zx),
-        ("xz", m.xz),
-        ("yz", m.yz),
-        ("zy", m.zy),
-    ] {
-        let key = format!("truth.misalignment_deg.{k}");
-        if finite(&key, v)?.abs() > 5.0 {
-            return Err(err(
-                &key,
-                v,
-                "misalignment angles must be small (at most 5 deg)",
-            ));
-        }
-    }
+    let misalignment_rad =
+        misalignment("truth.misalignment_deg", &t.misalignment_deg, |key, v| {
+            if finite(key, v)?.abs() > 5.0 {
+                return Err(err(
+                    key,
+                    v,
+                    "misalignment angles must be small (at most 5 deg)",
+                ));
+            }
+            Ok(deg_to_rad(v))
+        })?;
     Ok(GyroErrors {
         scale_factor: t.scale_factor,
         bias_rad_s: t.bias_deg_per_h.map(deg_per_h_to_rad_per_s),
-        misalignment_rad: Misalignment {
-            xy: deg_to_rad(m.xy),
-            yx: deg_to_rad(m.yx),
-            zx: deg_to_rad(m.zx),
-            xz: deg_to_rad(m.xz),
-            yz: deg_to_rad(m.yz),
-            zy: deg_to_rad(m.zy),
-        },
+        misalignment_rad,
+    })
+}
+
+/// The six angles of `m` (the keys `<key>.xy` ...), each checked and converted by `angle(key,
+/// value)` in the order of the file's table (xy, yx, zx, xz, yz, zy), so that the first bad
+/// angle is the one reported: the gyros' and the accelerometers' alike.
+fn misalignment(
+    key: &str,
+    m: &RawMisalignment,
+    angle: impl Fn(&str, f64) -> Result<f64, ConfigError>,
+) -> Result<Misalignment, ConfigError> {
+    let one = |name: &str, v: f64| angle(&format!("{key}.{name}"), v);
+    Ok(Misalignment {
+        xy: one("xy", m.xy)?,
+        yx: one("yx", m.yx)?,
+        zx: one("zx", m.zx)?,
+        xz: one("xz", m.xz)?,
+        yz: one("yz", m.yz)?,
+        zy: one("zy", m.zy)?,
     })
 }
 
@@ -140,91 +145,95 @@ pub(crate) fn accelerometer(
     let Some(a) = &t.accelerometer else {
         return Ok(None);
     };
-    let bounded = |key: String, x: f64, max: f64, unit: &str| -> Result<f64, ConfigError> {
-        if finite(&key, x)?.abs() > max {
-            return Err(err(
-                &key,
-                x,
-                format!("must be at most {max} {unit} in magnitude"),
-            ));
-        }
-        Ok(x)
-    };
-    let mut bias = [0.0; 3];
-    let mut scale = [0.0; 3];
+    let errors = accelerometer_errors(a)?;
+    let vrw_m_s_sqrt_s = velocity_random_walk(a)?;
+    accelerometer::check_identifiable(orientations)
+        .map_err(|e| err("table.orientations", "the configured set", e.to_string()))?;
+    Ok(Some(AccelerometerTruth {
+        errors,
+        vrw_m_s_sqrt_s,
+    }))
+}
+
+/// `x` at `key`, finite and at most `max` (in `unit`) in magnitude.
+fn bounded(key: &str, x: f64, max: f64, unit: &str) -> Result<f64, ConfigError> {
+    if finite(key, x)?.abs() > max {
+        return Err(err(
+            key,
+            x,
+            format!("must be at most {max} {unit} in magnitude"),
+        ));
+    }
+    Ok(x)
+}
+
+/// The twelve coefficients of `[truth.accelerometer]`, in the file's order (the biases and
+/// scale factors axis by axis, then the angles), in SI.
+fn accelerometer_errors(a: &RawAccelerometer) -> Result<AccelerometerErrors, ConfigError> {
+    const KEY: &str = "truth.accelerometer";
+    let mut bias_m_s2 = [0.0; 3];
+    let mut scale_factor = [0.0; 3];
     for i in 0..3 {
         let b = bounded(
-            format!("truth.accelerometer.bias_ug[{i}]"),
+            &format!("{KEY}.bias_ug[{i}]"),
             a.bias_ug[i],
             MAX_ACCELEROMETER_BIAS_UG,
             "micro-g",
         )?;
-        bias[i] = b * 1e-6 * STANDARD_GRAVITY_M_S2;
+        bias_m_s2[i] = b * 1e-6 * STANDARD_GRAVITY_M_S2;
         let k = bounded(
-            format!("truth.accelerometer.scale_factor_ppm[{i}]"),
+            &format!("{KEY}.scale_factor_ppm[{i}]"),
             a.scale_factor_ppm[i],
             MAX_ACCELEROMETER_SCALE_PPM,
             "ppm",
         )?;
-        scale[i] = k * 1e-6;
+        scale_factor[i] = k * 1e-6;
     }
-    let m = &a.misalignment_arcsec;
-    let angle = |name: &str, v: f64| {
-        bounded(
-            format!("truth.accelerometer.misalignment_arcsec.{name}"),
-            v,
-            MAX_ACCELEROMETER_MISALIGNMENT_ARCSEC,
-            "arcsec",
-        )
-        .map(arcsec_to_rad)
-    };
-    let misalignment_rad = Misalignment {
-        xy: angle("xy", m.xy)?,
-        yx: angle("yx", m.yx)?,
-        zx: angle("zx", m.zx)?,
-        xz: angle("xz", m.xz)?,
-        yz: angle("yz", m.yz)?,
-        zy: angle("zy", m.zy)?,
-    };
-    let vrw = |key: &str, v: &PerAxis, to_si: f64| -> Result<[f64; 3], ConfigError> {
-        let values = v.values();
-        for (i, &x) in values.iter().enumerate() {
-            let k = match v {
-                PerAxis::All(_) => key.to_string(),
-                PerAxis::Each(_) => format!("{key}[{i}]"),
-            };
-            if finite(&k, x)? < 0.0 {
-                return Err(err(&k, x, "must not be negative"));
-            }
-        }
-        Ok(values.map(|x| x * to_si))
-    };
-    let vrw_m_s_sqrt_s = match (&a.vrw_m_s_sqrt_h, &a.vrw_ug_sqrt_hz) {
-        (Some(_), Some(_)) => {
-            return Err(err(
-                "truth.accelerometer.vrw_ug_sqrt_hz",
-                "given",
-                "give only one of truth.accelerometer.vrw_m_s_sqrt_h and truth.accelerometer.vrw_ug_sqrt_hz",
-            ));
-        }
-        (Some(v), None) => vrw("truth.accelerometer.vrw_m_s_sqrt_h", v, 1.0 / 60.0)?,
-        (None, Some(v)) => vrw(
-            "truth.accelerometer.vrw_ug_sqrt_hz",
-            v,
-            1e-6 * STANDARD_GRAVITY_M_S2,
-        )?,
-        (None, None) => [0.0; 3],
-    };
-    accelerometer::check_identifiable(orientations)
-        .map_err(|e| err("table.orientations", "the configured set", e.to_string()))?;
-    Ok(Some(AccelerometerTruth {
-        errors: AccelerometerErrors {
-            scale_factor: scale,
-            bias_m_s2: bias,
-            misalignment_rad,
+    let misalignment_rad = misalignment(
+        &format!("{KEY}.misalignment_arcsec"),
+        &a.misalignment_arcsec,
+        |key, v| {
+            bounded(key, v, MAX_ACCELEROMETER_MISALIGNMENT_ARCSEC, "arcsec").map(arcsec_to_rad)
         },
-        vrw_m_s_sqrt_s,
-    }))
+    )?;
+    Ok(AccelerometerErrors {
+        scale_factor,
+        bias_m_s2,
+        misalignment_rad,
+    })
+}
+
+/// The velocity random walk of `[truth.accelerometer]`, m/s/sqrt(s) per axis: from at most one
+/// of its two keys (none: no noise), each value finite and not negative.
+fn velocity_random_walk(a: &RawAccelerometer) -> Result<[f64; 3], ConfigError> {
+    const M_S_SQRT_H: &str = "truth.accelerometer.vrw_m_s_sqrt_h";
+    const UG_SQRT_HZ: &str = "truth.accelerometer.vrw_ug_sqrt_hz";
+    match (&a.vrw_m_s_sqrt_h, &a.vrw_ug_sqrt_hz) {
+        (Some(_), Some(_)) => Err(err(
+            UG_SQRT_HZ,
+            "given",
+            format!("give only one of {M_S_SQRT_H} and {UG_SQRT_HZ}"),
+        )),
+        (Some(v), None) => per_axis_noise(M_S_SQRT_H, v, 1.0 / 60.0),
+        (None, Some(v)) => per_axis_noise(UG_SQRT_HZ, v, 1e-6 * STANDARD_GRAVITY_M_S2),
+        (None, None) => Ok([0.0; 3]),
+    }
+}
+
+/// A noise level per axis at `key` (one value for all, or `key[i]` per axis), each finite and
+/// not negative, times `to_si`.
+fn per_axis_noise(key: &str, v: &PerAxis, to_si: f64) -> Result<[f64; 3], ConfigError> {
+    let values = v.values();
+    for (i, &x) in values.iter().enumerate() {
+        let k = match v {
+            PerAxis::All(_) => key.to_string(),
+            PerAxis::Each(_) => format!("{key}[{i}]"),
+        };
+        if finite(&k, x)? < 0.0 {
+            return Err(err(&k, x, "must not be negative"));
+        }
+    }
+    Ok(values.map(|x| x * to_si))
 }
 
 /// `[table]`: the standard set, a named set of `[table.sets]`, or an explicit list of distinct
