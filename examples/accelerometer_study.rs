@@ -109,7 +109,7 @@ fn main() {
             for s in [Solver::ClosedForm, Solver::Vector] {
                 for pass in 0..with[0].len() {
                     let qs: &[Quantity] = if s == Solver::Vector {
-                        &Quantity::ALL
+                        &Quantity::GYRO
                     } else {
                         &Quantity::SCALAR
                     };
@@ -154,7 +154,7 @@ fn main() {
         let worst_gyro = Method::ALL
             .iter()
             .map(|&m| {
-                let r = Quantity::ALL
+                let r = Quantity::GYRO
                     .iter()
                     .map(|&q| rms(runs.iter().map(|u| gyro(&u[1], m, Solver::Vector, q))))
                     .fold(0.0, f64::max);

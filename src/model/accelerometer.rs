@@ -42,7 +42,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::model::coefficients::Misalignment;
+use crate::model::coefficients::{Misalignment, Quantity};
 use crate::model::rng::Xoshiro256pp;
 use crate::model::site::Site;
 use crate::model::streams::StreamKey;
@@ -95,6 +95,18 @@ impl AccelerometerErrors {
     /// The error without noise for the true specific force `f_k` (body axes): `b_a + N_a f_k`.
     pub fn systematic_error(&self, f_k: &Vector3<f64>) -> Vector3<f64> {
         self.bias() + self.n_matrix() * f_k
+    }
+
+    /// The value of one accelerometer quantity ([`Quantity::ACCELEROMETER`]), internal units.
+    ///
+    /// # Panics
+    /// On a gyro quantity.
+    pub fn value(&self, q: Quantity) -> f64 {
+        let i = Quantity::ACCELEROMETER
+            .iter()
+            .position(|&x| x == q)
+            .unwrap_or_else(|| panic!("{q} is not an accelerometer quantity"));
+        self.values()[i]
     }
 
     /// The twelve values in [`COEFFICIENT_NAMES`] order, internal units.
@@ -303,26 +315,37 @@ pub fn calibrate(
     Ok(AccelerometerErrors::from_matrix(&n, &bias))
 }
 
-/// A navigation-grade truth for tests: 10-50 micro-g, 10-50 ppm, 10 arcsec.
+impl AccelerometerTruth {
+    /// A navigation-grade triad (issue 16: 10-50 micro-g, 10-50 ppm, 10 arcsec): biases 50, -30,
+    /// 20 micro-g, scale factors 30, -20, 50 ppm, misalignments xy 10, yx -8, zx 6, xz -10, yz
+    /// 12, zy -5 arcsec (those of `sweeps/accelerometers.toml`), with velocity random walk
+    /// `vrw_m_s_sqrt_s` (m/s/sqrt(s)) on every axis. `fogcal verify` checks its noiseless
+    /// recovery when the configuration has no `[truth.accelerometer]`.
+    pub fn navigation_grade(vrw_m_s_sqrt_s: f64) -> Self {
+        use crate::model::units::arcsec_to_rad;
+        let ug = STANDARD_GRAVITY_M_S2 * 1e-6;
+        AccelerometerTruth {
+            errors: AccelerometerErrors {
+                scale_factor: [30e-6, -20e-6, 50e-6],
+                bias_m_s2: [50.0 * ug, -30.0 * ug, 20.0 * ug],
+                misalignment_rad: Misalignment {
+                    xy: arcsec_to_rad(10.0),
+                    yx: arcsec_to_rad(-8.0),
+                    zx: arcsec_to_rad(6.0),
+                    xz: arcsec_to_rad(-10.0),
+                    yz: arcsec_to_rad(12.0),
+                    zy: arcsec_to_rad(-5.0),
+                },
+            },
+            vrw_m_s_sqrt_s: [vrw_m_s_sqrt_s; 3],
+        }
+    }
+}
+
+/// The navigation-grade truth, for tests.
 #[cfg(test)]
 pub(crate) fn test_truth(vrw_m_s_sqrt_s: f64) -> AccelerometerTruth {
-    use crate::model::units::arcsec_to_rad;
-    let ug = STANDARD_GRAVITY_M_S2 * 1e-6;
-    AccelerometerTruth {
-        errors: AccelerometerErrors {
-            scale_factor: [30e-6, -20e-6, 50e-6],
-            bias_m_s2: [50.0 * ug, -30.0 * ug, 20.0 * ug],
-            misalignment_rad: Misalignment {
-                xy: arcsec_to_rad(10.0),
-                yx: arcsec_to_rad(-8.0),
-                zx: arcsec_to_rad(6.0),
-                xz: arcsec_to_rad(-10.0),
-                yz: arcsec_to_rad(12.0),
-                zy: arcsec_to_rad(-5.0),
-            },
-        },
-        vrw_m_s_sqrt_s: [vrw_m_s_sqrt_s; 3],
-    }
+    AccelerometerTruth::navigation_grade(vrw_m_s_sqrt_s)
 }
 
 #[cfg(test)]

@@ -415,7 +415,7 @@ mod tests {
                 let cov = fisher.try_inverse().unwrap();
                 let info = record_information(sigma, &m, dt, n).unwrap();
                 let bound = CramerRao::new(&site, &set, Some(&info));
-                for q in Quantity::ALL {
+                for q in Quantity::GYRO {
                     let g = DMatrix::from_fn(12, 1, |j, _| {
                         let (mut nn, mut c) = (Matrix3::zeros(), Vector3::zeros());
                         if j < 9 {

@@ -53,10 +53,11 @@ impl Solver {
         self.spelling()
     }
 
-    /// The quantities the solver determines.
+    /// The gyro quantities the solver determines (the accelerometer fit is one least squares
+    /// whatever the solver, [`crate::model::accelerometer::calibrate`]).
     pub fn quantities(self) -> &'static [Quantity] {
         match self {
-            Self::Vector => &Quantity::ALL,
+            Self::Vector => &Quantity::GYRO,
             _ => &Quantity::SCALAR,
         }
     }
@@ -506,7 +507,7 @@ mod tests {
             let e = other_truth();
             let est = estimate(Solver::Vector, &st, &set, &exact_drifts(&st, &e)).unwrap();
             let full = est.full.unwrap();
-            for q in Quantity::ALL {
+            for q in Quantity::GYRO {
                 let (x, y) = (full.value(q), e.value(q));
                 assert!(
                     (x - y).abs() <= 1e-11 * y.abs(),

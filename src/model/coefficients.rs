@@ -1,5 +1,10 @@
 //! The gyro error model of eq. (1) and the names of the quantities fogcal estimates.
 //!
+//! The quantities are the gyros' ([`Quantity::GYRO`]) and, with accelerometer errors in the
+//! truth (issue 16), the accelerometers' twelve ([`Quantity::ACCELEROMETER`], the coefficients of
+//! [`crate::model::accelerometer`]: biases `acc_b_*` in micro-g, scale factors `acc_k_*` in ppm,
+//! misalignments `acc_v_*` in arcsec, with the signs of eq. (1)).
+//!
 //! In body axes x, y, z the gyro outputs are `omega = omega_k + d_omega` with
 //! `d_omega = C_d + N_d omega_k + m_d` and
 //!
@@ -20,6 +25,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::model::accelerometer::STANDARD_GRAVITY_M_S2;
 use crate::model::names::Named;
 use crate::model::units::{rad_per_s_to_deg_per_h, rad_to_deg};
 
@@ -123,7 +129,10 @@ impl GyroErrors {
         }
     }
 
-    /// The value of one named quantity, internal units.
+    /// The value of one named gyro quantity, internal units.
+    ///
+    /// # Panics
+    /// On an accelerometer quantity (see [`crate::model::accelerometer::AccelerometerErrors::value`]).
     pub fn value(&self, q: Quantity) -> f64 {
         let v = &self.misalignment_rad;
         match q {
@@ -165,7 +174,10 @@ impl ScalarQuantities {
             Quantity::DXy => self.differences_rad[0],
             Quantity::DYz => self.differences_rad[1],
             Quantity::DXz => self.differences_rad[2],
-            other => panic!("{} is not one of the nine scalar quantities", other.name()),
+            other => panic!(
+                "{} is not one of the nine scalar gyro quantities",
+                other.name()
+            ),
         }
     }
 }
@@ -203,6 +215,50 @@ pub enum Quantity {
     VYz,
     /// v_zy (vector solver only).
     VZy,
+    /// acc_b_x, the bias of accelerometer x (issue 16; the rest likewise, in
+    /// [`crate::model::accelerometer::COEFFICIENT_NAMES`] order).
+    AccBX,
+    /// acc_b_y, the bias of accelerometer y.
+    AccBY,
+    /// acc_b_z, the bias of accelerometer z.
+    AccBZ,
+    /// acc_k_x, the scale-factor error of accelerometer x.
+    AccKX,
+    /// acc_k_y, the scale-factor error of accelerometer y.
+    AccKY,
+    /// acc_k_z, the scale-factor error of accelerometer z.
+    AccKZ,
+    /// acc_v_xy, accelerometer x, force along y.
+    AccVXy,
+    /// acc_v_yx, accelerometer y, force along x.
+    AccVYx,
+    /// acc_v_xz, accelerometer x, force along z.
+    AccVXz,
+    /// acc_v_zx, accelerometer z, force along x.
+    AccVZx,
+    /// acc_v_yz, accelerometer y, force along z.
+    AccVYz,
+    /// acc_v_zy, accelerometer z, force along y.
+    AccVZy,
+}
+
+/// The figure and table groups of the quantities, in the model's order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum QuantityGroup {
+    /// dk_*.
+    ScaleFactors,
+    /// w_n*.
+    Biases,
+    /// D_*.
+    MisalignmentDifferences,
+    /// v_* (vector solver).
+    MisalignmentAngles,
+    /// acc_b_*.
+    AccelerometerBiases,
+    /// acc_k_*.
+    AccelerometerScaleFactors,
+    /// acc_v_*.
+    AccelerometerMisalignments,
 }
 
 /// How a quantity is shown to people.
@@ -214,6 +270,12 @@ pub enum DisplayUnit {
     DegPerHour,
     /// deg (misalignments).
     Degree,
+    /// micro-g, 1e-6 of standard gravity 9.80665 m/s^2 (accelerometer biases).
+    MicroG,
+    /// ppm, 1e-6 (accelerometer scale factors).
+    Ppm,
+    /// arcsec (accelerometer misalignments).
+    Arcsec,
 }
 
 impl DisplayUnit {
@@ -223,27 +285,36 @@ impl DisplayUnit {
             Self::Dimensionless => "",
             Self::DegPerHour => "deg/h",
             Self::Degree => "deg",
+            Self::MicroG => "micro-g",
+            Self::Ppm => "ppm",
+            Self::Arcsec => "arcsec",
         }
     }
 
-    /// From internal units (rad/s, rad) to this unit.
+    /// From internal units (rad/s, rad, m/s^2, dimensionless) to this unit.
     pub fn from_internal(self, x: f64) -> f64 {
         match self {
             Self::Dimensionless => x,
             Self::DegPerHour => rad_per_s_to_deg_per_h(x),
             Self::Degree => rad_to_deg(x),
+            Self::MicroG => x / (1e-6 * STANDARD_GRAVITY_M_S2),
+            Self::Ppm => x * 1e6,
+            Self::Arcsec => rad_to_deg(x) * 3600.0,
         }
     }
 }
 
 /// The spellings of the tables' `unit` column: `1` for dimensionless (the SI's unit one, so that
-/// no cell is empty), `deg/h`, `deg`.
+/// no cell is empty), `deg/h`, `deg`, and for the accelerometers `micro-g`, `ppm`, `arcsec`.
 impl Named for DisplayUnit {
     const WHAT: &'static str = "unit";
     const NAMES: &'static [(&'static str, Self)] = &[
         ("1", Self::Dimensionless),
         ("deg/h", Self::DegPerHour),
         ("deg", Self::Degree),
+        ("micro-g", Self::MicroG),
+        ("ppm", Self::Ppm),
+        ("arcsec", Self::Arcsec),
     ];
 }
 
@@ -271,8 +342,9 @@ impl Quantity {
         Quantity::VZy,
     ];
 
-    /// Every quantity: the nine scalar ones then the six misalignments.
-    pub const ALL: [Quantity; 15] = [
+    /// Every gyro quantity: the nine scalar ones then the six misalignments (the vector
+    /// solver's).
+    pub const GYRO: [Quantity; 15] = [
         Quantity::DkX,
         Quantity::DkY,
         Quantity::DkZ,
@@ -290,17 +362,90 @@ impl Quantity {
         Quantity::VZy,
     ];
 
+    /// The twelve accelerometer coefficients (issue 16), in
+    /// [`crate::model::accelerometer::AccelerometerErrors::values`] order.
+    pub const ACCELEROMETER: [Quantity; 12] = [
+        Quantity::AccBX,
+        Quantity::AccBY,
+        Quantity::AccBZ,
+        Quantity::AccKX,
+        Quantity::AccKY,
+        Quantity::AccKZ,
+        Quantity::AccVXy,
+        Quantity::AccVYx,
+        Quantity::AccVXz,
+        Quantity::AccVZx,
+        Quantity::AccVYz,
+        Quantity::AccVZy,
+    ];
+
+    /// Every quantity, in the model's order: the gyros' then the accelerometers'.
+    pub const ALL: [Quantity; 27] = [
+        Quantity::DkX,
+        Quantity::DkY,
+        Quantity::DkZ,
+        Quantity::WnX,
+        Quantity::WnY,
+        Quantity::WnZ,
+        Quantity::DXy,
+        Quantity::DYz,
+        Quantity::DXz,
+        Quantity::VXy,
+        Quantity::VYx,
+        Quantity::VXz,
+        Quantity::VZx,
+        Quantity::VYz,
+        Quantity::VZy,
+        Quantity::AccBX,
+        Quantity::AccBY,
+        Quantity::AccBZ,
+        Quantity::AccKX,
+        Quantity::AccKY,
+        Quantity::AccKZ,
+        Quantity::AccVXy,
+        Quantity::AccVYx,
+        Quantity::AccVXz,
+        Quantity::AccVZx,
+        Quantity::AccVYz,
+        Quantity::AccVZy,
+    ];
+
+    /// Whether this is an accelerometer coefficient (`acc_*`).
+    pub fn is_accelerometer(self) -> bool {
+        self.group() >= QuantityGroup::AccelerometerBiases
+    }
+
+    /// The quantity's group (its figure, its table of `fogcal summary`).
+    pub fn group(self) -> QuantityGroup {
+        use QuantityGroup as G;
+        match self {
+            Self::DkX | Self::DkY | Self::DkZ => G::ScaleFactors,
+            Self::WnX | Self::WnY | Self::WnZ => G::Biases,
+            Self::DXy | Self::DYz | Self::DXz => G::MisalignmentDifferences,
+            Self::VXy | Self::VYx | Self::VXz | Self::VZx | Self::VYz | Self::VZy => {
+                G::MisalignmentAngles
+            }
+            Self::AccBX | Self::AccBY | Self::AccBZ => G::AccelerometerBiases,
+            Self::AccKX | Self::AccKY | Self::AccKZ => G::AccelerometerScaleFactors,
+            _ => G::AccelerometerMisalignments,
+        }
+    }
+
     /// The name used in `verify --json` and in the tables (its [`Named`] spelling).
     pub fn name(self) -> &'static str {
         self.spelling()
     }
 
-    /// The unit the quantity is reported in.
+    /// The unit the quantity is reported in (the tables' `unit` column).
     pub fn unit(self) -> DisplayUnit {
-        match self {
-            Self::DkX | Self::DkY | Self::DkZ => DisplayUnit::Dimensionless,
-            Self::WnX | Self::WnY | Self::WnZ => DisplayUnit::DegPerHour,
-            _ => DisplayUnit::Degree,
+        use QuantityGroup as G;
+        match self.group() {
+            G::ScaleFactors => DisplayUnit::Dimensionless,
+            G::Biases => DisplayUnit::DegPerHour,
+            G::MisalignmentDifferences | G::MisalignmentAngles => DisplayUnit::Degree,
+            G::AccelerometerBiases => DisplayUnit::MicroG,
+            G::AccelerometerScaleFactors => DisplayUnit::Ppm,
+            G::AccelerometerMisalignments => DisplayUnit::Arcsec,
         }
     }
 }
@@ -323,6 +468,18 @@ impl Named for Quantity {
         ("v_zx", Self::VZx),
         ("v_yz", Self::VYz),
         ("v_zy", Self::VZy),
+        ("acc_b_x", Self::AccBX),
+        ("acc_b_y", Self::AccBY),
+        ("acc_b_z", Self::AccBZ),
+        ("acc_k_x", Self::AccKX),
+        ("acc_k_y", Self::AccKY),
+        ("acc_k_z", Self::AccKZ),
+        ("acc_v_xy", Self::AccVXy),
+        ("acc_v_yx", Self::AccVYx),
+        ("acc_v_xz", Self::AccVXz),
+        ("acc_v_zx", Self::AccVZx),
+        ("acc_v_yz", Self::AccVYz),
+        ("acc_v_zy", Self::AccVZy),
     ];
 }
 
@@ -389,6 +546,26 @@ mod tests {
         let mut names: Vec<_> = Quantity::ALL.iter().map(|q| q.name()).collect();
         names.sort();
         names.dedup();
-        assert_eq!(names.len(), 15);
+        assert_eq!(names.len(), 27);
+        // The accelerometer quantities are spelled as the model's coefficient names, in order.
+        let acc: Vec<_> = Quantity::ACCELEROMETER.iter().map(|q| q.name()).collect();
+        assert_eq!(acc, crate::model::accelerometer::COEFFICIENT_NAMES);
+        assert!(Quantity::ACCELEROMETER.iter().all(|q| q.is_accelerometer()));
+        assert!(!Quantity::GYRO.iter().any(|q| q.is_accelerometer()));
+        assert_eq!(Quantity::ALL[..15], Quantity::GYRO);
+        assert_eq!(Quantity::ALL[15..], Quantity::ACCELEROMETER);
+    }
+
+    #[test]
+    fn accelerometer_units_convert_as_documented() {
+        // 50 micro-g, 30 ppm, 10 arcsec in internal units come back as 50, 30, 10.
+        let ug = DisplayUnit::MicroG.from_internal(50e-6 * 9.80665);
+        assert!((ug - 50.0).abs() < 1e-12, "{ug}");
+        assert!((DisplayUnit::Ppm.from_internal(30e-6) - 30.0).abs() < 1e-12);
+        let arcsec = DisplayUnit::Arcsec.from_internal(crate::model::units::arcsec_to_rad(10.0));
+        assert!((arcsec - 10.0).abs() < 1e-12, "{arcsec}");
+        assert_eq!(Quantity::AccBY.unit().spelling(), "micro-g");
+        assert_eq!(Quantity::AccKZ.unit().spelling(), "ppm");
+        assert_eq!(Quantity::AccVZy.unit().spelling(), "arcsec");
     }
 }

@@ -235,6 +235,12 @@ pub struct PassOutcome {
 }
 
 impl PassOutcome {
+    /// Method `m`'s accelerometer estimate of this pass, with accelerometer errors in the truth.
+    pub fn accelerometer_estimate(&self, m: Method) -> Option<&AccelerometerErrors> {
+        let i = Method::ALL.iter().position(|&x| x == m).expect("a method");
+        self.accelerometer.as_ref().map(|a| &a[i])
+    }
+
     /// The calibration of method `m`.
     pub fn method(&self, m: Method) -> &MethodPass {
         self.methods
@@ -1042,7 +1048,7 @@ pub(crate) mod tests {
 
     fn worst_gyro_error(est: &GyroErrors, truth: &GyroErrors) -> f64 {
         use crate::model::coefficients::Quantity;
-        Quantity::ALL
+        Quantity::GYRO
             .iter()
             .map(|&q| ((est.value(q) - truth.value(q)) / truth.value(q)).abs())
             .filter(|e| e.is_finite())
@@ -1121,12 +1127,12 @@ pub(crate) mod tests {
             use crate::model::coefficients::Quantity;
             let group = |q: Quantity| -> &'static [Quantity] {
                 match q.unit() {
-                    crate::model::coefficients::DisplayUnit::Dimensionless => &Quantity::ALL[0..3],
-                    crate::model::coefficients::DisplayUnit::DegPerHour => &Quantity::ALL[3..6],
-                    _ => &Quantity::ALL[9..15],
+                    crate::model::coefficients::DisplayUnit::Dimensionless => &Quantity::GYRO[0..3],
+                    crate::model::coefficients::DisplayUnit::DegPerHour => &Quantity::GYRO[3..6],
+                    _ => &Quantity::GYRO[9..15],
                 }
             };
-            let shift = Quantity::ALL[..]
+            let shift = Quantity::GYRO[..]
                 .iter()
                 .filter(|q| !Quantity::SCALAR[6..].contains(q))
                 .map(|&q| {
@@ -1203,7 +1209,7 @@ pub(crate) mod tests {
         );
         use crate::model::coefficients::Quantity;
         let shift = |p: &PassOutcome| -> Vec<f64> {
-            Quantity::ALL
+            Quantity::GYRO
                 .iter()
                 .map(|&q| gyro(p, Method::Paper).value(q) - gyro(&ideal, Method::Paper).value(q))
                 .collect()
@@ -1211,7 +1217,7 @@ pub(crate) mod tests {
         let (s1, s2) = (shift(&one), shift(&two));
         let largest = s1.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         assert!(largest > 0.0 && largest < 1e-6, "{s1:?}");
-        for (q, (x, y)) in Quantity::ALL.iter().zip(s1.iter().zip(&s2)) {
+        for (q, (x, y)) in Quantity::GYRO.iter().zip(s1.iter().zip(&s2)) {
             if x.abs() > 1e-3 * largest {
                 assert!((y / x - 2.0).abs() < 0.05, "{q}: {x:e} -> {y:e}");
             }

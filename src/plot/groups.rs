@@ -1,6 +1,7 @@
 //! The groups of quantities that share a figure: the paper's figures 2-4 (scale factors,
-//! biases, misalignment differences) and a fourth for the vector solver's six angles. Every
-//! quantity belongs to exactly one group.
+//! biases, misalignment differences), a fourth for the vector solver's six angles, and with
+//! accelerometer errors in the truth (issue 16) three for the accelerometers' biases, scale
+//! factors and misalignments (`fig6a`-`fig6c`). Every quantity belongs to exactly one group.
 
 use crate::model::coefficients::Quantity;
 
@@ -11,7 +12,7 @@ struct Group {
     members: &'static [Quantity],
 }
 
-const GROUPS: [Group; 4] = [
+const GROUPS: [Group; 7] = [
     Group {
         stem: "fig2_scale_factors",
         title: "Scale factors dk",
@@ -31,6 +32,28 @@ const GROUPS: [Group; 4] = [
         stem: "fig4b_misalignment_angles",
         title: "Misalignment angles v (vector solver)",
         members: &Quantity::MISALIGNMENTS,
+    },
+    Group {
+        stem: "fig6a_accelerometer_biases",
+        title: "Accelerometer biases acc_b",
+        members: &[Quantity::AccBX, Quantity::AccBY, Quantity::AccBZ],
+    },
+    Group {
+        stem: "fig6b_accelerometer_scale_factors",
+        title: "Accelerometer scale factors acc_k",
+        members: &[Quantity::AccKX, Quantity::AccKY, Quantity::AccKZ],
+    },
+    Group {
+        stem: "fig6c_accelerometer_misalignments",
+        title: "Accelerometer misalignments acc_v",
+        members: &[
+            Quantity::AccVXy,
+            Quantity::AccVYx,
+            Quantity::AccVXz,
+            Quantity::AccVZx,
+            Quantity::AccVYz,
+            Quantity::AccVZy,
+        ],
     },
 ];
 
@@ -71,6 +94,11 @@ mod tests {
         let flat: Vec<Quantity> = groups.iter().flat_map(|g| g.2.clone()).collect();
         assert_eq!(flat, Quantity::ALL);
         assert_eq!(groups[3].0, "fig4b_misalignment_angles");
+        assert_eq!(groups[4].0, "fig6a_accelerometer_biases");
+        // A group is one of the model's quantity groups.
+        for g in &GROUPS {
+            assert!(g.members.iter().all(|q| q.group() == g.members[0].group()));
+        }
         // Only groups with members.
         let one = quantity_groups([Quantity::WnY, Quantity::DkZ].into_iter());
         assert_eq!(one.len(), 2);

@@ -1,18 +1,20 @@
 //! How a quantity is drawn in the figures against sigma (issue 13): a colour of its own among
-//! 15 (by its place in the model's order, so `dk_x` has the same colour in every figure), a
+//! 27 (by its place in the model's order, so `dk_x` has the same colour in every figure), a
 //! marker of its group (scale factors circles, biases triangles, misalignment differences
 //! squares, misalignment angles crosses) and, for the angles `v_*`, a dashed line: colour,
 //! marker and line tell the 15 quantities of the vector solver's method comparison apart even
-//! where two colours look alike.
+//! where two colours look alike. The accelerometer quantities (issue 16) have the markers of
+//! their gyro counterparts' groups (biases triangles, scale factors circles, misalignments
+//! crosses), dashed lines, and twelve colours of their own (tab20's light ones and two more).
 
 use plotters::element::ComposedElement;
 use plotters::prelude::*;
 
 use crate::model::coefficients::Quantity;
 
-/// 15 distinct colours: matplotlib's tab10, then five darker ones for the misalignment angles
-/// beyond the tenth quantity.
-const PALETTE: [RGBColor; 15] = [
+/// 27 distinct colours: matplotlib's tab10, then five darker ones for the misalignment angles
+/// beyond the tenth quantity, then twelve for the accelerometers.
+const PALETTE: [RGBColor; 27] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -28,6 +30,18 @@ const PALETTE: [RGBColor; 15] = [
     RGBColor(0, 100, 70),
     RGBColor(230, 171, 2),
     RGBColor(80, 20, 130),
+    RGBColor(174, 199, 232),
+    RGBColor(255, 187, 120),
+    RGBColor(152, 223, 138),
+    RGBColor(255, 152, 150),
+    RGBColor(197, 176, 213),
+    RGBColor(196, 156, 148),
+    RGBColor(247, 182, 210),
+    RGBColor(199, 199, 199),
+    RGBColor(219, 219, 141),
+    RGBColor(158, 218, 229),
+    RGBColor(110, 110, 0),
+    RGBColor(0, 150, 150),
 ];
 
 /// The marker of a quantity group.
@@ -56,17 +70,18 @@ pub(crate) struct QuantityStyle {
 
 /// The style of `q`.
 pub(crate) fn of(q: Quantity) -> QuantityStyle {
+    use crate::model::coefficients::QuantityGroup as G;
     let i = Quantity::ALL.iter().position(|&x| x == q).unwrap_or(0);
-    let marker = match i {
-        0..=2 => Marker::Circle,
-        3..=5 => Marker::Triangle,
-        6..=8 => Marker::Square,
-        _ => Marker::Cross,
+    let marker = match q.group() {
+        G::ScaleFactors | G::AccelerometerScaleFactors => Marker::Circle,
+        G::Biases | G::AccelerometerBiases => Marker::Triangle,
+        G::MisalignmentDifferences => Marker::Square,
+        G::MisalignmentAngles | G::AccelerometerMisalignments => Marker::Cross,
     };
     QuantityStyle {
         colour: PALETTE[i],
         marker,
-        dashed: marker == Marker::Cross,
+        dashed: marker == Marker::Cross || q.is_accelerometer(),
     }
 }
 
@@ -145,7 +160,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_fifteen_quantities_are_told_apart() {
+    fn the_quantities_are_told_apart() {
         // Distinct colours, and (colour, marker, line) distinct even where colours would be
         // confused by a reader: every pair differs in colour and the groups in marker.
         let styles: Vec<QuantityStyle> = Quantity::ALL.iter().map(|&q| of(q)).collect();
@@ -161,5 +176,8 @@ mod tests {
         // dk_x and v_yx, one colour before (issue 13): now colour, marker and line differ.
         let (a, b) = (of(Quantity::DkX), of(Quantity::VYx));
         assert!(a.colour != b.colour && a.marker != b.marker && a.dashed != b.dashed);
+        // An accelerometer quantity and its gyro counterpart: same marker, other colour and line.
+        let (a, b) = (of(Quantity::DkX), of(Quantity::AccKX));
+        assert!(a.colour != b.colour && a.marker == b.marker && a.dashed != b.dashed);
     }
 }

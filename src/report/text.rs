@@ -183,10 +183,10 @@ fn write_block(out: &mut String, method: Method, solver: Solver, pass: u32, bloc
     }
 }
 
-/// The quantity group of `q`: scale factors, biases, misalignment differences, angles.
-fn group(q: Quantity) -> usize {
-    let i = Quantity::ALL.iter().position(|&x| x == q).unwrap_or(0);
-    i / 3 - usize::from(i >= 12)
+/// The quantity group of `q`: scale factors, biases, misalignment differences, angles, and the
+/// accelerometers' biases, scale factors and misalignments.
+fn group(q: Quantity) -> crate::model::coefficients::QuantityGroup {
+    q.group()
 }
 
 /// The quantities cut into tables: one per group, a group cut into equal parts of at most

@@ -5,10 +5,13 @@
 //! Units in the rows: drifts rad/s in navigation axes (north, up, east) -- the *total* identified
 //! gyro drift, the compensation of the pass undone; `truth`, `estimate` and `abs_error` in the
 //! units of `fogcal verify` (scale factors dimensionless, biases deg/h, angles deg);
-//! `rel_error = (estimate - truth) / truth` as a fraction (null where the truth is 0).
+//! `rel_error = (estimate - truth) / truth` as a fraction (null where the truth is 0). The
+//! accelerometer quantities (issue 16, with `[truth.accelerometer]` only) are in micro-g, ppm
+//! and arcsec.
 
 use crate::config::AxisValue;
 use crate::config::Config;
+use crate::model::coefficients::Quantity;
 use crate::model::experiment::{Experiment, PassOutcome, UnitNoise};
 use crate::model::spec::Method;
 use crate::store::tables::{EstimateRow, RunRow, by_spelling};
@@ -103,7 +106,11 @@ fn run_rows(exp: &Experiment, unit: &UnitColumns, p: &PassOutcome, method: Metho
         .collect()
 }
 
-/// The `estimates` rows of one pass and method: one per solver and quantity it determines.
+/// The `estimates` rows of one pass and method: one per solver and quantity it determines, and
+/// with accelerometer errors in the truth the twelve accelerometer quantities under every solver
+/// too. The accelerometer fit is one least squares whatever the gyro solver, so within a pass
+/// these rows are the same under every solver: they sit beside each solver's gyro rows so that
+/// every selection by solver (`summary`, `plot`, `report`, `compare`) has them.
 fn estimate_rows(
     exp: &Experiment,
     unit: &UnitColumns,
@@ -111,13 +118,15 @@ fn estimate_rows(
     method: Method,
 ) -> Vec<EstimateRow> {
     let truth = exp.truth();
+    let accelerometers = exp
+        .accelerometer_truth()
+        .zip(p.accelerometer_estimate(method));
     let mut rows = Vec::new();
     for est in &p.method(method).estimates {
-        for &q in est.solver.quantities() {
+        let row = |q: Quantity, truth: f64, estimate: f64| {
             let q_unit = q.unit();
-            let t = q_unit.from_internal(truth.value(q));
-            let e = q_unit.from_internal(est.value(q).expect("solver determines its quantities"));
-            rows.push(EstimateRow {
+            let (t, e) = (q_unit.from_internal(truth), q_unit.from_internal(estimate));
+            EstimateRow {
                 sigma_index: unit.sigma_index,
                 sigma_rad_s: unit.sigma_rad_s,
                 arw_rad_sqrt_s: unit.arw_rad_sqrt_s,
@@ -131,7 +140,16 @@ fn estimate_rows(
                 abs_error: e - t,
                 rel_error: (t != 0.0).then(|| (e - t) / t),
                 axes: unit.axes.clone(),
-            });
+            }
+        };
+        for &q in est.solver.quantities() {
+            let e = est.value(q).expect("solver determines its quantities");
+            rows.push(row(q, truth.value(q), e));
+        }
+        if let Some((acc_truth, acc_est)) = accelerometers {
+            for q in Quantity::ACCELEROMETER {
+                rows.push(row(q, acc_truth.errors.value(q), acc_est.value(q)));
+            }
         }
     }
     rows

@@ -273,7 +273,7 @@ fn issue_13_tables_name_the_unit_of_every_row_and_keep_the_models_order() {
         // order: dk_x first, D_xy after the biases, never sorted as strings.
         let names: Vec<&str> = rows.iter().map(|(q, _)| q.as_str()).collect();
         let scalar: Vec<&str> = Quantity::SCALAR.iter().map(|q| q.spelling()).collect();
-        let all: Vec<&str> = Quantity::ALL.iter().map(|q| q.spelling()).collect();
+        let all: Vec<&str> = Quantity::GYRO.iter().map(|q| q.spelling()).collect();
         let mut rest = &names[..];
         while !rest.is_empty() {
             let n = if rest.len() >= 15 && rest[..15] == all[..] {

@@ -38,7 +38,7 @@ fn worst_relative(cfg: &Config, passes: &[PassOutcome], method: Method, solver: 
             let scale = if t != 0.0 {
                 t.abs()
             } else {
-                Quantity::ALL
+                Quantity::GYRO
                     .iter()
                     .filter(|g| g.unit() == q.unit())
                     .map(|&g| cfg.spec(0).truth.value(g).abs())

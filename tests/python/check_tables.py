@@ -122,11 +122,16 @@ def rows(table):
 
 
 # The model's order of the quantities, in which the tables sort them (issue 13), and their units.
+# The accelerometer quantities (issue 16) follow, with [truth.accelerometer] only.
 QUANTITIES = ["dk_x", "dk_y", "dk_z", "w_nx", "w_ny", "w_nz", "D_xy", "D_yz", "D_xz",
-              "v_xy", "v_yx", "v_xz", "v_zx", "v_yz", "v_zy"]
+              "v_xy", "v_yx", "v_xz", "v_zx", "v_yz", "v_zy",
+              "acc_b_x", "acc_b_y", "acc_b_z", "acc_k_x", "acc_k_y", "acc_k_z",
+              "acc_v_xy", "acc_v_yx", "acc_v_xz", "acc_v_zx", "acc_v_yz", "acc_v_zy"]
 
 
 def unit_of(quantity):
+    if quantity.startswith("acc_"):
+        return {"b": "micro-g", "k": "ppm", "v": "arcsec"}[quantity[4]]
     return {"dk": "1", "w_": "deg/h"}.get(quantity[:2], "deg")
 
 

@@ -718,6 +718,7 @@ mod tests {
             Quantity::VXy | Quantity::VZy => v[(1, 1)],
             Quantity::VYx | Quantity::VZx => v[(0, 0)],
             Quantity::VXz | Quantity::VYz => v[(2, 2)],
+            acc => panic!("{acc}: the prediction has no accelerometer quantities"),
         };
         let mut checked = 0;
         for p in predictions(&spec, sigma) {
