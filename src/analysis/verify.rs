@@ -7,12 +7,22 @@
 //! relative error within the tolerance, and where the truth is 0, the absolute error within the
 //! tolerance times the largest truth of the same group (scale factors, biases, angles).
 //!
+//! The accelerometer quantities (issue 16) are checked the same way, against the tolerance of
+//! the gyro quantities: on the configuration's `[truth.accelerometer]` when it has one (the
+//! same noiseless run then gives the gyro and the accelerometer report), else on a second
+//! noiseless run of the same configuration with the built-in navigation-grade triad of
+//! [`AccelerometerTruth::navigation_grade`] (the gyro report stays that of the configuration as
+//! written, ideal accelerometers). Accelerometer values are in micro-g (biases), ppm (scale
+//! factors) and arcsec (misalignments); where a truth is 0 the absolute error is held to the
+//! tolerance times the largest truth of its group, as for the gyros.
+//!
 //! This module runs the chain and returns the report (and its text form); the binary prints
 //! it.
 
 use serde::Serialize;
 
 use crate::config::{Config, named};
+use crate::model::accelerometer::AccelerometerTruth;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::{GyroErrors, Quantity};
 use crate::model::experiment::{Experiment, PassOutcome, RunError, UnitNoise};
@@ -33,7 +43,27 @@ pub struct VerifyReport {
     pub methods: Vec<MethodReport>,
     /// Over the last pass, per method (by its spelling).
     pub max_abs_rel_error_pct: std::collections::BTreeMap<String, f64>,
+    /// The accelerometer quantities (issue 16).
+    pub accelerometer: AccelerometerReport,
 }
+
+/// The noiseless recovery of the twelve accelerometer coefficients.
+#[derive(Debug, Clone, Serialize)]
+pub struct AccelerometerReport {
+    /// Where the true accelerometer errors come from: `"configuration"` (its
+    /// `[truth.accelerometer]`) or `"built-in navigation grade"`
+    /// ([`AccelerometerTruth::navigation_grade`], when the configuration has none).
+    pub truth: &'static str,
+    /// One report per configured method, every pass, the twelve quantities.
+    pub methods: Vec<MethodReport>,
+    /// Over the last pass, per method (by its spelling).
+    pub max_abs_rel_error_pct: std::collections::BTreeMap<String, f64>,
+}
+
+/// [`AccelerometerReport::truth`] of a configuration with `[truth.accelerometer]`.
+pub const TRUTH_CONFIGURED: &str = "configuration";
+/// [`AccelerometerReport::truth`] of the built-in navigation-grade case.
+pub const TRUTH_BUILT_IN: &str = "built-in navigation grade";
 
 /// The passes of one method.
 #[derive(Debug, Clone, Serialize)]
@@ -60,7 +90,8 @@ pub struct QuantityReport {
     /// The quantity (its spelling in JSON, under `name`).
     #[serde(rename = "name", with = "named")]
     pub quantity: Quantity,
-    /// Its unit: `""` (dimensionless), `deg/h` or `deg`.
+    /// Its unit: `""` (dimensionless), `deg/h` or `deg`; `micro-g`, `ppm` or `arcsec` for the
+    /// accelerometers.
     pub unit: &'static str,
     /// The true value.
     pub truth: f64,
@@ -72,41 +103,80 @@ pub struct QuantityReport {
     pub rel_error_pct: Option<f64>,
 }
 
+/// Whether [`verify_with`] checks the built-in navigation-grade accelerometers of a
+/// configuration without `[truth.accelerometer]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BuiltInAccelerometers {
+    /// Yes: a second noiseless run (`fogcal verify`).
+    Check,
+    /// No: the accelerometer report is empty without `[truth.accelerometer]` (`fogcal report`,
+    /// whose run has no accelerometer rows then).
+    Skip,
+}
+
 /// Run the noiseless chain of `cfg` with its configured solver (no white noise and none of the
-/// configured noise models).
+/// configured noise models), and the accelerometers' (see the module doc).
 pub fn verify(cfg: &Config) -> Result<VerifyReport, RunError> {
+    verify_with(cfg, BuiltInAccelerometers::Check)
+}
+
+/// [`verify`], with or without the built-in accelerometer case.
+pub fn verify_with(
+    cfg: &Config,
+    built_in: BuiltInAccelerometers,
+) -> Result<VerifyReport, RunError> {
     let mut noiseless = cfg.spec(0).clone();
     noiseless.noise_model = crate::model::noise::NoiseModel::white();
-    let exp = Experiment::new(&noiseless)?;
-    let passes = exp.run_unit(&UnitNoise {
+    let passes = noiseless_passes(&noiseless)?;
+    let mut report = report(&cfg.name, &noiseless, &passes);
+    report.accelerometer = match noiseless.accelerometer {
+        Some(truth) => accelerometer_report(&noiseless, TRUTH_CONFIGURED, &truth, &passes),
+        None if built_in == BuiltInAccelerometers::Skip => report.accelerometer,
+        None => {
+            let mut with = noiseless.clone();
+            let truth = AccelerometerTruth::navigation_grade(0.0);
+            with.accelerometer = Some(truth);
+            let passes = noiseless_passes(&with)?;
+            accelerometer_report(&with, TRUTH_BUILT_IN, &truth, &passes)
+        }
+    };
+    Ok(report)
+}
+
+/// Every pass of the noiseless unit of `spec`, with the white noise and the accelerometer
+/// noise at 0.
+fn noiseless_passes(spec: &ExperimentSpec) -> Result<Vec<PassOutcome>, RunError> {
+    let mut spec = spec.clone();
+    if let Some(a) = spec.accelerometer.as_mut() {
+        a.vrw_m_s_sqrt_s = [0.0; 3];
+    }
+    Experiment::new(&spec)?.run_unit(&UnitNoise {
         sigma_index: 0,
         sigma_rad_s: 0.0,
         seed: 0,
-    })?;
-    Ok(report(&cfg.name, &noiseless, exp.truth(), &passes))
+    })
 }
 
-/// The report of the noiseless `passes` of `spec`, whose true coefficients are `truth`.
-fn report(
-    name: &str,
-    spec: &ExperimentSpec,
-    truth: &GyroErrors,
-    passes: &[PassOutcome],
-) -> VerifyReport {
+/// The largest |relative error| of the last pass of `reports`.
+fn worst_of_last(reports: &[PassReport]) -> f64 {
+    let last = reports.last().expect("at least one pass");
+    last.quantities
+        .iter()
+        .filter_map(|q| q.rel_error_pct)
+        .fold(0.0, |a: f64, b| a.max(b.abs()))
+}
+
+/// The report of the noiseless `passes` of `spec` (the gyro quantities; the accelerometer part
+/// empty, [`verify`] fills it).
+fn report(name: &str, spec: &ExperimentSpec, passes: &[PassOutcome]) -> VerifyReport {
     let mut methods = Vec::new();
     let mut max = std::collections::BTreeMap::new();
     for &method in &spec.methods {
         let reports: Vec<PassReport> = passes
             .iter()
-            .map(|p| pass_report(spec, truth, p, method))
+            .map(|p| pass_report(spec, &spec.truth, p, method))
             .collect();
-        let last = reports.last().expect("at least one pass");
-        let worst = last
-            .quantities
-            .iter()
-            .filter_map(|q| q.rel_error_pct)
-            .fold(0.0, |a: f64, b| a.max(b.abs()));
-        max.insert(method.name().to_string(), worst);
+        max.insert(method.name().to_string(), worst_of_last(&reports));
         methods.push(MethodReport {
             method,
             passes: reports,
@@ -117,6 +187,64 @@ fn report(
         solver: spec.solver,
         methods,
         max_abs_rel_error_pct: max,
+        accelerometer: AccelerometerReport {
+            truth: TRUTH_CONFIGURED,
+            methods: Vec::new(),
+            max_abs_rel_error_pct: std::collections::BTreeMap::new(),
+        },
+    }
+}
+
+/// The accelerometer report of the noiseless `passes` of `spec`, whose accelerometer truth is
+/// `truth` (from `source`).
+fn accelerometer_report(
+    spec: &ExperimentSpec,
+    source: &'static str,
+    truth: &AccelerometerTruth,
+    passes: &[PassOutcome],
+) -> AccelerometerReport {
+    let mut methods = Vec::new();
+    let mut max = std::collections::BTreeMap::new();
+    for &method in &spec.methods {
+        let reports: Vec<PassReport> = passes
+            .iter()
+            .map(|p| {
+                let est = p
+                    .accelerometer_estimate(method)
+                    .expect("a run with accelerometer errors estimates them");
+                PassReport {
+                    pass: p.pass,
+                    quantities: Quantity::ACCELEROMETER
+                        .iter()
+                        .map(|&q| quantity_report(q, truth.errors.value(q), est.value(q)))
+                        .collect(),
+                }
+            })
+            .collect();
+        max.insert(method.name().to_string(), worst_of_last(&reports));
+        methods.push(MethodReport {
+            method,
+            passes: reports,
+        });
+    }
+    AccelerometerReport {
+        truth: source,
+        methods,
+        max_abs_rel_error_pct: max,
+    }
+}
+
+/// One quantity's report from its truth and estimate in internal units.
+fn quantity_report(q: Quantity, truth: f64, estimate: f64) -> QuantityReport {
+    let unit = q.unit();
+    let (t, e) = (unit.from_internal(truth), unit.from_internal(estimate));
+    QuantityReport {
+        quantity: q,
+        unit: unit.symbol(),
+        truth: t,
+        estimate: e,
+        abs_error: e - t,
+        rel_error_pct: (t != 0.0).then(|| 100.0 * (e - t) / t),
     }
 }
 
@@ -136,17 +264,11 @@ fn pass_report(
         .quantities()
         .iter()
         .map(|&q| {
-            let unit = q.unit();
-            let t = unit.from_internal(truth.value(q));
-            let e = unit.from_internal(est.value(q).expect("solver determines its quantities"));
-            QuantityReport {
-                quantity: q,
-                unit: unit.symbol(),
-                truth: t,
-                estimate: e,
-                abs_error: e - t,
-                rel_error_pct: (t != 0.0).then(|| 100.0 * (e - t) / t),
-            }
+            quantity_report(
+                q,
+                truth.value(q),
+                est.value(q).expect("solver determines its quantities"),
+            )
         })
         .collect();
     PassReport {
@@ -159,7 +281,7 @@ impl VerifyReport {
     /// The quantities of the last pass that fail the check at `tolerance_pct`.
     pub fn failures(&self, tolerance_pct: f64) -> Vec<String> {
         let mut out = Vec::new();
-        for m in &self.methods {
+        for m in self.methods.iter().chain(&self.accelerometer.methods) {
             let last = m.passes.last().expect("at least one pass");
             for q in &last.quantities {
                 let bad = match q.rel_error_pct {
@@ -186,7 +308,7 @@ impl VerifyReport {
         out
     }
 
-    /// A human-readable table, like the paper's section 3.
+    /// A human-readable table, like the paper's section 3, then the accelerometers'.
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
@@ -195,40 +317,81 @@ impl VerifyReport {
             "fogcal verify: {} (noiseless), solver {}",
             self.config, self.solver
         );
-        for m in &self.methods {
-            for p in &m.passes {
-                let _ = writeln!(s, "\nmethod {}, pass {}", m.method.name(), p.pass);
-                let _ = writeln!(
-                    s,
-                    "  {:<6} {:>22} {:>22} {:>12} {:>14}",
-                    "", "truth", "estimate", "abs error", "rel error %"
-                );
-                for q in &p.quantities {
-                    let rel = q
-                        .rel_error_pct
-                        .map_or("-".to_string(), |r| format!("{r:+.3e}"));
-                    let unit = if q.unit.is_empty() {
-                        String::new()
-                    } else {
-                        format!(" {}", q.unit)
-                    };
-                    let _ = writeln!(
-                        s,
-                        "  {:<6} {:>22} {:>22} {:>+12.3e} {:>14}",
-                        q.quantity.name(),
-                        format!("{:.10e}{unit}", q.truth),
-                        format!("{:.10e}{unit}", q.estimate),
-                        q.abs_error,
-                        rel
-                    );
+        write_methods(&mut s, &self.methods, "", (6, 22));
+        write_max(
+            &mut s,
+            "max |relative error| of the last pass:",
+            &self.max_abs_rel_error_pct,
+        );
+        let acc = &self.accelerometer;
+        if !acc.methods.is_empty() {
+            let _ = writeln!(
+                s,
+                "\naccelerometers (noiseless, truth: {}{})",
+                acc.truth,
+                if acc.truth == TRUTH_BUILT_IN {
+                    ", the configuration has no [truth.accelerometer]"
+                } else {
+                    ""
                 }
-            }
-        }
-        let _ = writeln!(s, "\nmax |relative error| of the last pass:");
-        for (m, v) in &self.max_abs_rel_error_pct {
-            let _ = writeln!(s, "  {m:<12} {v:.3e} %");
+            );
+            write_methods(&mut s, &acc.methods, "accelerometers, ", (8, 24));
+            write_max(
+                &mut s,
+                "max |relative error| of the accelerometers' last pass:",
+                &acc.max_abs_rel_error_pct,
+            );
         }
         s
+    }
+}
+
+/// Every pass of `methods` as a table, the names and the values (truth, estimate) in columns
+/// `widths` wide.
+fn write_methods(
+    s: &mut String,
+    methods: &[MethodReport],
+    heading: &str,
+    (name_width, value_width): (usize, usize),
+) {
+    use std::fmt::Write;
+    for m in methods {
+        for p in &m.passes {
+            let _ = writeln!(s, "\n{heading}method {}, pass {}", m.method.name(), p.pass);
+            let _ = writeln!(
+                s,
+                "  {:<name_width$} {:>value_width$} {:>value_width$} {:>12} {:>14}",
+                "", "truth", "estimate", "abs error", "rel error %"
+            );
+            for q in &p.quantities {
+                let rel = q
+                    .rel_error_pct
+                    .map_or("-".to_string(), |r| format!("{r:+.3e}"));
+                let unit = if q.unit.is_empty() {
+                    String::new()
+                } else {
+                    format!(" {}", q.unit)
+                };
+                let _ = writeln!(
+                    s,
+                    "  {:<name_width$} {:>value_width$} {:>value_width$} {:>+12.3e} {:>14}",
+                    q.quantity.name(),
+                    format!("{:.10e}{unit}", q.truth),
+                    format!("{:.10e}{unit}", q.estimate),
+                    q.abs_error,
+                    rel
+                );
+            }
+        }
+    }
+}
+
+/// The largest errors per method under `title`.
+fn write_max(s: &mut String, title: &str, max: &std::collections::BTreeMap<String, f64>) {
+    use std::fmt::Write;
+    let _ = writeln!(s, "\n{title}");
+    for (m, v) in max {
+        let _ = writeln!(s, "  {m:<12} {v:.3e} %");
     }
 }
 

@@ -9,17 +9,28 @@ use crate::model::experiment::RunError;
 
 /// The noiseless verification of `cfg` as blocks.
 pub(super) fn blocks(cfg: &Config) -> Result<Vec<Block>, RunError> {
-    let report = verify::verify(cfg)?;
+    let report = verify::verify_with(cfg, verify::BuiltInAccelerometers::Skip)?;
     let mut blocks = vec![
         Block::Paragraph(format!(
             "The whole chain run once more without noise on the configuration of this run (solver {}). \
              Largest |relative error| per pass, in %; the paper's bound for its own experiment is {PAPER_TOLERANCE_PCT:e} %.",
             report.solver
         )),
-        worst_per_pass(&report),
+        worst_per_pass(&report.methods),
     ];
     for m in &report.methods {
         blocks.extend(last_pass(m));
+    }
+    let acc = &report.accelerometer.methods;
+    if !acc.is_empty() {
+        blocks.push(Block::Paragraph(
+            "The accelerometer coefficients of the same noiseless run (issue 16): largest |relative error| per pass, in %."
+                .into(),
+        ));
+        blocks.push(worst_per_pass(acc));
+        for m in acc {
+            blocks.extend(last_pass(m));
+        }
     }
     blocks.push(Block::Paragraph(verdict(&report)));
     Ok(blocks)
@@ -30,16 +41,14 @@ fn fmt_pct(v: Option<f64>) -> String {
 }
 
 /// The table of the largest |relative error| per method (rows) and pass (columns).
-fn worst_per_pass(report: &VerifyReport) -> Block {
-    let passes: Vec<u32> = report
-        .methods
+fn worst_per_pass(methods: &[MethodReport]) -> Block {
+    let passes: Vec<u32> = methods
         .first()
         .map(|m| m.passes.iter().map(|p| p.pass).collect())
         .unwrap_or_default();
     let mut header = vec!["method".to_string()];
     header.extend(passes.iter().map(|p| format!("pass {p}")));
-    let rows = report
-        .methods
+    let rows = methods
         .iter()
         .map(|m| {
             let mut row = vec![m.method.name().to_string()];

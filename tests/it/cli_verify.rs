@@ -138,3 +138,96 @@ fn issue_2_unknown_key_names_the_file_and_key() {
         "{err}"
     );
 }
+
+#[test]
+fn issue_16_verify_recovers_the_accelerometers_of_the_built_in_and_a_configured_truth() {
+    // Without [truth.accelerometer] (the embedded paper configuration): the built-in
+    // navigation-grade triad, all twelve within the paper's bound in the last pass, both methods;
+    // the paper method's first pass is visibly off (second order), so the check can fail.
+    let out = fogcal().args(["verify", "--json"]).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let acc = &v["accelerometer"];
+    assert_eq!(acc["truth"], "built-in navigation grade");
+    let names: Vec<&str> = fogcal::model::coefficients::Quantity::ACCELEROMETER
+        .iter()
+        .map(|q| q.name())
+        .collect();
+    let methods = acc["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    for m in methods {
+        let passes = m["passes"].as_array().unwrap();
+        assert_eq!(passes.len(), 4);
+        let last = passes[3]["quantities"].as_array().unwrap();
+        let got: Vec<&str> = last.iter().map(|q| q["name"].as_str().unwrap()).collect();
+        assert_eq!(got, names);
+        for q in last {
+            let rel = q["rel_error_pct"].as_f64().unwrap();
+            assert!(rel.abs() <= 4.8e-10, "{q}");
+        }
+        assert_eq!(last[0]["unit"], "micro-g");
+        assert_eq!(last[3]["unit"], "ppm");
+        assert_eq!(last[6]["unit"], "arcsec");
+        // The built-in truth is the documented one: 50 micro-g, 30 ppm, 10 arcsec.
+        assert_eq!(last[0]["truth"].as_f64().unwrap().round(), 50.0);
+        assert_eq!(last[3]["truth"].as_f64().unwrap().round(), 30.0);
+        assert_eq!(last[6]["truth"].as_f64().unwrap().round(), 10.0);
+    }
+    let first = methods[0]["passes"][0]["quantities"].as_array().unwrap();
+    let worst = first
+        .iter()
+        .map(|q| q["rel_error_pct"].as_f64().unwrap().abs())
+        .fold(0.0, f64::max);
+    assert!(worst > 1e-4, "paper pass 0: {worst:e} %");
+    // The gyro part is that of the configuration as written.
+    let text = String::from_utf8(fogcal().arg("verify").output().unwrap().stdout).unwrap();
+    assert!(text.contains("truth: built-in navigation grade"), "{text}");
+    assert!(
+        text.contains("accelerometers, method traditional, pass 3"),
+        "{text}"
+    );
+
+    // A configured truth (other values, a zero angle) and a latitude of -30 deg, both
+    // alignments: that truth is the one reported, and the zero is held to its group's scale.
+    let dir = tempdir();
+    for alignment in ["reference", "sensors"] {
+        let path = write_config(&dir, &format!("acc-{alignment}.toml"), |t| {
+            let t = t
+                .replacen("latitude_deg = 58.0", "latitude_deg = -30.0", 1)
+                .replacen(
+                    "[imu]",
+                    "[truth.accelerometer]\nbias_ug = [-120.0, 15.0, 40.0]\nscale_factor_ppm = [-60.0, 25.0, 10.0]\nmisalignment_arcsec = { xy = -4.0, yx = 7.0, zx = 0.0, xz = 3.0, yz = -9.0, zy = 2.0 }\nvrw_m_s_sqrt_h = 0.05\n\n[imu]",
+                    1,
+                );
+            t.replacen(
+                "alignment = \"reference\"",
+                &format!("alignment = \"{alignment}\""),
+                1,
+            )
+        });
+        let out = fogcal()
+            .args(["verify", "--json", path.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{alignment}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["accelerometer"]["truth"], "configuration");
+        let last = &v["accelerometer"]["methods"][0]["passes"][3]["quantities"];
+        assert_eq!(last[0]["truth"].as_f64().unwrap().round(), -120.0);
+        assert!(last[9]["rel_error_pct"].is_null(), "acc_v_zx has truth 0");
+        for m in ["paper", "traditional"] {
+            let max = v["accelerometer"]["max_abs_rel_error_pct"][m]
+                .as_f64()
+                .unwrap();
+            assert!(max <= 4.8e-10, "{alignment} {m}: {max}");
+        }
+    }
+}
