@@ -1,12 +1,18 @@
 //! Issue 16: accelerometers with errors, end to end. A sweep with `[truth.accelerometer]` runs,
 //! writes the same tables at every lane width, and moves only the paper method's gyro estimates
 //! (the traditional method never sees the accelerometers, and the gyro draws have streams of
-//! their own); bad accelerometer keys and orientation sets that cannot identify the
-//! accelerometers are refused with the key and the reason.
+//! their own); its estimates and summary have the twelve `acc_*` quantities of both methods under
+//! every solver, which `summary`, `plot`, `report` and `compare` show; bad accelerometer keys and
+//! orientation sets that cannot identify the accelerometers are refused with the key and the
+//! reason.
 
 use std::path::Path;
 
-use crate::support::{assert_same_tables, fogcal_fails, p, run_sweep, smoke_with, tables, tempdir};
+use crate::support::{
+    Tables, assert_same_tables, fogcal_fails, fogcal_ok, p, run_sweep, smoke_with, tables, tempdir,
+    text,
+};
+use fogcal::model::coefficients::Quantity;
 use fogcal::model::spec::Method;
 
 const ACCELEROMETERS: &str = "[truth.accelerometer]
@@ -44,9 +50,23 @@ fn issue_16_every_width_writes_the_same_tables_with_accelerometer_errors() {
     let ideal_dir = dir.path().join("ideal");
     run_sweep(&smoke_with(dir.path(), "ideal.toml", &[]), &ideal_dir, &[]);
     let ideal = tables(&ideal_dir);
-    assert_eq!(ideal.estimates.len(), reference.estimates.len());
+    // Without [truth.accelerometer] no accelerometer row (the nightly baseline's exact compare,
+    // compare::issue4_nightly_recipe..., checks that those tables are the same bits as before).
+    assert!(
+        !ideal
+            .estimates
+            .iter()
+            .any(|r| r.quantity.is_accelerometer())
+    );
+    assert!(!ideal.summary.iter().any(|r| r.quantity.is_accelerometer()));
+    let gyro: Vec<_> = reference
+        .estimates
+        .iter()
+        .filter(|r| !r.quantity.is_accelerometer())
+        .collect();
+    assert_eq!(ideal.estimates.len(), gyro.len());
     let mut moved = 0;
-    for (a, b) in ideal.estimates.iter().zip(&reference.estimates) {
+    for (a, b) in ideal.estimates.iter().zip(gyro) {
         assert_eq!(
             (
                 a.sigma_index,
@@ -77,6 +97,124 @@ fn issue_16_every_width_writes_the_same_tables_with_accelerometer_errors() {
     assert!(
         moved > 0,
         "the paper's gyro estimates see the accelerometers"
+    );
+    accelerometer_rows_are_complete(&reference);
+    accelerometer_rows_reach_the_tools(&reference_dir, &dir.path().join("lanes-4"));
+}
+
+/// The twelve accelerometer quantities of both methods under every solver of every (grid point,
+/// seed, pass), after the solver's gyro quantities, with their documented truths and units, the
+/// same values under every solver (one least squares), and in the summary.
+fn accelerometer_rows_are_complete(t: &Tables) {
+    use std::collections::BTreeMap;
+    let mut blocks: BTreeMap<(u32, u32, u32, String, String), Vec<Quantity>> = BTreeMap::new();
+    let mut values: BTreeMap<(u32, u32, u32, String, Quantity), Vec<u64>> = BTreeMap::new();
+    for r in &t.estimates {
+        let key = (r.sigma_index, r.seed, r.pass, r.method.name().to_string());
+        blocks
+            .entry((
+                key.0,
+                key.1,
+                key.2,
+                key.3.clone(),
+                r.solver.name().to_string(),
+            ))
+            .or_default()
+            .push(r.quantity);
+        if r.quantity.is_accelerometer() {
+            values
+                .entry((key.0, key.1, key.2, key.3, r.quantity))
+                .or_default()
+                .push(r.estimate.to_bits());
+            let want = match r.quantity.name() {
+                "acc_b_x" => Some((50.0, "micro-g")),
+                "acc_k_z" => Some((50.0, "ppm")),
+                "acc_v_yz" => Some((12.0, "arcsec")),
+                _ => None,
+            };
+            if let Some((truth, unit)) = want {
+                assert!((r.truth - truth).abs() < 1e-9 * truth, "{r:?}");
+                assert_eq!(r.quantity.unit().symbol(), unit);
+            }
+            // With a VRW of 0.02 m/s/sqrt(h) the estimates are off, but by little.
+            let rel = r.rel_error.expect("no zero truth here");
+            assert!(rel != 0.0 && rel.abs() < 0.5, "{r:?}");
+        }
+    }
+    let solvers: std::collections::BTreeSet<&str> = blocks.keys().map(|k| k.4.as_str()).collect();
+    assert!(solvers.len() >= 2, "{solvers:?}");
+    for (key, qs) in &blocks {
+        let n = qs.len();
+        assert!(n == 9 + 12 || n == 15 + 12, "{key:?}: {n} quantities");
+        assert_eq!(qs[n - 12..], Quantity::ACCELEROMETER, "{key:?}");
+    }
+    for (key, v) in &values {
+        assert_eq!(v.len(), solvers.len(), "{key:?}");
+        assert!(
+            v.iter().all(|x| *x == v[0]),
+            "{key:?}: differs between solvers"
+        );
+    }
+    let summary: Vec<_> = t
+        .summary
+        .iter()
+        .filter(|r| r.quantity.is_accelerometer())
+        .collect();
+    assert_eq!(summary.len() % 12, 0);
+    assert!(!summary.is_empty());
+    for r in summary {
+        assert!(
+            r.rel_error_rms.is_some() && r.abs_error_rms.is_some(),
+            "{r:?}"
+        );
+    }
+}
+
+/// `summary`, `plot`, `report` and `compare` of a run with accelerometer rows.
+fn accelerometer_rows_reach_the_tools(run: &std::path::Path, other: &std::path::Path) {
+    let out = text(&fogcal_ok(["summary", p(run)]).stdout);
+    for head in ["acc_b_x, %", "acc_k_y, %", "acc_v_zy, %"] {
+        assert!(out.contains(head), "{head} not in\n{out}");
+    }
+    let figures = run.join("figures");
+    let listed = text(&fogcal_ok(["plot", p(run), "--out", p(&figures)]).stdout);
+    for stem in [
+        "fig6a_accelerometer_biases",
+        "fig6b_accelerometer_scale_factors",
+        "fig6c_accelerometer_misalignments",
+    ] {
+        let file = figures.join(format!("{stem}.svg"));
+        assert!(listed.contains(stem), "{listed}");
+        let svg = std::fs::read_to_string(&file).unwrap();
+        assert!(svg.contains("acc_"), "{stem} has no accelerometer legend");
+    }
+    let report = run.join("report.md");
+    fogcal_ok([
+        "report",
+        p(run),
+        "--format",
+        "markdown",
+        "--out",
+        p(&report),
+    ]);
+    let md = std::fs::read_to_string(&report).unwrap();
+    for needle in [
+        "acc_b_x",
+        "micro-g",
+        "acc_v_xy",
+        "arcsec",
+        "fig6a_accelerometer_biases",
+    ] {
+        assert!(md.contains(needle), "{needle} not in the report");
+    }
+    // The same tables at another lane width: an exact comparison over every cell, the
+    // accelerometer cells included.
+    let cmp = text(&fogcal_ok(["compare", p(run), p(other)]).stdout);
+    assert!(cmp.contains("differences: 0"), "{cmp}");
+    let estimates = tables(run).estimates.len();
+    assert!(
+        cmp.contains(&format!("{estimates} estimates")),
+        "every row compared, the accelerometers' too: {cmp}"
     );
 }
 
