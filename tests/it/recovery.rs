@@ -1,7 +1,8 @@
 //! Issue 2: noiseless recovery does not depend on the paper's values, and the mechanisms the
-//! method rests on (exact vector feedback, the blind spot of the scalar method).
+//! method rests on (exact vector feedback, the blind spot of the scalar method); issue 16: the
+//! same with accelerometer errors, gyros and accelerometers recovered together.
 
-use fogcal::config::{Config, PAPER_TOML, RawConfig, RawMisalignment};
+use fogcal::config::{Config, PAPER_TOML, RawAccelerometer, RawConfig, RawMisalignment};
 use fogcal::model::alignment::Alignment;
 use fogcal::model::calibration::Solver;
 use fogcal::model::coefficients::Quantity;
@@ -207,4 +208,44 @@ fn issue_2_first_pass_error_is_second_order_in_the_coefficients() {
     };
     let ratio = first(1.0) / first(0.5);
     assert!((3.0..5.0).contains(&ratio), "ratio {ratio}");
+}
+
+#[test]
+fn issue_16_gyros_and_accelerometers_recover_together_on_other_truths_latitudes_and_alignments() {
+    // Two other gyro truths and latitudes (20 and -35 deg), each with an accelerometer truth of
+    // its own (one with a zero angle), both alignments: `verify`'s check of the last pass, at
+    // the paper's bound, on all nine gyro quantities and all twelve accelerometer coefficients
+    // of both methods, estimated together in one noiseless run.
+    let accelerometers = [
+        "bias_ug = [-120.0, 15.0, 40.0]\nscale_factor_ppm = [-60.0, 25.0, 10.0]\nmisalignment_arcsec = { xy = -4.0, yx = 7.0, zx = 0.0, xz = 3.0, yz = -9.0, zy = 2.0 }",
+        "bias_ug = [300.0, -80.0, 5.0]\nscale_factor_ppm = [150.0, -40.0, 90.0]\nmisalignment_arcsec = { xy = 30.0, yx = -25.0, zx = 12.0, xz = -18.0, yz = 6.0, zy = 40.0 }",
+    ];
+    let sets = coefficient_sets();
+    for (i, (lat, dk, bias, mis)) in [sets[0].clone(), sets[3].clone()].into_iter().enumerate() {
+        for alignment in [Alignment::Reference, Alignment::Sensors] {
+            let mut raw = paper_raw();
+            raw.site.latitude_deg = lat;
+            raw.truth.scale_factor = dk;
+            raw.truth.bias_deg_per_h = bias;
+            raw.truth.misalignment_deg = mis.clone();
+            raw.run.alignment = alignment;
+            let acc: RawAccelerometer = toml::from_str(accelerometers[i]).unwrap();
+            raw.truth.accelerometer = Some(acc);
+            let cfg = Config::validate(raw).unwrap();
+            let report = fogcal::analysis::verify::verify(&cfg).unwrap();
+            let what = format!("lat {lat}, {}", alignment.spelling());
+            assert_eq!(report.accelerometer.truth, "configuration", "{what}");
+            assert_eq!(report.accelerometer.methods.len(), 2, "{what}");
+            let failures = report.failures(4.8e-10);
+            assert!(failures.is_empty(), "{what}: {failures:?}");
+            // The check can fail: the paper method's first pass is off at second order.
+            let first = &report.accelerometer.methods[0].passes[0];
+            let worst = first
+                .quantities
+                .iter()
+                .filter_map(|q| q.rel_error_pct)
+                .fold(0.0f64, |a, b| a.max(b.abs()));
+            assert!(worst > 1e-6, "{what}: pass 0 {worst:e} %");
+        }
+    }
 }
