@@ -344,23 +344,19 @@ impl Quantity {
 
     /// Every gyro quantity: the nine scalar ones then the six misalignments (the vector
     /// solver's).
-    pub const GYRO: [Quantity; 15] = [
-        Quantity::DkX,
-        Quantity::DkY,
-        Quantity::DkZ,
-        Quantity::WnX,
-        Quantity::WnY,
-        Quantity::WnZ,
-        Quantity::DXy,
-        Quantity::DYz,
-        Quantity::DXz,
-        Quantity::VXy,
-        Quantity::VYx,
-        Quantity::VXz,
-        Quantity::VZx,
-        Quantity::VYz,
-        Quantity::VZy,
-    ];
+    pub const GYRO: [Quantity; 15] = {
+        let mut all = [Quantity::DkX; 15];
+        let mut i = 0;
+        while i < 15 {
+            all[i] = if i < 9 {
+                Self::SCALAR[i]
+            } else {
+                Self::MISALIGNMENTS[i - 9]
+            };
+            i += 1;
+        }
+        all
+    };
 
     /// The twelve accelerometer coefficients (issue 16), in
     /// [`crate::model::accelerometer::AccelerometerErrors::values`] order.
@@ -380,35 +376,19 @@ impl Quantity {
     ];
 
     /// Every quantity, in the model's order: the gyros' then the accelerometers'.
-    pub const ALL: [Quantity; 27] = [
-        Quantity::DkX,
-        Quantity::DkY,
-        Quantity::DkZ,
-        Quantity::WnX,
-        Quantity::WnY,
-        Quantity::WnZ,
-        Quantity::DXy,
-        Quantity::DYz,
-        Quantity::DXz,
-        Quantity::VXy,
-        Quantity::VYx,
-        Quantity::VXz,
-        Quantity::VZx,
-        Quantity::VYz,
-        Quantity::VZy,
-        Quantity::AccBX,
-        Quantity::AccBY,
-        Quantity::AccBZ,
-        Quantity::AccKX,
-        Quantity::AccKY,
-        Quantity::AccKZ,
-        Quantity::AccVXy,
-        Quantity::AccVYx,
-        Quantity::AccVXz,
-        Quantity::AccVZx,
-        Quantity::AccVYz,
-        Quantity::AccVZy,
-    ];
+    pub const ALL: [Quantity; 27] = {
+        let mut all = [Quantity::DkX; 27];
+        let mut i = 0;
+        while i < 27 {
+            all[i] = if i < 15 {
+                Self::GYRO[i]
+            } else {
+                Self::ACCELEROMETER[i - 15]
+            };
+            i += 1;
+        }
+        all
+    };
 
     /// Whether this is an accelerometer coefficient (`acc_*`).
     pub fn is_accelerometer(self) -> bool {

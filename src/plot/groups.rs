@@ -3,57 +3,50 @@
 //! accelerometer errors in the truth (issue 16) three for the accelerometers' biases, scale
 //! factors and misalignments (`fig6a`-`fig6c`). Every quantity belongs to exactly one group.
 
-use crate::model::coefficients::Quantity;
+use crate::model::coefficients::{Quantity, QuantityGroup};
 
-/// One group: its file stem, its title and its members, in the paper's order.
+/// One group: its file stem, its title and the model's group of its members.
 struct Group {
     stem: &'static str,
     title: &'static str,
-    members: &'static [Quantity],
+    members: QuantityGroup,
 }
 
 const GROUPS: [Group; 7] = [
     Group {
         stem: "fig2_scale_factors",
         title: "Scale factors dk",
-        members: &[Quantity::DkX, Quantity::DkY, Quantity::DkZ],
+        members: QuantityGroup::ScaleFactors,
     },
     Group {
         stem: "fig3_biases",
         title: "Biases w_n",
-        members: &[Quantity::WnX, Quantity::WnY, Quantity::WnZ],
+        members: QuantityGroup::Biases,
     },
     Group {
         stem: "fig4_misalignment_differences",
         title: "Misalignment differences D",
-        members: &[Quantity::DXy, Quantity::DYz, Quantity::DXz],
+        members: QuantityGroup::MisalignmentDifferences,
     },
     Group {
         stem: "fig4b_misalignment_angles",
         title: "Misalignment angles v (vector solver)",
-        members: &Quantity::MISALIGNMENTS,
+        members: QuantityGroup::MisalignmentAngles,
     },
     Group {
         stem: "fig6a_accelerometer_biases",
         title: "Accelerometer biases acc_b",
-        members: &[Quantity::AccBX, Quantity::AccBY, Quantity::AccBZ],
+        members: QuantityGroup::AccelerometerBiases,
     },
     Group {
         stem: "fig6b_accelerometer_scale_factors",
         title: "Accelerometer scale factors acc_k",
-        members: &[Quantity::AccKX, Quantity::AccKY, Quantity::AccKZ],
+        members: QuantityGroup::AccelerometerScaleFactors,
     },
     Group {
         stem: "fig6c_accelerometer_misalignments",
         title: "Accelerometer misalignments acc_v",
-        members: &[
-            Quantity::AccVXy,
-            Quantity::AccVYx,
-            Quantity::AccVXz,
-            Quantity::AccVZx,
-            Quantity::AccVYz,
-            Quantity::AccVZy,
-        ],
+        members: QuantityGroup::AccelerometerMisalignments,
     },
 ];
 
@@ -67,7 +60,7 @@ pub(crate) fn quantity_groups(
         .map(|g| {
             let members: Vec<Quantity> = quantities
                 .clone()
-                .filter(|q| g.members.contains(q))
+                .filter(|q| q.group() == g.members)
                 .collect();
             (g.stem, g.title, members)
         })
@@ -85,7 +78,7 @@ mod tests {
     fn the_groups_partition_the_quantities() {
         for q in Quantity::ALL {
             assert_eq!(
-                GROUPS.iter().filter(|g| g.members.contains(&q)).count(),
+                GROUPS.iter().filter(|g| g.members == q.group()).count(),
                 1,
                 "{q}"
             );
@@ -95,10 +88,7 @@ mod tests {
         assert_eq!(flat, Quantity::ALL);
         assert_eq!(groups[3].0, "fig4b_misalignment_angles");
         assert_eq!(groups[4].0, "fig6a_accelerometer_biases");
-        // A group is one of the model's quantity groups.
-        for g in &GROUPS {
-            assert!(g.members.iter().all(|q| q.group() == g.members[0].group()));
-        }
+        assert_eq!(groups[6].2.len(), 6);
         // Only groups with members.
         let one = quantity_groups([Quantity::WnY, Quantity::DkZ].into_iter());
         assert_eq!(one.len(), 2);
