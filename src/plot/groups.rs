@@ -1,36 +1,52 @@
 //! The groups of quantities that share a figure: the paper's figures 2-4 (scale factors,
-//! biases, misalignment differences) and a fourth for the vector solver's six angles. Every
-//! quantity belongs to exactly one group.
+//! biases, misalignment differences), a fourth for the vector solver's six angles, and with
+//! accelerometer errors in the truth (issue 16) three for the accelerometers' biases, scale
+//! factors and misalignments (`fig6a`-`fig6c`). Every quantity belongs to exactly one group.
 
-use crate::model::coefficients::Quantity;
+use crate::model::coefficients::{Quantity, QuantityGroup};
 
-/// One group: its file stem, its title and its members, in the paper's order.
+/// One group: its file stem, its title and the model's group of its members.
 struct Group {
     stem: &'static str,
     title: &'static str,
-    members: &'static [Quantity],
+    members: QuantityGroup,
 }
 
-const GROUPS: [Group; 4] = [
+const GROUPS: [Group; 7] = [
     Group {
         stem: "fig2_scale_factors",
         title: "Scale factors dk",
-        members: &[Quantity::DkX, Quantity::DkY, Quantity::DkZ],
+        members: QuantityGroup::ScaleFactors,
     },
     Group {
         stem: "fig3_biases",
         title: "Biases w_n",
-        members: &[Quantity::WnX, Quantity::WnY, Quantity::WnZ],
+        members: QuantityGroup::Biases,
     },
     Group {
         stem: "fig4_misalignment_differences",
         title: "Misalignment differences D",
-        members: &[Quantity::DXy, Quantity::DYz, Quantity::DXz],
+        members: QuantityGroup::MisalignmentDifferences,
     },
     Group {
         stem: "fig4b_misalignment_angles",
         title: "Misalignment angles v (vector solver)",
-        members: &Quantity::MISALIGNMENTS,
+        members: QuantityGroup::MisalignmentAngles,
+    },
+    Group {
+        stem: "fig6a_accelerometer_biases",
+        title: "Accelerometer biases acc_b",
+        members: QuantityGroup::AccelerometerBiases,
+    },
+    Group {
+        stem: "fig6b_accelerometer_scale_factors",
+        title: "Accelerometer scale factors acc_k",
+        members: QuantityGroup::AccelerometerScaleFactors,
+    },
+    Group {
+        stem: "fig6c_accelerometer_misalignments",
+        title: "Accelerometer misalignments acc_v",
+        members: QuantityGroup::AccelerometerMisalignments,
     },
 ];
 
@@ -44,7 +60,7 @@ pub(crate) fn quantity_groups(
         .map(|g| {
             let members: Vec<Quantity> = quantities
                 .clone()
-                .filter(|q| g.members.contains(q))
+                .filter(|q| q.group() == g.members)
                 .collect();
             (g.stem, g.title, members)
         })
@@ -62,7 +78,7 @@ mod tests {
     fn the_groups_partition_the_quantities() {
         for q in Quantity::ALL {
             assert_eq!(
-                GROUPS.iter().filter(|g| g.members.contains(&q)).count(),
+                GROUPS.iter().filter(|g| g.members == q.group()).count(),
                 1,
                 "{q}"
             );
@@ -71,6 +87,8 @@ mod tests {
         let flat: Vec<Quantity> = groups.iter().flat_map(|g| g.2.clone()).collect();
         assert_eq!(flat, Quantity::ALL);
         assert_eq!(groups[3].0, "fig4b_misalignment_angles");
+        assert_eq!(groups[4].0, "fig6a_accelerometer_biases");
+        assert_eq!(groups[6].2.len(), 6);
         // Only groups with members.
         let one = quantity_groups([Quantity::WnY, Quantity::DkZ].into_iter());
         assert_eq!(one.len(), 2);
