@@ -27,6 +27,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use super::error::FigureDataError;
+use super::predicted::Predictions;
 use super::spread::Spread;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
@@ -54,6 +55,12 @@ pub struct Curve {
     pub quantity: Quantity,
     /// Its values, by increasing noise.
     pub points: Vec<Point>,
+    /// The predicted std of the relative error (issue 15, see `predicted`), `(sigma, %)` by
+    /// increasing noise, at the points whose summary row has it (none for a run without the
+    /// prediction columns).
+    pub predicted: Vec<(f64, f64)>,
+    /// The Cramér-Rao bound on that std, `(sigma, %)`, where the summary has it.
+    pub bound: Vec<(f64, f64)>,
 }
 
 /// One method's panel.
@@ -76,6 +83,9 @@ pub struct GroupFigure {
     pub panels: Vec<Panel>,
     /// Notes printed under the title (left-out quantities, sigma = 0).
     pub notes: Vec<String>,
+    /// The lines under the notes that say what the predicted and bound lines are (empty when
+    /// no line of the figure has them).
+    pub prediction: Vec<String>,
 }
 
 /// The ratio of the rms errors of `other` to `reference`, per quantity, against sigma.
@@ -226,14 +236,36 @@ fn choose(
     Ok((pass, solver))
 }
 
-/// Builds the figures. `summary_axes`/`estimates_axes` are the tables' `axis_*` columns. The
-/// solver defaults to `default_solver` when it is in the tables, else to the first one.
-/// Errors say what the tables lack.
+/// Builds the figures, without the predicted lines (see [`build_with_predictions`]).
 pub fn build(
     summary: &[SummaryRow],
     summary_axes: &[AxisColumn],
     estimates: &[EstimateRow],
     estimates_axes: &[AxisColumn],
+    selection: &Selection,
+    default_solver: Option<&str>,
+) -> Result<Vec<FigureSet>, FigureDataError> {
+    build_with_predictions(
+        summary,
+        summary_axes,
+        estimates,
+        estimates_axes,
+        &Predictions::default(),
+        selection,
+        default_solver,
+    )
+}
+
+/// Builds the figures. `summary_axes`/`estimates_axes` are the tables' `axis_*` columns;
+/// `predictions` the summary's prediction columns, drawn in the figures against sigma (empty:
+/// no predicted lines). The solver defaults to `default_solver` when it is in the tables, else
+/// to the first one. Errors say what the tables lack.
+pub fn build_with_predictions(
+    summary: &[SummaryRow],
+    summary_axes: &[AxisColumn],
+    estimates: &[EstimateRow],
+    estimates_axes: &[AxisColumn],
+    predictions: &Predictions,
     selection: &Selection,
     default_solver: Option<&str>,
 ) -> Result<Vec<FigureSet>, FigureDataError> {
@@ -249,7 +281,10 @@ pub fn build(
     let several = combos.len() > 1;
     let mut sets: Vec<FigureSet> = combos
         .iter()
-        .map(|(axes, rows)| super::sigma::figure_set(axes, rows, several, pass, solver, &spread))
+        .map(|(axes, rows)| {
+            let sel = (pass, solver);
+            super::sigma::figure_set(axes, rows, several, sel, &spread, predictions)
+        })
         .collect();
     if several {
         // Against sigma, a single noise level is one dot per coefficient: leave those out.
@@ -552,6 +587,87 @@ mod tests {
         assert_eq!(sets[3].grids[0].stem, "fig2_scale_factors_grid_sigma1");
         // Numeric order: 50 before 100.
         assert_eq!(sets[2].grids[0].points, ["rate 50", "rate 100"]);
+    }
+
+    #[test]
+    fn the_predicted_std_and_the_bound_follow_their_cells_and_the_caption_counts_the_bias() {
+        use crate::store::tables::PredictionColumns;
+        // dk_x at three noise levels, both methods; predictions for every cell but the paper
+        // method's at sigma_index 1, and a bound only for the traditional method.
+        let mut rows = Vec::new();
+        let mut columns = Vec::new();
+        for s in 0..3 {
+            for m in [Method::Traditional, Method::Paper] {
+                let mut r = summary_row(s, m, Quantity::DkX, Some(1e-3));
+                // A mean error of 10 standard errors at the last level of the paper method.
+                r.rel_error_mean = Some(if m == Method::Paper && s == 2 {
+                    1e-2
+                } else {
+                    0.0
+                });
+                r.rel_error_sem = Some(1e-3);
+                if !(m == Method::Paper && s == 1) {
+                    let scale = f64::from(s + 1) * if m == Method::Paper { 1.0 } else { 2.0 };
+                    columns.push(PredictionColumns {
+                        sigma_index: s,
+                        pass: r.pass,
+                        method: m,
+                        solver: r.solver,
+                        quantity: r.quantity,
+                        abs_error_std_predicted: Some(scale),
+                        rel_error_std_predicted: Some(1e-3 * scale),
+                        abs_error_std_bound: (m == Method::Traditional).then_some(0.5 * scale),
+                        rel_error_std_bound: (m == Method::Traditional).then_some(0.5e-3 * scale),
+                    });
+                }
+                rows.push(r);
+            }
+        }
+        let predictions = Predictions::new(Some(columns));
+        let sets = build_with_predictions(
+            &rows,
+            &[],
+            &[],
+            &[],
+            &predictions,
+            &Selection::default(),
+            None,
+        )
+        .unwrap();
+        let fig2 = &sets[0].groups[0];
+        let (paper, traditional) = (&fig2.panels[0].curves[0], &fig2.panels[1].curves[0]);
+        // (sigma, %) at the cells that have them, by increasing sigma.
+        let pct = |x: f64| 100.0 * x;
+        assert_eq!(
+            paper.predicted,
+            [(1e-8, pct(1e-3)), (1e-6, pct(1e-3 * 3.0))]
+        );
+        assert!(paper.bound.is_empty());
+        let levels = [1e-8, 1e-7, 1e-6];
+        let traditional_at = |f: f64| -> Vec<(f64, f64)> {
+            (0..3)
+                .map(|s| (levels[s], pct(f * ((s + 1) as f64 * 2.0))))
+                .collect()
+        };
+        assert_eq!(traditional.predicted, traditional_at(1e-3));
+        assert_eq!(traditional.bound, traditional_at(0.5e-3));
+        // Five points have a prediction; one of them a significant mean error.
+        assert_eq!(fig2.prediction.len(), 2);
+        assert!(
+            fig2.prediction[1].contains("at 1 of 5 points"),
+            "{:?}",
+            fig2.prediction
+        );
+        // Without predictions: no lines and no caption.
+        let plain = build(&rows, &[], &[], &[], &Selection::default(), None).unwrap();
+        let fig2 = &plain[0].groups[0];
+        assert!(fig2.prediction.is_empty());
+        assert!(
+            fig2.panels
+                .iter()
+                .flat_map(|p| &p.curves)
+                .all(|c| c.predicted.is_empty() && c.bound.is_empty())
+        );
     }
 
     #[test]

@@ -93,15 +93,15 @@ pub(crate) fn title_block<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Fills `root` white, draws the title and subtitle at its top; the area below.
+/// Fills `root` white, draws the title and the subtitle's lines at its top; the area below.
 fn header<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-    subtitle: &str,
+    subtitle: &[String],
 ) -> DrawResult<DrawingArea<DB, Shift>> {
     root.fill(&WHITE).map_err(err)?;
-    let (head, body) = root.split_vertically(70);
-    title_block(&head, title, &[subtitle.to_string()], 18)?;
+    let (head, body) = root.split_vertically(46 + 24 * subtitle.len() as u32);
+    title_block(&head, title, subtitle, 18)?;
     Ok(body)
 }
 
@@ -156,14 +156,20 @@ fn positive_ranges(fig: &GroupFigure) -> Option<((f64, f64), (f64, f64))> {
         .flat_map(|p| &p.curves)
         .flat_map(|c| &c.points);
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for p in points {
-        x0 = x0.min(p.sigma_rad_s);
-        x1 = x1.max(p.sigma_rad_s);
-        for y in [p.rms_pct, p.p05_pct, p.p95_pct] {
-            if y > 0.0 {
-                y0 = y0.min(y);
-                y1 = y1.max(y);
-            }
+    let lines = fig
+        .panels
+        .iter()
+        .flat_map(|p| &p.curves)
+        .flat_map(|c| c.predicted.iter().chain(&c.bound));
+    let values = points
+        .flat_map(|p| [p.rms_pct, p.p05_pct, p.p95_pct].map(|y| (p.sigma_rad_s, y)))
+        .chain(lines.copied());
+    for (x, y) in values {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        if y > 0.0 {
+            y0 = y0.min(y);
+            y1 = y1.max(y);
         }
     }
     (x0 <= x1 && y0 <= y1).then_some(((x0, x1), (y0, y1)))
@@ -183,7 +189,9 @@ pub fn group_figure<DB: DrawingBackend>(
         subtitle.push_str(n);
         subtitle.push('.');
     }
-    let body = header(root, &fig.title, &subtitle)?;
+    let mut lines = vec![subtitle];
+    lines.extend(fig.prediction.iter().cloned());
+    let body = header(root, &fig.title, &lines)?;
     let Some(((x0, x1), (y0, y1))) = positive_ranges(fig) else {
         return nothing_to_draw(&body, "no positive values to draw on log axes", (40, 40));
     };
@@ -225,8 +233,37 @@ fn group_panel<DB: DrawingBackend>(
     for curve in &panel.curves {
         band(&mut chart, curve, style::of(curve.quantity).colour, y0)?;
     }
+    // The line kind tells Monte Carlo (solid), prediction (dashed) and bound (dotted) apart
+    // here, so every Monte Carlo line is solid (the angles' dashed line is for the method
+    // figure, where 15 quantities share one chart); the colour tells the quantities apart.
     for curve in &panel.curves {
-        curve_line(&mut chart, curve, style::of(curve.quantity))?;
+        let style = QuantityStyle {
+            dashed: false,
+            ..style::of(curve.quantity)
+        };
+        predicted_lines(&mut chart, curve, style.colour)?;
+        curve_line(&mut chart, curve, style)?;
+    }
+    if panel.curves.iter().any(|c| !c.predicted.is_empty()) {
+        chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(err)?
+            .label(PREDICTED_LABEL)
+            .legend(|(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (12, 0)], LEGEND_GREY.stroke_width(2))
+                    + PathElement::new(vec![(18, 0), (30, 0)], LEGEND_GREY.stroke_width(2))
+            });
+    }
+    if panel.curves.iter().any(|c| !c.bound.is_empty()) {
+        chart
+            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+            .map_err(err)?
+            .label(BOUND_LABEL)
+            .legend(|(x, y)| {
+                let dot = |dx: i32| Circle::new((dx, 0), DOT_RADIUS, LEGEND_GREY.filled());
+                EmptyElement::at((x, y)) + dot(2) + dot(10) + dot(18) + dot(26)
+            });
     }
     chart
         .configure_series_labels()
@@ -275,6 +312,51 @@ fn band<DB: DrawingBackend>(
             ))
             .map_err(err)?;
     }
+    Ok(())
+}
+
+/// The legend's entries of the predicted and the bound lines (one each per panel, in grey: the
+/// line kind is what they explain, the colour is the quantity's).
+pub const PREDICTED_LABEL: &str = "predicted std (dashed)";
+/// See [`PREDICTED_LABEL`].
+pub const BOUND_LABEL: &str = "Cramér-Rao bound (dotted)";
+
+/// The grey of the legend's samples of the predicted and bound lines.
+const LEGEND_GREY: RGBColor = RGBColor(70, 70, 70);
+
+/// Dash and gap of a predicted line, pixels: longer than the band outlines' (6, 4), so that the
+/// two dashed kinds are told apart where a band edge runs near a predicted line.
+const PREDICTED_DASH: (u32, u32) = (14, 8);
+
+/// Radius of the dots of a bound line, pixels.
+const DOT_RADIUS: i32 = 2;
+
+/// A curve's predicted std, dashed (thinner than the Monte Carlo line, no markers), and its
+/// bound, dotted, in the quantity's colour.
+fn predicted_lines<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>,
+    curve: &Curve,
+    colour: RGBColor,
+) -> DrawResult<()> {
+    let positive = |line: &[(f64, f64)]| -> Vec<(f64, f64)> {
+        line.iter().copied().filter(|p| p.1 > 0.0).collect()
+    };
+    chart
+        .draw_series(DashedLineSeries::new(
+            positive(&curve.predicted),
+            PREDICTED_DASH.0,
+            PREDICTED_DASH.1,
+            colour.stroke_width(2),
+        ))
+        .map_err(err)?;
+    chart
+        .draw_series(DottedLineSeries::new(
+            positive(&curve.bound),
+            0,
+            8,
+            move |c| Circle::new(c, DOT_RADIUS, colour.filled()),
+        ))
+        .map_err(err)?;
     Ok(())
 }
 
@@ -359,7 +441,7 @@ pub fn ratio_figure<DB: DrawingBackend>(
         "{context}. Above 1: the {} method is more accurate; below 1: the {} method is. Log x axis.",
         fig.reference, fig.other
     );
-    let body = header(root, &fig.title, &subtitle)?;
+    let body = header(root, &fig.title, &[subtitle])?;
     let pts = fig.curves.iter().flat_map(|(_, p)| p);
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, 1.0_f64, 1.0_f64);
     for &(x, y) in pts {
@@ -540,6 +622,87 @@ pub fn to_rgb(fig: &FigureRef<'_>, context: &str) -> DrawResult<Vec<u8>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::coefficients::Quantity;
+    use crate::model::spec::Method;
+    use crate::plot::data::Point;
+
+    /// A one-panel figure of dk_x at two noise levels, with or without the predicted lines.
+    fn figure(with_prediction: bool) -> GroupFigure {
+        let points = [1e-8, 1e-6]
+            .map(|s| Point {
+                sigma_rad_s: s,
+                rms_pct: 1e6 * s,
+                p05_pct: 0.5e6 * s,
+                p95_pct: 2e6 * s,
+            })
+            .to_vec();
+        let line = |f: f64| {
+            if with_prediction {
+                points
+                    .iter()
+                    .map(|p| (p.sigma_rad_s, f * p.rms_pct))
+                    .collect()
+            } else {
+                Vec::new()
+            }
+        };
+        GroupFigure {
+            stem: "fig2".into(),
+            title: "Scale factors".into(),
+            panels: vec![Panel {
+                method: Method::Paper,
+                curves: vec![Curve {
+                    quantity: Quantity::DkX,
+                    predicted: line(0.9),
+                    bound: line(0.5),
+                    points,
+                }],
+            }],
+            notes: Vec::new(),
+            prediction: if with_prediction {
+                vec!["Dashed: predicted".into()]
+            } else {
+                Vec::new()
+            },
+        }
+    }
+
+    /// The elements of `svg` of `tag` whose attributes hold every one of `attributes`.
+    fn count(svg: &str, tag: &str, attributes: &[&str]) -> usize {
+        svg.split('<')
+            .filter(|e| e.starts_with(tag) && attributes.iter().all(|a| e.contains(a)))
+            .count()
+    }
+
+    #[test]
+    fn the_predicted_std_is_dashed_and_the_bound_dotted_in_the_quantitys_colour() {
+        let colour = "#1F77B4"; // dk_x's
+        let draw = |with: bool| {
+            let fig = figure(with);
+            to_svg(&FigureRef::Group(&fig), "pass 1").unwrap()
+        };
+        let (with, without) = (draw(true), draw(false));
+        let stroke = format!("stroke=\"{colour}\"");
+        let fill = format!("fill=\"{colour}\"");
+        let dashes = |svg: &str| count(svg, "polyline", &[&stroke, "stroke-width=\"2\""]);
+        let dots = |svg: &str| count(svg, "circle", &[&fill, "r=\"2\""]);
+        // The Monte Carlo line (width 3, with its legend sample) is the same in both.
+        let solid = |svg: &str| count(svg, "polyline", &[&stroke, "stroke-width=\"3\""]);
+        assert!(solid(&with) >= 1);
+        assert_eq!(solid(&with), solid(&without));
+        // A dashed line is many short polylines, a dotted line many small dots; the legend
+        // names both (in grey, with two dashes and four dots of its own).
+        assert!(dashes(&with) > 20, "{} dashes", dashes(&with));
+        assert!(dots(&with) > 40, "{} dots", dots(&with));
+        assert!(with.contains(PREDICTED_LABEL) && with.contains(BOUND_LABEL));
+        assert!(with.contains("Dashed: predicted"), "the caption line");
+        let grey = "#464646";
+        assert_eq!(count(&with, "polyline", &[grey, "stroke-width=\"2\""]), 2);
+        assert_eq!(count(&with, "circle", &[grey, "r=\"2\""]), 4);
+        // Without predictions, neither the lines nor their legend.
+        assert_eq!((dashes(&without), dots(&without)), (0, 0));
+        assert!(!without.contains(PREDICTED_LABEL) && !without.contains(BOUND_LABEL));
+    }
 
     #[test]
     fn log_labels_are_short() {

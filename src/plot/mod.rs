@@ -7,6 +7,8 @@
 //!   choices: |relative error| in % on log axes, line = rms over seeds, band = 5-95 % of |error|
 //!   over seeds, one panel per method);
 //! - `groups` (the quantities that share a figure), `spread` (the band from the estimates),
+//!   [`predicted`] (the summary's predicted std and bound, issue 15, drawn as dashed and dotted
+//!   lines in the figures against sigma, and what their caption says),
 //!   `sigma` (the figures against sigma of one axis combination) and `grid` (the figures across
 //!   the grid of a sweep with extra axes);
 //! - [`draw`] and `draw_grid` draw them with plotters on any backend, `style` gives each
@@ -22,6 +24,7 @@ mod error;
 pub mod font;
 mod grid;
 mod groups;
+pub mod predicted;
 mod sigma;
 mod spread;
 mod style;
@@ -36,6 +39,7 @@ use crate::store::run_dir::RunDir;
 use crate::store::tables;
 
 use data::{FigureSet, Selection};
+use predicted::Predictions;
 
 /// Image format of the figure files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -75,13 +79,16 @@ pub fn load_figures(dir: &Path, selection: &Selection) -> Result<Vec<FigureSet>,
     }
     let summary = tables::read_summary(&summary_path)?;
     let summary_axes = tables::read_axis_columns(&summary_path)?;
+    // A summary written before issue 15 has no prediction columns: figures without the lines.
+    let predictions = Predictions::new(tables::read_summary_predictions(&summary_path)?);
     let estimates = tables::read_estimates(&estimates_path)?;
     let estimates_axes = tables::read_axis_columns(&estimates_path)?;
-    data::build(
+    data::build_with_predictions(
         &summary,
         &summary_axes,
         &estimates,
         &estimates_axes,
+        &predictions,
         selection,
         configured_solver(dir).as_deref(),
     )

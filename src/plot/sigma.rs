@@ -6,6 +6,7 @@ use std::collections::BTreeSet;
 
 use super::data::{AxisKey, Curve, FigureSet, GroupFigure, Panel, Point, RatioFigure};
 use super::groups::quantity_groups;
+use super::predicted::{self, Predictions};
 use super::spread::Spread;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
@@ -19,6 +20,8 @@ struct Combo<'a> {
     /// The summary rows of the combination (of the chosen pass and solver).
     rows: &'a [&'a SummaryRow],
     spread: &'a Spread,
+    /// The summary's prediction columns (issue 15), empty for a run without them.
+    predictions: &'a Predictions,
     /// Appended to every file stem: the axis values, when the sweep has several combinations.
     suffix: String,
 }
@@ -29,9 +32,9 @@ pub(super) fn figure_set(
     axes: &AxisKey,
     rows: &[&SummaryRow],
     several: bool,
-    pass: u32,
-    solver: Solver,
+    (pass, solver): (u32, Solver),
     spread: &Spread,
+    predictions: &Predictions,
 ) -> FigureSet {
     let seeds = rows.iter().map(|r| r.n_total).max().unwrap_or(0);
     let axes_text: Vec<String> = axes
@@ -50,6 +53,7 @@ pub(super) fn figure_set(
         axes,
         rows,
         spread,
+        predictions,
         suffix: if several {
             format!("_{}", file_name_safe(&axes_text.join("_")))
         } else {
@@ -101,18 +105,27 @@ impl Combo<'_> {
     ) -> GroupFigure {
         let mut notes = Vec::new();
         let mut panels = Vec::new();
+        // Points of the lines with a prediction, and those of them with a significant mean error.
+        let (mut predicted_points, mut biased) = (0, 0);
         for &method in methods {
             let mut curves = Vec::new();
             for &q in members {
-                let (points, undefined) = self.curve_points(method, q);
+                let (curve, undefined) = self.curve(method, q);
                 if undefined && !notes.contains(&truth_zero_note(q)) {
                     notes.push(truth_zero_note(q));
                 }
-                if !points.is_empty() {
-                    curves.push(Curve {
-                        quantity: q,
-                        points,
+                if !curve.points.is_empty() {
+                    let shown = self.shown(method, q);
+                    let with_prediction = shown.filter(|r| {
+                        self.predictions
+                            .of(r)
+                            .is_some_and(|c| c.rel_error_std_predicted.is_some())
                     });
+                    for r in with_prediction {
+                        predicted_points += 1;
+                        biased += usize::from(predicted::biased(r));
+                    }
+                    curves.push(curve);
                 }
             }
             panels.push(Panel { method, curves });
@@ -125,12 +138,29 @@ impl Combo<'_> {
             title: format!("{title}: relative error against gyro noise"),
             panels,
             notes,
+            prediction: if predicted_points > 0 {
+                predicted::caption(predicted_points, biased)
+            } else {
+                Vec::new()
+            },
         }
     }
 
-    /// The points of one line, by increasing sigma (sigma = 0 left out: log axis), and whether
-    /// some noise level has no relative error (truth 0).
-    fn curve_points(&self, method: Method, q: Quantity) -> (Vec<Point>, bool) {
+    /// The summary rows of the points of one line: `method`, `q`, with a relative error and
+    /// sigma > 0.
+    fn shown(&self, method: Method, q: Quantity) -> impl Iterator<Item = &SummaryRow> {
+        self.rows.iter().copied().filter(move |r| {
+            r.method == method
+                && r.quantity == q
+                && r.rel_error_rms.is_some()
+                && r.sigma_rad_s > 0.0
+        })
+    }
+
+    /// One line, by increasing sigma (sigma = 0 left out: log axis), with its predicted and bound
+    /// lines where the summary has them, and whether some noise level has no relative error
+    /// (truth 0).
+    fn curve(&self, method: Method, q: Quantity) -> (Curve, bool) {
         let mut cells: Vec<&&SummaryRow> = self
             .rows
             .iter()
@@ -138,6 +168,7 @@ impl Combo<'_> {
             .collect();
         cells.sort_by(|a, b| a.sigma_rad_s.total_cmp(&b.sigma_rad_s));
         let mut points = Vec::new();
+        let (mut predicted, mut bound) = (Vec::new(), Vec::new());
         let mut undefined = false;
         for r in cells {
             let Some(rms) = r.rel_error_rms else {
@@ -154,8 +185,21 @@ impl Combo<'_> {
                 p05_pct: 100.0 * p05,
                 p95_pct: 100.0 * p95,
             });
+            let columns = self.predictions.of(r);
+            if let Some(std) = columns.and_then(|c| c.rel_error_std_predicted) {
+                predicted.push((r.sigma_rad_s, 100.0 * std));
+            }
+            if let Some(b) = columns.and_then(|c| c.rel_error_std_bound) {
+                bound.push((r.sigma_rad_s, 100.0 * b));
+            }
         }
-        (points, undefined)
+        let curve = Curve {
+            quantity: q,
+            points,
+            predicted,
+            bound,
+        };
+        (curve, undefined)
     }
 
     /// The method figures: each method after the first (the paper's) against the first.

@@ -4,16 +4,20 @@
 //! Contents, in order: provenance (from `manifest.json`: version, git commit, configuration hash,
 //! times, threads, units), the noiseless verification of the run's configuration (the chain of
 //! [`crate::analysis::verify`] run again without noise: it takes about a second), the figures of
-//! [`crate::plot`], the summary tables (last pass, every solver and method: rms, mean and std of
-//! the relative error in % over seeds; the absolute error where the truth is 0), and the
-//! resolved configuration (`config_toml`).
+//! [`crate::plot`] (with the predicted std and the bound of issue 15 as dashed and dotted lines),
+//! the summary tables (last pass, every solver and method: rms, mean and std of the relative
+//! error in % over seeds; the absolute error where the truth is 0), the prediction section
+//! (`efficiency`: bound / Monte Carlo std, Monte Carlo std / predicted std, and the cells
+//! where the Monte Carlo departs from the first-order prediction; a sentence instead for a run
+//! written before issue 15), and the resolved configuration (`config_toml`).
 //!
 //! The document is built once as a list of [`Block`]s and rendered as self-contained HTML
 //! (figures inlined as SVG, no external resource, inline CSS) or as Markdown with the figure
 //! files beside it (`render`). This module reads the run folder and assembles the document
-//! (provenance, figures); `verification` and `summary_tables` make their sections, and
+//! (provenance, figures); `verification`, `summary_tables` and `efficiency` make their sections, and
 //! [`text`] the text of `fogcal summary`. Nothing here writes a file or prints.
 
+mod efficiency;
 mod error;
 mod render;
 mod summary_tables;
@@ -24,6 +28,7 @@ use std::path::Path;
 
 use crate::config::Config;
 use crate::plot::data::{FigureSet, Selection};
+use crate::plot::predicted::Predictions;
 use crate::plot::{self, draw};
 use crate::store::manifest::Manifest;
 use crate::store::run_dir::RunDir;
@@ -125,6 +130,7 @@ pub fn build(dir: &Path, mut step: impl FnMut(&str)) -> Result<Report, ReportErr
     let cfg = Config::from_toml(&manifest.config_toml, &origin)?;
     let summary_path = run_dir.summary();
     let summary = tables::read_summary(&summary_path)?;
+    let predictions = Predictions::new(tables::read_summary_predictions(&summary_path)?);
     step("tables read");
     let sets = plot::load_figures(dir, &Selection::default())?;
     let figures = figure_blocks(&sets)?;
@@ -146,6 +152,11 @@ pub fn build(dir: &Path, mut step: impl FnMut(&str)) -> Result<Report, ReportErr
     blocks.extend(figures);
     blocks.push(Block::Heading(2, "Summary tables".into()));
     blocks.extend(summary_tables::blocks(&summary));
+    blocks.push(Block::Heading(
+        2,
+        "Prediction: efficiency and agreement".into(),
+    ));
+    blocks.extend(efficiency::blocks(&summary, &predictions));
     blocks.push(Block::Heading(2, "Configuration".into()));
     blocks.push(Block::Paragraph(
         "The resolved configuration (defaults filled in), as hashed into the configuration hash:"

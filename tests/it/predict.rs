@@ -5,8 +5,10 @@
 use std::path::Path;
 
 use fogcal::model::names::Named;
+use fogcal::plot::draw::{BOUND_LABEL, PREDICTED_LABEL};
 use fogcal::store::tables::{
     PREDICTION_COLUMNS, PredictedRow, read_predicted, read_prediction_columns, read_summary,
+    write_summary_rows,
 };
 use statrs::distribution::{Binomial, ChiSquared, ContinuousCDF, DiscreteCDF};
 
@@ -116,16 +118,40 @@ fn issue_15_predict_follows_the_output_folder_rules() {
     assert!(err.contains("sigma_rad_s"), "{err}");
 }
 
-/// The cells of a finished run whose Monte Carlo std lies outside the chi-square interval of the
-/// prediction at `confidence`: `(n - 1) s^2 / sigma^2 ~ chi^2(n - 1)` for Gaussian errors of
-/// std `sigma` (first order, the errors are linear in Gaussian noise). Returns the cells tested
-/// and the named cells outside, with the ratio s / sigma.
-fn cells_outside(run: &Path, confidence: f64) -> (usize, Vec<String>) {
+/// The cells of a finished run tested against the prediction: `(n - 1) s^2 / sigma^2 ~
+/// chi^2(n - 1)` for Gaussian errors of std `sigma` (first order, the errors are linear in
+/// Gaussian noise), so the Monte Carlo std `s` of a cell over `n` seeds lies in the interval of
+/// that distribution at `confidence` by chance with that probability.
+struct Agreement {
+    /// Cells with a Monte Carlo std and a prediction.
+    tested: usize,
+    /// The named cells outside the interval, with the ratio s / sigma.
+    outside: Vec<String>,
+    /// The cells of the smallest and the largest ratio s / sigma: `(ratio, cell)`.
+    extremes: [(f64, String); 2],
+}
+
+/// The name of a summary cell in messages.
+fn cell_name(s: &fogcal::store::tables::SummaryRow) -> String {
+    format!(
+        "sigma_index={} {:?} pass={} {} {} {}",
+        s.sigma_index,
+        s.axes,
+        s.pass,
+        s.method.spelling(),
+        s.solver.spelling(),
+        s.quantity.spelling(),
+    )
+}
+
+/// [`Agreement`] of the run in `run` at `confidence`.
+fn agreement(run: &Path, confidence: f64) -> Agreement {
     let path = run.join("summary.parquet");
     let summary = read_summary(&path).unwrap();
     let columns = read_prediction_columns(&path).unwrap();
     let mut tested = 0;
     let mut outside = Vec::new();
+    let mut extremes = [(f64::INFINITY, String::new()), (0.0, String::new())];
     for (s, c) in summary.iter().zip(&columns) {
         let (Some(mc), Some(pred)) = (s.abs_error_std, c.abs_error_std_predicted) else {
             continue;
@@ -139,22 +165,24 @@ fn cells_outside(run: &Path, confidence: f64) -> (usize, Vec<String>) {
             chi2.inverse_cdf((1.0 - confidence) / 2.0),
             chi2.inverse_cdf((1.0 + confidence) / 2.0),
         );
-        let statistic = dof * (mc / pred).powi(2);
+        let ratio = mc / pred;
+        let statistic = dof * ratio.powi(2);
         tested += 1;
+        if ratio < extremes[0].0 {
+            extremes[0] = (ratio, cell_name(s));
+        }
+        if ratio > extremes[1].0 {
+            extremes[1] = (ratio, cell_name(s));
+        }
         if !(lo..=hi).contains(&statistic) {
-            outside.push(format!(
-                "sigma_index={} {:?} pass={} {} {} {}: MC/predicted = {:.3}",
-                s.sigma_index,
-                s.axes,
-                s.pass,
-                s.method.spelling(),
-                s.solver.spelling(),
-                s.quantity.spelling(),
-                mc / pred
-            ));
+            outside.push(format!("{}: MC/predicted = {ratio:.3}", cell_name(s)));
         }
     }
-    (tested, outside)
+    Agreement {
+        tested,
+        outside,
+        extremes,
+    }
 }
 
 /// Runs `sweep` into `out` and asserts that at most the number of cells that chance explains
@@ -162,7 +190,11 @@ fn cells_outside(run: &Path, confidence: f64) -> (usize, Vec<String>) {
 /// the cells and 0.1 %) lie outside the 99.9 % interval; prints the cells outside.
 fn assert_monte_carlo_agrees(sweep: &Path, out: &Path, what: &str) {
     run_sweep(sweep, out, &[]);
-    let (tested, outside) = cells_outside(out, 0.999);
+    let Agreement {
+        tested,
+        outside,
+        extremes: [(low, low_cell), (high, high_cell)],
+    } = agreement(out, 0.999);
     let chance = Binomial::new(0.001, tested as u64).unwrap();
     let allowed = (0..).find(|&k| chance.sf(k) < 1e-4).unwrap();
     eprintln!(
@@ -173,6 +205,7 @@ fn assert_monte_carlo_agrees(sweep: &Path, out: &Path, what: &str) {
     for cell in &outside {
         eprintln!("  {cell}");
     }
+    eprintln!("{what}: MC/predicted from {low:.4} ({low_cell}) to {high:.4} ({high_cell})");
     assert!(tested > 0, "{what}: no cell has a prediction");
     assert!(
         outside.len() as u64 <= allowed,
@@ -207,22 +240,33 @@ fn issue_15_monte_carlo_of_white_and_coloured_noise_agrees_with_the_prediction()
     assert_monte_carlo_agrees(&coloured, &dir.path().join("coloured"), "coloured noise");
 }
 
-/// The paper's sweep and the noise study, each with 200 seeds (minutes in the release build;
-/// `.ci/run` runs it explicitly).
-#[test]
-#[ignore = "minutes: the paper sweep and the noise study with 200 seeds (.ci/run runs it)"]
-fn issue_15_monte_carlo_of_the_paper_sweep_and_the_noise_study_agrees_with_the_prediction() {
+/// Runs the committed sweep `sweeps/<name>.toml` with 200 seeds (its `seeds = ...` line
+/// replaced) and asserts that its Monte Carlo agrees with the prediction.
+fn monte_carlo_of_committed_sweep(name: &str, seeds: &str) {
     let dir = tempdir();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for (name, seeds) in [("paper", "seeds = 32"), ("noise-study", "seeds = 30")] {
-        let sweep = crate::support::edited(
-            &root.join(format!("sweeps/{name}.toml")),
-            dir.path(),
-            &format!("{name}.toml"),
-            &[(seeds, "seeds = 200")],
-        );
-        assert_monte_carlo_agrees(&sweep, &dir.path().join(name), name);
-    }
+    let sweep = crate::support::edited(
+        &root.join(format!("sweeps/{name}.toml")),
+        dir.path(),
+        &format!("{name}.toml"),
+        &[(seeds, "seeds = 200")],
+    );
+    assert_monte_carlo_agrees(&sweep, &dir.path().join(name), name);
+}
+
+/// The paper's sweep (9 noise levels, 4 passes, 3 solvers) with 200 seeds: white noise.
+#[test]
+#[ignore = "minutes in the release build: the paper sweep with 200 seeds (not in .ci/run)"]
+fn issue_15_monte_carlo_of_the_paper_sweep_agrees_with_the_prediction() {
+    monte_carlo_of_committed_sweep("paper", "seeds = 32");
+}
+
+/// The noise study (24 noise models: Gauss-Markov bias, rate random walk, quantization,
+/// correlated white noise) with 200 seeds.
+#[test]
+#[ignore = "minutes in the release build: the noise study with 200 seeds (not in .ci/run)"]
+fn issue_15_monte_carlo_of_the_noise_study_agrees_with_the_prediction() {
+    monte_carlo_of_committed_sweep("noise-study", "seeds = 30");
 }
 
 #[test]
@@ -274,4 +318,175 @@ fn parquet_column_names(path: &Path) -> Vec<String> {
         .iter_names()
         .map(|n| n.to_string())
         .collect()
+}
+
+/// The elements of `svg` of `tag` whose attributes hold every one of `attributes`.
+fn svg_elements(svg: &str, tag: &str, attributes: &[&str]) -> usize {
+    svg.split('<')
+        .filter(|e| e.starts_with(tag) && attributes.iter().all(|a| e.contains(a)))
+        .count()
+}
+
+/// The section of a Markdown report that starts at the heading `heading`, up to the next one of
+/// level 2.
+fn md_section<'a>(md: &'a str, heading: &str) -> &'a str {
+    let start = md
+        .find(heading)
+        .unwrap_or_else(|| panic!("no {heading:?} in\n{md}"));
+    let rest = &md[start + heading.len()..];
+    &rest[..rest.find("\n## ").unwrap_or(rest.len())]
+}
+
+/// `fogcal report RUN --format markdown` into `work/md/report.md`: its text.
+fn markdown_report(run: &Path, work: &Path) -> String {
+    let md = work.join("md/report.md");
+    let args = [
+        "report",
+        p(run),
+        "--format",
+        "markdown",
+        "--out",
+        p(&md),
+        "--quiet",
+    ];
+    fogcal_ok(args);
+    std::fs::read_to_string(&md).unwrap()
+}
+
+/// The cells of the first Markdown table of `section`: `(header, rows)`.
+fn md_table(section: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let cells = |line: &str| -> Vec<String> {
+        line.trim()
+            .trim_matches('|')
+            .split('|')
+            .map(|c| c.trim().to_string())
+            .collect()
+    };
+    let mut lines = section.lines().skip_while(|l| !l.starts_with('|'));
+    let header = cells(lines.next().expect("a table"));
+    let rows = lines
+        .skip(1)
+        .take_while(|l| l.starts_with('|'))
+        .map(cells)
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn issue_15_figures_and_report_show_the_prediction_and_the_bound() {
+    let dir = tempdir();
+    let run = dir.path().join("run");
+    run_sweep(Path::new(SMOKE), &run, &[]);
+    let summary_path = run.join("summary.parquet");
+    let summary = read_summary(&summary_path).unwrap();
+    let columns = read_prediction_columns(&summary_path).unwrap();
+
+    // Figures 2-4: the predicted std dashed (many short polylines of width 2) and the bound
+    // dotted (dots of radius 2) in the colour of each quantity (the first of each figure's:
+    // dk_x, w_nx, D_xy), and the legend and the caption that say so.
+    fogcal_ok(["plot", p(&run), "--quiet"]);
+    for (stem, colour) in [
+        ("fig2_scale_factors", "#1F77B4"),
+        ("fig3_biases", "#D62728"),
+        ("fig4_misalignment_differences", "#E377C2"),
+    ] {
+        let svg = std::fs::read_to_string(run.join(format!("figures/{stem}.svg"))).unwrap();
+        let (stroke, fill) = (format!("stroke=\"{colour}\""), format!("fill=\"{colour}\""));
+        let dashes = svg_elements(&svg, "polyline", &[&stroke, "stroke-width=\"2\""]);
+        let dots = svg_elements(&svg, "circle", &[&fill, "r=\"2\""]);
+        assert!(
+            dashes > 20 && dots > 40,
+            "{stem}: {dashes} dashes, {dots} dots"
+        );
+        for want in [
+            PREDICTED_LABEL,
+            BOUND_LABEL,
+            "Dashed: predicted std",
+            "sqrt(mean^2 + std^2)",
+        ] {
+            assert!(svg.contains(want), "{stem}: no {want:?}");
+        }
+    }
+
+    // The report's efficiency table: bound / Monte Carlo std of the last pass, median over the
+    // noise levels (range in parentheses), recomputed here from the summary's columns.
+    let md = markdown_report(&run, dir.path());
+    let section = md_section(&md, "## Prediction: efficiency and agreement");
+    let (header, rows) = md_table(section);
+    let last = summary.iter().map(|s| s.pass).max().unwrap();
+    let mut checked = 0;
+    for (j, head) in header.iter().enumerate().skip(1) {
+        for row in &rows {
+            let mut ratios: Vec<f64> = summary
+                .iter()
+                .zip(&columns)
+                .filter(|(s, _)| {
+                    s.pass == last
+                        && s.quantity.name() == row[0]
+                        && *head == format!("{} ({})", s.method.spelling(), s.solver.spelling())
+                })
+                .filter_map(|(s, c)| Some(c.abs_error_std_bound? / s.abs_error_std?))
+                .collect();
+            ratios.sort_by(f64::total_cmp);
+            let n = ratios.len();
+            if n == 0 {
+                assert_eq!(row[j], "-", "{head} {}: no cell", row[0]);
+                continue;
+            }
+            assert!(n > 1, "{head} {}: {n} noise levels", row[0]);
+            let median = if n % 2 == 1 {
+                ratios[n / 2]
+            } else {
+                0.5 * (ratios[n / 2 - 1] + ratios[n / 2])
+            };
+            let want = format!("{median:.3} ({:.3}-{:.3})", ratios[0], ratios[n - 1]);
+            assert_eq!(row[j], want, "{head} {}", row[0]);
+            checked += 1;
+        }
+    }
+    assert!(
+        checked >= 2 * 9,
+        "both methods, at least nine quantities: {checked}"
+    );
+    // The sentence on the agreement counts the cells outside the 99.9 % interval as the Monte
+    // Carlo test of this file does.
+    let agree = agreement(&run, 0.999);
+    let count = format!("{} of {} cells", agree.outside.len(), agree.tested);
+    assert!(section.contains(&count), "no {count:?} in\n{section}");
+    assert!(section.contains("expected by chance"), "{section}");
+}
+
+#[test]
+fn issue_15_a_run_without_the_prediction_columns_still_plots_and_reports() {
+    // A summary written before issue 15: the same rows without the four columns.
+    let dir = tempdir();
+    let run = dir.path().join("run");
+    run_sweep(Path::new(SMOKE), &run, &[]);
+    let path = run.join("summary.parquet");
+    write_summary_rows(&path, &read_summary(&path).unwrap()).unwrap();
+    assert!(
+        read_prediction_columns(&path).is_err(),
+        "the columns are gone"
+    );
+
+    let figures = dir.path().join("figures");
+    let out = fogcal_ok(["plot", p(&run), "--out", p(&figures)]);
+    assert!(
+        !text(&out.stderr).contains("predict"),
+        "{}",
+        text(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(figures.join("fig2_scale_factors.svg")).unwrap();
+    assert!(!svg.contains(PREDICTED_LABEL) && !svg.contains(BOUND_LABEL));
+    assert!(!svg.contains("Dashed: predicted std"));
+    assert!(svg.contains("dk_x"), "the Monte Carlo lines are drawn");
+
+    let md = markdown_report(&run, dir.path());
+    let section = md_section(&md, "## Prediction: efficiency and agreement");
+    assert!(section.contains("no prediction columns"), "{section}");
+    assert!(!section.contains('|'), "no table: {section}");
+    assert!(
+        md.contains("## Summary tables"),
+        "the rest of the report is there"
+    );
 }

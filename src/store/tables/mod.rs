@@ -88,7 +88,7 @@ pub use merge::merge_parquet;
 pub use named::by_spelling;
 pub use predicted::{
     PREDICTION_COLUMNS, PredictedRow, PredictionColumns, read_predicted, read_prediction_columns,
-    write_predicted,
+    read_summary_predictions, write_predicted,
 };
 pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};
 pub use summary::{

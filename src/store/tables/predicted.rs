@@ -19,7 +19,8 @@
 //! (`sigma_index`, `pass`, `method`, `solver`, `quantity`): null where the prediction could not
 //! be computed (the noiseless chain of the grid point fails, or the summary was written without
 //! predictions). [`read_prediction_columns`] reads
-//! them back (and reads `predicted.parquet` too).
+//! them back (and reads `predicted.parquet` too); [`read_summary_predictions`] reads them for the
+//! figures and the report, which accept a summary written before issue 15 (without them).
 
 use crate::config::AxisValue;
 use std::collections::HashMap;
@@ -314,4 +315,19 @@ pub fn read_prediction_columns(path: &Path) -> Result<Vec<PredictionColumns>, Ta
             rel_error_std_bound: e[i],
         })
         .collect())
+}
+
+/// The prediction columns of a `summary.parquet` for the figures and the report: `None` for a
+/// summary written before issue 15 (it has none of the four columns, which is no error: the
+/// figures and the report then leave the prediction out), any other problem an error.
+pub fn read_summary_predictions(path: &Path) -> Result<Option<Vec<PredictionColumns>>, TableError> {
+    match read_prediction_columns(path) {
+        Ok(columns) => Ok(Some(columns)),
+        Err(TableError::MissingColumn { column, .. })
+            if PREDICTION_COLUMNS.contains(&column.as_str()) =>
+        {
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
 }
