@@ -241,8 +241,18 @@ fn group_panel<DB: DrawingBackend>(
             dashed: false,
             ..style::of(curve.quantity)
         };
-        predicted_lines(&mut chart, curve, style.colour)?;
-        curve_line(&mut chart, curve, style)?;
+        // Where the prediction agrees, its dashes lie on the Monte Carlo line: that line is
+        // then drawn lighter, under them, so that both stay visible (seen on the baseline's
+        // figure 2, 192 seeds, where the full-colour line hid the dashes).
+        let opacity = if curve.predicted.is_empty() {
+            1.0
+        } else {
+            UNDER_PREDICTION
+        };
+        curve_line(&mut chart, curve, style, opacity)?;
+    }
+    for curve in &panel.curves {
+        predicted_lines(&mut chart, curve, style::of(curve.quantity).colour)?;
     }
     if panel.curves.iter().any(|c| !c.predicted.is_empty()) {
         chart
@@ -328,6 +338,9 @@ const LEGEND_GREY: RGBColor = RGBColor(70, 70, 70);
 /// two dashed kinds are told apart where a band edge runs near a predicted line.
 const PREDICTED_DASH: (u32, u32) = (14, 8);
 
+/// Opacity of a Monte Carlo line that has a predicted line on it.
+const UNDER_PREDICTION: f64 = 0.45;
+
 /// Radius of the dots of a bound line, pixels.
 const DOT_RADIUS: i32 = 2;
 
@@ -364,11 +377,13 @@ fn predicted_lines<DB: DrawingBackend>(
 /// a muddy colour.
 const BAND_FILL: f64 = 0.07;
 
-/// One coefficient's line (rms), with its markers and its legend entry, in its style.
+/// One coefficient's line (rms, solid, at `opacity`), with its markers and its legend entry, in
+/// its style.
 fn curve_line<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>,
     curve: &Curve,
     style: QuantityStyle,
+    opacity: f64,
 ) -> DrawResult<()> {
     let line: Vec<(f64, f64)> = curve
         .points
@@ -376,7 +391,10 @@ fn curve_line<'a, DB: DrawingBackend + 'a>(
         .filter(|p| p.rms_pct > 0.0)
         .map(|p| (p.sigma_rad_s, p.rms_pct))
         .collect();
-    styled_line(chart, &line, style)?
+    let stroke = style.colour.mix(opacity).stroke_width(3);
+    chart
+        .draw_series(LineSeries::new(line.clone(), stroke))
+        .map_err(err)?
         .label(curve.quantity.name())
         .legend(move |(x, y)| style.legend_sample((x, y), 28));
     markers(chart, &line, style)
