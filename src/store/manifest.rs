@@ -3,7 +3,9 @@
 //!
 //! The JSON fields are those of [`Manifest`], in its order (the file format: names, types and
 //! order are kept across versions). A merged run's manifest adds `shards` at the end
-//! ([`ShardProvenance`]); a single run's has no such field. Times are RFC 3339 UTC strings with
+//! ([`ShardProvenance`]); a single run's has no such field. `grid` lists the sweep's grid points
+//! with their axis values and their cost ([`GridListing`]; absent from manifests written before
+//! issue 14). Times are RFC 3339 UTC strings with
 //! milliseconds; `wall_time_s` is seconds; memory is MiB.
 
 use std::time::SystemTime;
@@ -12,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::store::error::StoreError;
+use crate::store::grid::GridListing;
 use crate::store::identity::ConfigIdentity;
 use crate::store::run_dir::{RunDir, TABLES};
 use crate::store::shard::TableFile;
@@ -114,6 +117,11 @@ pub struct Manifest {
     /// absent from the manifests of fogcal before issue 6, read as empty).
     #[serde(default)]
     pub memory: Vec<MemorySample>,
+    /// The sweep's grid: every point, its axis values and its cost in IMU steps (of the whole
+    /// sweep, also in a shard's or a merge's manifest). Absent from manifests written before
+    /// issue 14: read as `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<GridListing>,
     /// Of a merged run only: where its tables come from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shards: Option<ShardProvenance>,
@@ -192,6 +200,7 @@ impl Manifest {
             wall_time_s: work.wall_time_s,
             tables: TABLES.iter().map(|t| t.to_string()).collect(),
             memory: work.memory,
+            grid: Some(GridListing::of(cfg)),
             shards: None,
         }
     }
@@ -404,8 +413,11 @@ mod tests {
                 "wall_time_s",
                 "tables",
                 "memory",
+                "grid",
             ]
         );
+        assert_eq!(v["grid"]["units"], 12);
+        assert_eq!(v["grid"]["points"][2]["sigma_rad_s"], 1e-6);
         assert_eq!(v["units_failed"], 1);
         assert_eq!(v["memory"][1]["stage"], "tables written");
         assert_eq!(v["memory"][0]["stage"], "simulating");

@@ -3,7 +3,8 @@
 //! - [`run_dir`]: every path of an output folder ([`run_dir::RunDir`]);
 //! - [`lock`]: one writer per folder, also across the hosts of a cluster;
 //! - [`identity`] and [`prepare`]: the configuration's hash, `sweep.json`, and opening a folder
-//!   for a run (`--resume`, `--force`);
+//!   for a run (`--resume`, `--force`); [`grid`]: the grid points and their costs that
+//!   `sweep.json` and the manifest list;
 //! - [`records`] and [`checkpoint`]: a finished unit as table rows, and its checkpoint files;
 //! - [`assemble`]: the final tables from checkpoints or shard tables;
 //! - [`manifest`]: `manifest.json`, written last and read back as a type;
@@ -21,6 +22,7 @@ pub mod assemble;
 pub mod checkpoint;
 pub mod command_folder;
 pub mod error;
+pub mod grid;
 pub mod gyro_record;
 pub mod identity;
 pub mod lock;

@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use crate::store::error::StoreError;
+use crate::store::grid::GridListing;
 use crate::store::identity::ConfigIdentity;
 use crate::store::lock::RunLock;
 use crate::store::run_dir::{LOCK, RunDir};
@@ -21,12 +22,13 @@ pub enum Existing {
     Overwrite,
 }
 
-/// Prepares `dir` for a run of `identity` (sweep `sweep`); `_lock` is the proof that this
-/// process holds the folder's lock.
+/// Prepares `dir` for a run of `identity` (sweep `sweep`, of grid `grid`); `_lock` is the proof
+/// that this process holds the folder's lock.
 pub fn prepare(
     _lock: &RunLock,
     dir: &RunDir,
     identity: &ConfigIdentity,
+    grid: &GridListing,
     sweep: &str,
     existing: Existing,
 ) -> Result<(), StoreError> {
@@ -51,7 +53,7 @@ pub fn prepare(
     remove_stale_temporaries(dir.root());
     remove_stale_temporaries(&ckpt);
     if !dir.sweep_stamp().exists() {
-        identity.write_stamp(dir)?;
+        identity.write_stamp(dir, grid)?;
     }
     Ok(())
 }

@@ -124,7 +124,9 @@ mod tests {
         assert_eq!(RunState::of(&dir), RunState::NotARun);
         std::fs::create_dir_all(dir.root()).unwrap();
         let cfg = Config::paper();
-        ConfigIdentity::of(&cfg).write_stamp(&dir).unwrap();
+        ConfigIdentity::of(&cfg)
+            .write_stamp(&dir, &crate::store::grid::GridListing::of(&cfg))
+            .unwrap();
         let sweep = cfg.name.clone();
         assert_eq!(
             RunState::of(&dir),

@@ -30,6 +30,7 @@ use crate::model::names::counted;
 use crate::store::StoreError;
 use crate::store::assemble::write_run_tables;
 use crate::store::checkpoint::{self, Scan};
+use crate::store::grid::{GridListing, PointCost};
 use crate::store::identity::ConfigIdentity;
 use crate::store::lock::{LockOwner, RunLock};
 use crate::store::manifest::{FailedUnit, Manifest, MemoryStage, Work, rfc3339};
@@ -384,7 +385,8 @@ fn open_folder(run: &Run<'_>) -> Result<RunLock, Error> {
         Existing::Refuse
     };
     let identity = ConfigIdentity::of(run.cfg);
-    prepare(&lock, &run.dir, &identity, &run.cfg.name, existing)?;
+    let grid = GridListing::of(run.cfg);
+    prepare(&lock, &run.dir, &identity, &grid, &run.cfg.name, existing)?;
     Ok(lock)
 }
 
@@ -455,36 +457,73 @@ fn announce(run: &Run<'_>, pending: &[UnitNoise]) -> f64 {
             String::new()
         }
     );
-    announce_grid(cfg);
+    announce_grid(cfg, &run.dir);
     estimate
 }
 
-/// With axes, the experiment of each grid point (of the first noise level) and its cost.
-fn announce_grid(cfg: &Config) {
-    const SHOWN: usize = 24;
-    if cfg.axes.is_empty() {
-        return;
+/// With axes, the grid lines of the start line: the experiment of each axis combination and
+/// its cost (a point's cost does not depend on its noise level), or for more than
+/// [`GRID_LINES`] combinations the cheapest and the dearest and the total; every point is in
+/// `sweep.json`.
+fn announce_grid(cfg: &Config, dir: &RunDir) {
+    for line in grid_lines(
+        &GridListing::of(cfg),
+        &dir.sweep_stamp().display().to_string(),
+    ) {
+        errln!("fogcal:   {line}");
     }
-    // The points of the first noise level: one per combination of the axes' steps.
-    let combos: usize = cfg.axes.iter().map(|a| a.steps.len()).product();
-    for (i, point) in cfg.points.iter().enumerate().take(combos.min(SHOWN)) {
-        let values = cfg
-            .axis_columns(i)
-            .iter()
-            .map(|(name, v)| format!("{name} = {v}"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        errln!(
-            "fogcal:   point {i}: {values}: {:.3e} IMU steps per unit",
-            point.spec.steps_per_unit() as f64
-        );
+}
+
+/// Axis combinations listed one per line on the start line; beyond, a summary.
+const GRID_LINES: usize = 8;
+
+/// The lines of [`announce_grid`] (without the `fogcal:` prefix); `stamp` names `sweep.json`.
+fn grid_lines(grid: &GridListing, stamp: &str) -> Vec<String> {
+    if grid.axes.is_empty() {
+        return Vec::new();
     }
-    if combos > SHOWN {
-        errln!(
-            "fogcal:   ... and {} more axis combinations",
-            combos - SHOWN
-        );
+    let combos = grid.combinations();
+    let line = |p: &PointCost| {
+        format!(
+            "point {}: {}: {:.3e} IMU steps per unit",
+            p.point,
+            grid.describe(p),
+            p.imu_steps_per_unit as f64
+        )
+    };
+    let levels = if grid.noise_levels > 1 {
+        format!(", at each of {} noise levels", grid.noise_levels)
+    } else {
+        String::new()
+    };
+    if combos.len() <= GRID_LINES {
+        let mut lines: Vec<String> = combos.iter().map(line).collect();
+        if grid.noise_levels > 1 {
+            lines.push(format!(
+                "(the same {} at each of {} noise levels; every point in {stamp})",
+                counted(combos.len() as u64, "axis combination"),
+                grid.noise_levels
+            ));
+        }
+        return lines;
     }
+    // The first of the cheapest and of the dearest, in grid order.
+    let cheapest = combos.iter().min_by_key(|p| p.imu_steps_per_unit);
+    let dearest = combos.iter().rev().max_by_key(|p| p.imu_steps_per_unit);
+    let (Some(cheapest), Some(dearest)) = (cheapest, dearest) else {
+        return Vec::new();
+    };
+    vec![
+        format!(
+            "{}{levels}; IMU steps per unit from {:.3e} to {:.3e} ({:.3e} in all); every point and its cost in {stamp}",
+            counted(combos.len() as u64, "axis combination"),
+            cheapest.imu_steps_per_unit as f64,
+            dearest.imu_steps_per_unit as f64,
+            grid.imu_steps as f64
+        ),
+        format!("cheapest {}", line(cheapest)),
+        format!("dearest {}", line(dearest)),
+    ]
 }
 
 /// Runs the `pending` units on the scheduler, checkpointing each as it finishes, with progress.
@@ -612,5 +651,78 @@ fn storage_failure(source: StoreError, run: &Run<'_>) -> SweepError {
         kept: checkpoint::count(&run.dir),
         checkpoints: run.dir.checkpoints(),
         command: run.opts.command.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The smoke sweep at one noise level with an axis of `durations` (s).
+    fn grid(durations: &[u32], levels: &str) -> GridListing {
+        let values: Vec<String> = durations.iter().map(|d| d.to_string()).collect();
+        let text = include_str!("../../../../sweeps/smoke.toml").replace(
+            "sigma_rad_s = { from = 1e-8, to = 1e-6, points = 3 }",
+            &format!("sigma_rad_s = {levels}"),
+        ) + &format!(
+            "[[axis]]\nname = \"t_s\"\nkeys = [\"run.autonomous_s\"]\nvalues = [{}]\n",
+            values.join(", ")
+        );
+        GridListing::of(&Config::from_toml(&text, "t").unwrap())
+    }
+
+    #[test]
+    fn a_small_grid_lists_every_combination_and_its_cost() {
+        let g = grid(&[120, 60], "[1e-7]");
+        let lines = grid_lines(&g, "out/sweep.json");
+        // smoke: 50 Hz, 12 orientations, 3 passes.
+        assert_eq!(
+            lines,
+            [
+                format!(
+                    "point 0: t_s = 120: {:.3e} IMU steps per unit",
+                    36.0 * 6000.0
+                ),
+                format!(
+                    "point 1: t_s = 60: {:.3e} IMU steps per unit",
+                    36.0 * 3000.0
+                ),
+            ]
+        );
+        let g = grid(&[120, 60], "[1e-8, 1e-7]");
+        let lines = grid_lines(&g, "out/sweep.json");
+        assert_eq!(lines.len(), 3);
+        assert!(lines[2].contains("at each of 2 noise levels"), "{lines:?}");
+    }
+
+    #[test]
+    fn a_big_grid_is_summarised_by_its_cheapest_and_dearest_point() {
+        // 30 distinct durations, 30 + 10 ((7k + 3) mod 30) s: the shortest (30 s) at k = 21,
+        // the longest (320 s) at k = 8.
+        let durations: Vec<u32> = (0..30).map(|k| 30 + 10 * ((7 * k + 3) % 30)).collect();
+        let g = grid(&durations, "[1e-8, 1e-7]");
+        let lines = grid_lines(&g, "out/sweep.json");
+        assert_eq!(lines.len(), 3, "{lines:#?}");
+        assert!(lines[0].starts_with("30 axis combinations, at each of 2 noise levels"));
+        let (lo, hi) = (36.0 * 50.0 * 30.0, 36.0 * 50.0 * 320.0);
+        // 2 noise levels x 4 seeds of every duration.
+        let total: f64 = 8.0 * 36.0 * 50.0 * (30..=320).step_by(10).sum::<u32>() as f64;
+        assert!(
+            lines[0].contains(&format!("from {lo:.3e} to {hi:.3e} ({total:.3e} in all)")),
+            "{}",
+            lines[0]
+        );
+        assert!(lines[0].ends_with("in out/sweep.json"));
+        assert_eq!(
+            lines[1],
+            format!("cheapest point 21: t_s = 30: {lo:.3e} IMU steps per unit")
+        );
+        assert_eq!(
+            lines[2],
+            format!("dearest point 8: t_s = 320: {hi:.3e} IMU steps per unit")
+        );
+        // No axes, no grid lines.
+        let plain = GridListing::of(&Config::paper());
+        assert!(grid_lines(&plain, "x").is_empty());
     }
 }
