@@ -8,8 +8,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::Format;
-use super::draw::{COLOURS, log_label};
+use super::draw::log_label;
 use super::font::{FAMILY, register_font};
+use super::style::PALETTE;
 use crate::analysis::allan::analyse::{Analysis, Origin};
 use crate::analysis::allan::noise_block::{AxisNoise, Param, axes};
 use crate::analysis::allan::theory::Term;
@@ -69,11 +70,11 @@ fn deg_h(v: f64) -> f64 {
 /// The colour of each term, the same in every panel and figure.
 fn term_colour(t: Term) -> RGBColor {
     match t {
-        Term::Quantization => COLOURS[1],
-        Term::White => COLOURS[2],
-        Term::BiasInstability => COLOURS[3],
-        Term::RateRandomWalk => COLOURS[4],
-        Term::RateRamp => COLOURS[5],
+        Term::Quantization => PALETTE[1],
+        Term::White => PALETTE[2],
+        Term::BiasInstability => PALETTE[3],
+        Term::RateRandomWalk => PALETTE[4],
+        Term::RateRamp => PALETTE[5],
     }
 }
 
@@ -251,7 +252,7 @@ fn draw_panel<DB: DrawingBackend>(
     let clip = |pts: &[(f64, f64)]| -> Points {
         pts.iter().copied().filter(|&(_, v)| inside(v)).collect()
     };
-    let blue = COLOURS[0];
+    let blue = PALETTE[0];
     let band: Points = p
         .band
         .iter()
@@ -339,7 +340,7 @@ fn legend<DB: DrawingBackend>(head: &DrawingArea<DB, Shift>, fig: &AllanFigure) 
     for (label, key) in items {
         match key {
             Key::Band => {
-                let blue = COLOURS[0];
+                let blue = PALETTE[0];
                 head.draw(&Rectangle::new(
                     [(x, y - 6), (x + 24, y + 6)],
                     blue.mix(0.25).filled(),

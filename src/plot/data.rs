@@ -21,11 +21,15 @@
 //! `grid`: one row per grid point, the methods side by side); with a single noise level
 //! the per-grid-point figures against sigma are left out (one dot per coefficient).
 //!
+//! With `--x AXIS` ([`Selection::x`]), the figures are those against that axis instead (built in
+//! `against`, which states what they show).
+//!
 //! Order: the model's (the paper method first, the quantities in the paper's order, solvers by
 //! name), which is the order of the enums.
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use super::against::AxisFigure;
 use super::error::FigureDataError;
 use super::spread::Spread;
 use crate::model::calibration::Solver;
@@ -154,8 +158,9 @@ pub struct GridRatioFigure {
 pub type RatioRow = (Quantity, Vec<(usize, f64)>);
 
 /// Every figure of one combination of the extra sweep axes (the only one for a sigma sweep),
-/// or, for a sweep with extra axes, the figures across its grid at one noise level.
-#[derive(Debug, Clone, PartialEq)]
+/// or, for a sweep with extra axes, the figures across its grid at one noise level, or the
+/// figures against one axis (`--x`) at one combination of the others.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct FigureSet {
     /// `pass P, solver S, N seeds` and the axis values (or the noise level): the subtitle of
     /// every figure.
@@ -168,6 +173,8 @@ pub struct FigureSet {
     pub grids: Vec<GridFigure>,
     /// The method figures across the grid.
     pub grid_ratios: Vec<GridRatioFigure>,
+    /// The figures against one axis (`--x`), one per group of quantities.
+    pub against: Vec<AxisFigure>,
 }
 
 /// Which pass and solver to draw (default: the last pass, the configured solver).
@@ -175,8 +182,12 @@ pub struct FigureSet {
 pub struct Selection {
     /// The feedback pass; `None`: the last one.
     pub pass: Option<u32>,
-    /// The solver's spelling, as the user gave it; `None`: the configured one.
+    /// The solver's spelling, as the user gave it; `None`: the configured one (with `x`: every
+    /// solver).
     pub solver: Option<String>,
+    /// The axis to draw the figures against (`--x`), by name; `None`: the figures against sigma
+    /// and across the grid.
+    pub x: Option<String>,
 }
 
 /// The values of a row's sweep axes, `(column, value)` sorted by column name: the key of an
@@ -238,6 +249,27 @@ pub fn build(
     default_solver: Option<&str>,
 ) -> Result<Vec<FigureSet>, FigureDataError> {
     let (pass, solver) = choose(summary, selection, default_solver)?;
+    if let Some(axis) = &selection.x {
+        // One line per method and solver: every solver of the tables, unless one was asked for.
+        let solvers: Vec<Solver> = match selection.solver {
+            Some(_) => vec![solver],
+            None => summary
+                .iter()
+                .map(|r| r.solver)
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .collect(),
+        };
+        return super::against::build(
+            summary,
+            summary_axes,
+            estimates,
+            estimates_axes,
+            pass,
+            &solvers,
+            axis,
+        );
+    }
     let spread = Spread::of(estimates, estimates_axes, pass, solver);
     // Rows of the selection, per axis combination.
     let mut combos: BTreeMap<AxisKey, Vec<&SummaryRow>> = BTreeMap::new();
@@ -554,6 +586,149 @@ mod tests {
         assert_eq!(sets[2].grids[0].points, ["rate 50", "rate 100"]);
     }
 
+    /// Issue 14: `--x` over a 3-value numeric axis x a 2-value text axis, two solvers: one
+    /// set per text value, a panel per quantity, a line per method and solver whose points are
+    /// the summary's rms of their own cells, bands from the estimates, a linear axis for values
+    /// spanning under 1.5 decades.
+    #[test]
+    fn figures_against_an_axis_have_a_line_per_method_and_solver() {
+        let (mut rows, mut degree, mut kind) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut estimates, mut edegree, mut ekind) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, kv) in ["a", "b"].iter().enumerate() {
+            for (d, dv) in ["12", "4", "8"].iter().enumerate() {
+                let unit = (3 * k + d) as u32;
+                for m in [Method::Traditional, Method::Paper] {
+                    for solver in [Solver::Vector, Solver::ClosedForm] {
+                        for q in [Quantity::DkX, Quantity::DYz] {
+                            // A distinct rms per cell: unit, method, solver.
+                            let rms = 1e-3
+                                * (1.0 + unit as f64)
+                                * if m == Method::Paper { 1.0 } else { 2.0 }
+                                * if solver == Solver::Vector { 1.0 } else { 3.0 };
+                            let mut r =
+                                summary_row(unit, m, q, (q == Quantity::DkX).then_some(rms));
+                            r.solver = solver;
+                            r.sigma_rad_s = 1e-7;
+                            rows.push(r);
+                            degree.push(dv.to_string());
+                            kind.push(kv.to_string());
+                            for seed in 1..=5u32 {
+                                let e = 1e-3 * f64::from(seed) * (1.0 + unit as f64);
+                                estimates.push(EstimateRow {
+                                    sigma_index: unit,
+                                    sigma_rad_s: 1e-7,
+                                    arw_rad_sqrt_s: 1e-9,
+                                    seed,
+                                    pass: 1,
+                                    method: m,
+                                    solver,
+                                    quantity: q,
+                                    truth: 1.0,
+                                    estimate: 1.0 - e,
+                                    abs_error: -e,
+                                    rel_error: (q == Quantity::DkX).then_some(-e),
+                                    axes: Vec::new(),
+                                });
+                                edegree.push(dv.to_string());
+                                ekind.push(kv.to_string());
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let col = |name: &str, values: Vec<String>| AxisColumn {
+            name: name.into(),
+            values,
+        };
+        let axes = vec![col("axis_kind", kind), col("axis_degree", degree)];
+        let eaxes = vec![col("axis_kind", ekind), col("axis_degree", edegree)];
+        let x = |axis: &str| Selection {
+            x: Some(axis.into()),
+            ..Selection::default()
+        };
+        let sets = build(&rows, &axes, &estimates, &eaxes, &x("degree"), None).unwrap();
+        assert_eq!(sets.len(), 2, "one set per value of the other axis");
+        assert!(
+            sets.iter()
+                .all(|s| s.groups.is_empty() && s.grids.is_empty())
+        );
+        assert!(sets[1].context.contains("kind=b"), "{}", sets[1].context);
+        let stems: Vec<&str> = sets.iter().map(|s| s.against[0].stem.as_str()).collect();
+        assert_eq!(
+            stems,
+            [
+                "fig2_scale_factors_vs_degree_kind_a",
+                "fig2_scale_factors_vs_degree_kind_b"
+            ]
+        );
+        let fig2 = &sets[1].against[0];
+        assert!(!fig2.log_x, "4 to 12 is linear");
+        assert_eq!(fig2.axis, "degree");
+        assert_eq!(fig2.panels.len(), 1);
+        let lines = &fig2.panels[0].lines;
+        let keys: Vec<(Method, Solver)> = lines.iter().map(|l| (l.method, l.solver)).collect();
+        assert_eq!(
+            keys,
+            [
+                (Method::Paper, Solver::ClosedForm),
+                (Method::Paper, Solver::Vector),
+                (Method::Traditional, Solver::ClosedForm),
+                (Method::Traditional, Solver::Vector)
+            ]
+        );
+        for l in lines {
+            let xs: Vec<f64> = l.points.iter().map(|p| p.x).collect();
+            assert_eq!(xs, [4.0, 8.0, 12.0], "numeric order");
+            let factor = if l.method == Method::Paper { 1.0 } else { 2.0 }
+                * if l.solver == Solver::Vector { 1.0 } else { 3.0 };
+            for p in &l.points {
+                // kind b: units 3, 4, 5 are degrees 12, 4, 8.
+                let unit = match p.x as u32 {
+                    12 => 3.0,
+                    4 => 4.0,
+                    _ => 5.0,
+                };
+                let rms = 100.0 * 1e-3 * (1.0 + unit) * factor;
+                assert!((p.rms_pct - rms).abs() < 1e-12 * rms, "{l:?}");
+                // numpy.quantile([1, 2, 3, 4, 5], [0.05, 0.95]) = [1.2, 4.8], times the unit's.
+                let e = 100.0 * 1e-3 * (1.0 + unit);
+                assert!((p.p05_pct - 1.2 * e).abs() < 1e-12, "{p:?}");
+                assert!((p.p95_pct - 4.8 * e).abs() < 1e-12, "{p:?}");
+            }
+        }
+        // D_yz (truth 0): a note, no panel.
+        let fig4 = &sets[1].against[1];
+        assert!(fig4.panels.is_empty() && fig4.notes[0].starts_with("D_yz: truth 0"));
+        // --solver: that solver's lines only.
+        let one = Selection {
+            solver: Some("vector".into()),
+            ..x("degree")
+        };
+        let sets = build(&rows, &axes, &estimates, &eaxes, &one, None).unwrap();
+        assert!(
+            sets[0].against[0].panels[0]
+                .lines
+                .iter()
+                .all(|l| l.solver == Solver::Vector)
+        );
+        // A text axis and an unknown axis are named.
+        let e = build(&rows, &axes, &estimates, &eaxes, &x("kind"), None).unwrap_err();
+        assert_eq!(
+            e,
+            FigureDataError::NotNumericAxis {
+                axis: "kind".into(),
+                values: "a, b".into()
+            }
+        );
+        let e = build(&rows, &axes, &estimates, &eaxes, &x("rate"), None).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("no axis `rate` (its axes: kind, degree)"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn an_unknown_pass_or_solver_is_named() {
         let rows = vec![summary_row(0, Method::Paper, Quantity::DkX, Some(1e-3))];
@@ -564,14 +739,14 @@ mod tests {
             &[],
             &Selection {
                 pass: Some(7),
-                solver: None,
+                ..Selection::default()
             },
             None,
         );
         assert_eq!(e.unwrap_err(), FigureDataError::NoPass { pass: 7, last: 1 });
         let sel = Selection {
-            pass: None,
             solver: Some("magic".into()),
+            ..Selection::default()
         };
         let e = build(&rows, &[], &[], &[], &sel, None);
         assert!(

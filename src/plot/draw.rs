@@ -1,7 +1,8 @@
 //! Drawing the figures of [`super::data`] with plotters, on any backend (SVG text or a bitmap):
 //! the figures against sigma (group and method figures), what every figure shares (size,
 //! colours, title block, axis look, tick labels), and [`FigureRef`], one figure of any kind with
-//! its file stem. The figures across the grid are drawn in `draw_grid`.
+//! its file stem. The figures across the grid are drawn in `draw_grid`, those against one axis
+//! in `draw_against`.
 
 use plotters::chart::{MeshStyle, SeriesAnno};
 use plotters::coord::Shift;
@@ -9,28 +10,15 @@ use plotters::coord::cartesian::Cartesian2d;
 use plotters::coord::combinators::LogCoord;
 use plotters::prelude::*;
 
+use super::against::AxisFigure;
 use super::data::{Curve, FigureSet, GridFigure, GridRatioFigure, GroupFigure, Panel, RatioFigure};
-use super::draw_grid;
 use super::error::DrawError;
 use super::font::{FAMILY, register_font};
 use super::style::{self, Marker, QuantityStyle};
+use super::{draw_against, draw_grid};
 
 /// Size of every figure, pixels.
 pub const SIZE: (u32, u32) = (1400, 640);
-
-/// Distinct colours (matplotlib's tab10), one per coefficient of a figure.
-pub(crate) const COLOURS: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
 
 /// Tick label of a log axis: `0.01`, `2`, `500` in the readable range, `1e-5`, `2e6` outside
 /// (plotters would print `0.00001` or `10000.0`).
@@ -58,7 +46,8 @@ pub(crate) fn err<E: std::fmt::Debug>(e: E) -> DrawError {
     DrawError::from_plotters(e)
 }
 
-fn log_range(lo: f64, hi: f64) -> (f64, f64) {
+/// A log range over `lo..hi` with a little room (a factor of two each way for a single value).
+pub(crate) fn log_range(lo: f64, hi: f64) -> (f64, f64) {
     let (lo, hi) = if lo == hi {
         (lo / 2.0, hi * 2.0)
     } else {
@@ -125,7 +114,7 @@ pub(crate) struct MeshLook {
 }
 
 /// The axes of the figures against sigma.
-const FIGURE_MESH: MeshLook = MeshLook {
+pub(crate) const FIGURE_MESH: MeshLook = MeshLook {
     label_px: 16,
     desc_px: 18,
     light: 235,
@@ -223,7 +212,12 @@ fn group_panel<DB: DrawingBackend>(
     }
     // Every band first, light and outlined, so that no band covers another's line.
     for curve in &panel.curves {
-        band(&mut chart, curve, style::of(curve.quantity).colour, y0)?;
+        let points: Vec<(f64, f64, f64)> = curve
+            .points
+            .iter()
+            .map(|p| (p.sigma_rad_s, p.p05_pct, p.p95_pct))
+            .collect();
+        band(&mut chart, &points, style::of(curve.quantity).colour, y0)?;
     }
     for curve in &panel.curves {
         curve_line(&mut chart, curve, style::of(curve.quantity))?;
@@ -238,25 +232,21 @@ fn group_panel<DB: DrawingBackend>(
         .map_err(err)
 }
 
-/// One coefficient's band (p05 to p95, clipped at the bottom of the axis `y0`): a light fill
-/// (overlapping bands stay light, issue 13) and a thin dashed outline of its colour, so that
-/// each band can be followed where bands overlap.
-fn band<DB: DrawingBackend>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>,
-    curve: &Curve,
+/// One band (p05 to p95, clipped at the bottom of the axis `y0`) through `points`
+/// `(x, p05, p95)`, on any x axis: a light fill (overlapping bands stay light, issue 13) and a
+/// thin dashed outline of its colour, so that each band can be followed where bands overlap.
+pub(crate) fn band<DB, X>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, LogCoord<f64>>>,
+    points: &[(f64, f64, f64)],
     colour: RGBColor,
     y0: f64,
-) -> DrawResult<()> {
-    let upper: Vec<(f64, f64)> = curve
-        .points
-        .iter()
-        .map(|p| (p.sigma_rad_s, p.p95_pct.max(y0)))
-        .collect();
-    let lower: Vec<(f64, f64)> = curve
-        .points
-        .iter()
-        .map(|p| (p.sigma_rad_s, p.p05_pct.max(y0)))
-        .collect();
+) -> DrawResult<()>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64>,
+{
+    let upper: Vec<(f64, f64)> = points.iter().map(|&(x, _, hi)| (x, hi.max(y0))).collect();
+    let lower: Vec<(f64, f64)> = points.iter().map(|&(x, lo, _)| (x, lo.max(y0))).collect();
     // The polygon: p95 left to right, then p05 right to left.
     let polygon: Vec<(f64, f64)> = upper.iter().chain(lower.iter().rev()).copied().collect();
     chart
@@ -302,7 +292,7 @@ fn curve_line<'a, DB: DrawingBackend + 'a>(
 
 /// The markers of `style` at `points` (one series per marker kind: plotters' dynamic elements
 /// would need a `'static` backend).
-fn markers<'a, DB, X, Y>(
+pub(crate) fn markers<'a, DB, X, Y>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     points: &[(f64, f64)],
     style: QuantityStyle,
@@ -326,7 +316,7 @@ where
 }
 
 /// A line through `points` in `style` (solid or dashed), without markers.
-fn styled_line<'c, 'a, DB, X, Y>(
+pub(crate) fn styled_line<'c, 'a, DB, X, Y>(
     chart: &'c mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     points: &[(f64, f64)],
     style: QuantityStyle,
@@ -458,6 +448,8 @@ pub enum FigureRef<'a> {
     Grid(&'a GridFigure),
     /// A method figure across the grid.
     GridRatio(&'a GridRatioFigure),
+    /// A group figure against one axis (`--x`).
+    Against(&'a AxisFigure),
 }
 
 impl FigureRef<'_> {
@@ -468,6 +460,7 @@ impl FigureRef<'_> {
             Self::Ratio(r) => &r.stem,
             Self::Grid(g) => &g.stem,
             Self::GridRatio(r) => &r.stem,
+            Self::Against(a) => &a.stem,
         }
     }
 
@@ -477,6 +470,7 @@ impl FigureRef<'_> {
             Self::Group(_) | Self::Ratio(_) => SIZE,
             Self::Grid(g) => draw_grid::size(g.points.len(), g.quantities.len()),
             Self::GridRatio(r) => draw_grid::size(r.points.len(), r.panels.len()),
+            Self::Against(a) => draw_against::size(a.panels.len()),
         }
     }
 
@@ -487,6 +481,7 @@ impl FigureRef<'_> {
             Self::Ratio(r) => &r.title,
             Self::Grid(g) => &g.title,
             Self::GridRatio(r) => &r.title,
+            Self::Against(a) => &a.title,
         }
     }
 
@@ -501,6 +496,7 @@ impl FigureRef<'_> {
             Self::Ratio(r) => ratio_figure(root, r, context),
             Self::Grid(g) => draw_grid::grid_figure(root, g, context),
             Self::GridRatio(r) => draw_grid::grid_ratio_figure(root, r, context),
+            Self::Against(a) => draw_against::axis_figure(root, a, context),
         }
     }
 }
@@ -513,6 +509,7 @@ pub fn figures(set: &FigureSet) -> Vec<FigureRef<'_>> {
         .chain(set.ratios.iter().map(FigureRef::Ratio))
         .chain(set.grids.iter().map(FigureRef::Grid))
         .chain(set.grid_ratios.iter().map(FigureRef::GridRatio))
+        .chain(set.against.iter().map(FigureRef::Against))
         .collect()
 }
 

@@ -10,8 +10,9 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::data::{GridFigure, GridRatioFigure, GridValue, RatioRow};
-use super::draw::{COLOURS, DrawResult, MeshLook, err, log_label, nothing_to_draw, title_block};
+use super::draw::{DrawResult, MeshLook, err, log_label, nothing_to_draw, title_block};
 use super::font::{FAMILY, register_font};
+use super::style::PALETTE;
 use crate::model::spec::Method;
 
 /// A panel of a grid figure: the value axis `X` across, one row per grid point down.
@@ -115,7 +116,7 @@ fn method_legend<DB: DrawingBackend>(
     let (w, _) = root.dim_in_pixel();
     for (m, name) in methods.iter().enumerate() {
         let x = w as i32 - 420 + 200 * m as i32;
-        let colour = COLOURS[m % COLOURS.len()];
+        let colour = PALETTE[m % PALETTE.len()];
         root.draw(&PathElement::new(
             vec![(x - 14, 22), (x + 14, 22)],
             colour.stroke_width(2),
@@ -276,7 +277,7 @@ where
     X: Ranged<ValueType = f64>,
 {
     for v in values {
-        let colour = COLOURS[v.method % COLOURS.len()];
+        let colour = PALETTE[v.method % PALETTE.len()];
         let off = 0.36 * ((methods - 1) as f64 / 2.0 - v.method as f64);
         let y = row_y(v.point, n) + off;
         chart
@@ -360,7 +361,7 @@ fn ratio_points<DB: DrawingBackend>(
         .map_err(err)?;
     let k = curves.len().max(1);
     for (ci, (_, pts)) in curves.iter().enumerate() {
-        let colour = COLOURS[ci % COLOURS.len()];
+        let colour = PALETTE[ci % PALETTE.len()];
         let off = if k > 1 {
             0.3 - 0.6 * ci as f64 / (k - 1) as f64
         } else {
@@ -384,7 +385,7 @@ fn quantity_legend<DB: DrawingBackend>(
     let k = curves.len().max(1);
     let step = (area.dim_in_pixel().0 as i32 - 20) / k as i32;
     for (ci, (q, _)) in curves.iter().enumerate() {
-        let colour = COLOURS[ci % COLOURS.len()];
+        let colour = PALETTE[ci % PALETTE.len()];
         let x = 20 + step * ci as i32;
         area.draw(&Circle::new((x, 16), 5, colour.filled()))
             .map_err(err)?;

@@ -85,6 +85,26 @@ pub enum FigureDataError {
         /// The solvers of the table, comma-separated.
         available: String,
     },
+
+    /// `--x` names no axis of the run.
+    #[error("--x {axis}: the run has no axis `{axis}` ({available})")]
+    UnknownAxis {
+        /// The axis asked for, as given.
+        axis: String,
+        /// The run's axes, or that it has none.
+        available: String,
+    },
+
+    /// `--x` names an axis whose values are not numbers.
+    #[error(
+        "--x {axis}: the values of axis `{axis}` are not numbers ({values}); --x draws lines against a numeric axis: the figures across the grid (`fogcal plot` without --x) show every value of it"
+    )]
+    NotNumericAxis {
+        /// The axis.
+        axis: String,
+        /// Its values, comma-separated.
+        values: String,
+    },
 }
 
 /// plotters failed to draw a figure (its backend's message).

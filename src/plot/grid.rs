@@ -265,6 +265,7 @@ impl<'a> Level<'a> {
             ratios: Vec::new(),
             grids,
             grid_ratios,
+            against: Vec::new(),
         }
     }
 

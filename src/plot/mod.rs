@@ -1,4 +1,5 @@
-//! `fogcal plot RUN_DIR`: the paper's figures 2-4 and a method comparison, from a finished run.
+//! `fogcal plot RUN_DIR`: the paper's figures 2-4 and a method comparison, from a finished run,
+//! or (`--x AXIS`) the errors against one sweep axis.
 //!
 //! This module reads the run folder's tables and writes the figure files, atomically; the
 //! pieces own one step each:
@@ -7,16 +8,20 @@
 //!   choices: |relative error| in % on log axes, line = rms over seeds, band = 5-95 % of |error|
 //!   over seeds, one panel per method);
 //! - `groups` (the quantities that share a figure), `spread` (the band from the estimates),
-//!   `sigma` (the figures against sigma of one axis combination) and `grid` (the figures across
-//!   the grid of a sweep with extra axes);
-//! - [`draw`] and `draw_grid` draw them with plotters on any backend, `style` gives each
-//!   quantity its colour, marker and line; [`font`] ships the font;
+//!   `sigma` (the figures against sigma of one axis combination), `grid` (the figures across
+//!   the grid of a sweep with extra axes) and [`against`] (the figures against one axis,
+//!   `fogcal plot --x AXIS`);
+//! - [`draw`], `draw_grid` and `draw_against` draw them with plotters on any backend, `style`
+//!   gives each quantity its colour, marker and line (and holds the one palette of every
+//!   figure); [`font`] ships the font;
 //!   [`allan`] draws the Allan deviation figure of `fogcal allan`;
 //! - [`PlotError`] and the errors of the steps.
 
+pub mod against;
 pub mod allan;
 pub mod data;
 pub mod draw;
+mod draw_against;
 mod draw_grid;
 mod error;
 pub mod font;
@@ -63,32 +68,69 @@ pub fn configured_solver(dir: &Path) -> Option<String> {
     manifest.configured_solver().map(str::to_string)
 }
 
+/// The tables of a run folder that the figures are made from.
+struct FigureTables {
+    summary_path: PathBuf,
+    summary: Vec<tables::SummaryRow>,
+    summary_axes: Vec<tables::AxisColumn>,
+    estimates: Vec<tables::EstimateRow>,
+    estimates_axes: Vec<tables::AxisColumn>,
+    solver: Option<String>,
+}
+
+impl FigureTables {
+    fn read(dir: &Path) -> Result<Self, PlotError> {
+        let run_dir = RunDir::new(dir);
+        let summary_path = run_dir.summary();
+        let estimates_path = run_dir.estimates();
+        for p in [&summary_path, &estimates_path] {
+            if !p.exists() {
+                return Err(PlotError::MissingTable { path: p.clone() });
+            }
+        }
+        Ok(Self {
+            summary: tables::read_summary(&summary_path)?,
+            summary_axes: tables::read_axis_columns(&summary_path)?,
+            estimates: tables::read_estimates(&estimates_path)?,
+            estimates_axes: tables::read_axis_columns(&estimates_path)?,
+            solver: configured_solver(dir),
+            summary_path,
+        })
+    }
+
+    fn figures(&self, selection: &Selection) -> Result<Vec<FigureSet>, PlotError> {
+        data::build(
+            &self.summary,
+            &self.summary_axes,
+            &self.estimates,
+            &self.estimates_axes,
+            selection,
+            self.solver.as_deref(),
+        )
+        .map_err(|source| PlotError::Data {
+            path: self.summary_path.clone(),
+            source,
+        })
+    }
+}
+
 /// Reads a run folder's tables and computes its figures.
 pub fn load_figures(dir: &Path, selection: &Selection) -> Result<Vec<FigureSet>, PlotError> {
-    let run_dir = RunDir::new(dir);
-    let summary_path = run_dir.summary();
-    let estimates_path = run_dir.estimates();
-    for p in [&summary_path, &estimates_path] {
-        if !p.exists() {
-            return Err(PlotError::MissingTable { path: p.clone() });
-        }
+    FigureTables::read(dir)?.figures(selection)
+}
+
+/// The figures of a run's document (`fogcal report`): those of `fogcal plot`, then those against
+/// the first numeric axis with 3 or more values ([`against::document_axis`]), if any.
+pub fn load_document_figures(dir: &Path) -> Result<Vec<FigureSet>, PlotError> {
+    let t = FigureTables::read(dir)?;
+    let mut sets = t.figures(&Selection::default())?;
+    if let Some(axis) = against::document_axis(&t.summary_axes) {
+        sets.extend(t.figures(&Selection {
+            x: Some(axis),
+            ..Selection::default()
+        })?);
     }
-    let summary = tables::read_summary(&summary_path)?;
-    let summary_axes = tables::read_axis_columns(&summary_path)?;
-    let estimates = tables::read_estimates(&estimates_path)?;
-    let estimates_axes = tables::read_axis_columns(&estimates_path)?;
-    data::build(
-        &summary,
-        &summary_axes,
-        &estimates,
-        &estimates_axes,
-        selection,
-        configured_solver(dir).as_deref(),
-    )
-    .map_err(|source| PlotError::Data {
-        path: summary_path,
-        source,
-    })
+    Ok(sets)
 }
 
 /// Encodes an RGB buffer as PNG.

@@ -68,11 +68,12 @@ pub(super) fn figure_set(
         ratios: combo.ratio_figures(&methods, &quantities),
         grids: Vec::new(),
         grid_ratios: Vec::new(),
+        against: Vec::new(),
     }
 }
 
 /// `text` with every character other than ASCII letters, digits, `.` and `-` replaced by `_`.
-fn file_name_safe(text: &str) -> String {
+pub(super) fn file_name_safe(text: &str) -> String {
     text.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '.' || c == '-' {

@@ -11,8 +11,10 @@ use plotters::prelude::*;
 use crate::model::coefficients::Quantity;
 
 /// 15 distinct colours: matplotlib's tab10, then five darker ones for the misalignment angles
-/// beyond the tenth quantity.
-const PALETTE: [RGBColor; 15] = [
+/// beyond the tenth quantity. Every figure takes its colours from here (the quantities by their
+/// place in the model's order, the methods of the figures across the grid and the solvers of the
+/// figures against an axis by theirs).
+pub(crate) const PALETTE: [RGBColor; 15] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

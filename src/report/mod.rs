@@ -4,7 +4,8 @@
 //! Contents, in order: provenance (from `manifest.json`: version, git commit, configuration hash,
 //! times, threads, units), the noiseless verification of the run's configuration (the chain of
 //! [`crate::analysis::verify`] run again without noise: it takes about a second), the figures of
-//! [`crate::plot`], the summary tables (last pass, every solver and method: rms, mean and std of
+//! [`crate::plot`] (those of `fogcal plot`, and for a sweep with a numeric axis of 3 or more
+//! values those against the first such axis, as `fogcal plot --x`), the summary tables (last pass, every solver and method: rms, mean and std of
 //! the relative error in % over seeds; the absolute error where the truth is 0), and the
 //! resolved configuration (`config_toml`).
 //!
@@ -23,7 +24,7 @@ mod verification;
 use std::path::Path;
 
 use crate::config::Config;
-use crate::plot::data::{FigureSet, Selection};
+use crate::plot::data::FigureSet;
 use crate::plot::{self, draw};
 use crate::store::manifest::Manifest;
 use crate::store::run_dir::RunDir;
@@ -126,7 +127,7 @@ pub fn build(dir: &Path, mut step: impl FnMut(&str)) -> Result<Report, ReportErr
     let summary_path = run_dir.summary();
     let summary = tables::read_summary(&summary_path)?;
     step("tables read");
-    let sets = plot::load_figures(dir, &Selection::default())?;
+    let sets = plot::load_document_figures(dir)?;
     let figures = figure_blocks(&sets)?;
     step("figures drawn");
     let verification = verification::blocks(&cfg)?;

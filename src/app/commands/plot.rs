@@ -24,9 +24,12 @@ pub struct PlotArgs {
     /// Feedback pass to draw, 0 = the first identification (default: the last).
     #[arg(long, allow_hyphen_values = true, value_parser = super::whole_number::<u32>)]
     pub pass: Option<u32>,
-    /// Solver to draw (default: the run's configured solver).
+    /// Solver to draw (default: the run's configured solver; with --x, every solver).
     #[arg(long)]
     pub solver: Option<String>,
+    /// Draw the errors against this sweep axis (a numeric [[axis]] name), one figure per quantity group and per combination of the other axes.
+    #[arg(long, value_name = "AXIS")]
+    pub x: Option<String>,
     /// No progress on stderr.
     #[arg(long)]
     pub quiet: bool,
@@ -39,6 +42,7 @@ pub fn run(args: &PlotArgs) -> Result<ExitCode, Error> {
         &Selection {
             pass: args.pass,
             solver: args.solver.clone(),
+            x: args.x.clone(),
         },
     )?;
     let out = args

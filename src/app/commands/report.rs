@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use crate::app::error::Error;
 use crate::app::progress::Reporter;
-use crate::plot::{self, Format, data::Selection};
+use crate::plot::{self, Format};
 use crate::report::{STEPS, build, to_html, to_markdown};
 use crate::store::run_dir::RunDir;
 use crate::store::tables::write_bytes_atomic;
@@ -62,7 +62,7 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, Error> {
                 .parent()
                 .filter(|p| !p.as_os_str().is_empty())
                 .map_or_else(|| PathBuf::from("."), PathBuf::from);
-            let sets = plot::load_figures(&args.dir, &Selection::default())?;
+            let sets = plot::load_document_figures(&args.dir)?;
             plot::write_figures(&sets, &folder, args.figure_format, |_| {})?;
             done += 1;
             progress.update(done, None);
