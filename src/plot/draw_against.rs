@@ -27,7 +27,9 @@ const COLUMNS: usize = 3;
 const WIDTH: u32 = 1400;
 const HEAD: u32 = 100;
 const ROW: u32 = 460;
-const LEGEND: u32 = 56;
+const LEGEND: u32 = 64;
+/// Height of one row of the legend, pixels.
+const LEGEND_ROW: i32 = 28;
 
 /// Size of a figure of `panels` panels.
 pub fn size(panels: usize) -> (u32, u32) {
@@ -96,7 +98,7 @@ pub fn axis_figure<DB: DrawingBackend>(
     let mut lines = vec![
         format!("{context}."),
         format!(
-            "Line: rms over seeds of |relative error|; band: 5-95 % of |error| over seeds; log y axis, {} x axis.",
+            "Line: rms over seeds of |relative error|; band: 5-95 % of |error| over seeds; log y axis, {} x axis. A line not seen lies under another (equal estimates).",
             if fig.log_x { "log" } else { "linear" }
         ),
     ];
@@ -200,26 +202,40 @@ where
     markers(chart, &points, style)
 }
 
-/// The legend under the panels: every method and solver of the figure, in its order.
+/// The legend under the panels: a row per method, a column per solver (so that the entries
+/// of one solver stand above each other; one row of six overlapped, seen in the PNG).
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     fig: &AxisFigure,
 ) -> DrawResult<()> {
-    let mut entries: Vec<(Method, Solver)> = Vec::new();
+    let mut methods: Vec<Method> = Vec::new();
+    let mut solvers: Vec<Solver> = Vec::new();
     for l in fig.panels.iter().flat_map(|p| &p.lines) {
-        if !entries.contains(&(l.method, l.solver)) {
-            entries.push((l.method, l.solver));
+        if !methods.contains(&l.method) {
+            methods.push(l.method);
+        }
+        if !solvers.contains(&l.solver) {
+            solvers.push(l.solver);
         }
     }
-    entries.sort();
-    let step = (WIDTH as i32 - 40) / entries.len().max(1) as i32;
-    for (k, &(method, solver)) in entries.iter().enumerate() {
-        let x = 20 + step * k as i32;
-        area.draw(&line_style(method, solver).legend_sample((x, 24), 40))
+    methods.sort();
+    solvers.sort();
+    let step = (WIDTH as i32 - 40) / solvers.len().max(1) as i32;
+    let entries: std::collections::BTreeSet<(Method, Solver)> = fig
+        .panels
+        .iter()
+        .flat_map(|p| &p.lines)
+        .map(|l| (l.method, l.solver))
+        .collect();
+    for (method, solver) in entries {
+        let row = methods.iter().position(|&m| m == method).unwrap_or(0) as i32;
+        let col = solvers.iter().position(|&s| s == solver).unwrap_or(0) as i32;
+        let (x, y) = (20 + step * col, 14 + LEGEND_ROW * row);
+        area.draw(&line_style(method, solver).legend_sample((x, y), 40))
             .map_err(err)?;
         area.draw(&Text::new(
             format!("{method}, {solver}"),
-            (x + 50, 14),
+            (x + 50, y - 10),
             (FAMILY, 18).into_font(),
         ))
         .map_err(err)?;

@@ -24,6 +24,7 @@ mod verification;
 use std::path::Path;
 
 use crate::config::Config;
+use crate::model::names::counted;
 use crate::plot::data::FigureSet;
 use crate::plot::{self, draw};
 use crate::store::manifest::Manifest;
@@ -82,7 +83,7 @@ fn provenance(m: &Manifest) -> Block {
         ("end (UTC)", m.end_time.clone()),
         ("wall time, s", format!("{:.1}", m.wall_time_s)),
         ("threads", m.threads.to_string()),
-        ("units (noise levels x seeds)", m.units_total.to_string()),
+        ("units (grid points x seeds)", m.units_total.to_string()),
         (
             "units run / resumed / failed",
             format!("{} / {} / {}", m.units_run, m.units_resumed, m.units_failed),
@@ -95,7 +96,35 @@ fn provenance(m: &Manifest) -> Block {
     ]
     .into_iter()
     .map(|(label, v)| (label.to_string(), v))
-    .collect();
+    .collect::<Vec<_>>();
+    // The grid and its costs (issue 14), where the manifest lists them.
+    let mut rows = rows;
+    if let Some(g) = &m.grid {
+        let levels = counted(g.noise_levels as u64, "noise level");
+        let shape = if g.axes.is_empty() {
+            levels
+        } else {
+            format!(
+                "{levels} x {} of {}",
+                counted(g.axis_combinations as u64, "combination"),
+                g.axes.join(", ")
+            )
+        };
+        rows.insert(
+            9,
+            (
+                "grid points".to_string(),
+                format!("{} ({shape})", g.points.len()),
+            ),
+        );
+        let costs = g.points.iter().map(|p| p.imu_steps_per_unit);
+        if let (Some(lo), Some(hi)) = (costs.clone().min(), costs.max()) {
+            rows.push((
+                "IMU steps per unit, cheapest to dearest point".to_string(),
+                format!("{lo} to {hi}"),
+            ));
+        }
+    }
     Block::Facts(rows)
 }
 
@@ -135,7 +164,7 @@ pub fn build(dir: &Path, mut step: impl FnMut(&str)) -> Result<Report, ReportErr
     let name = manifest.sweep.clone();
     let mut blocks = vec![
         Block::Paragraph(format!(
-            "Monte Carlo noise sweep \u{201c}{name}\u{201d} of fogcal: calibration of the fiber-optic gyros of a strapdown INS from its navigation errors \
+            "Monte Carlo sweep \u{201c}{name}\u{201d} of fogcal: calibration of the fiber-optic gyros of a strapdown INS from its navigation errors \
              (after Nikolaev & Ivshina, 2014). Relative error = (estimate - truth) / truth; sigma is the per-sample standard deviation of the gyro noise."
         )),
         Block::Heading(2, "Provenance".into()),

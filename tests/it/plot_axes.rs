@@ -291,6 +291,12 @@ fn issue_14_plot_x_draws_every_group_against_the_axis_one_line_per_method_and_so
     ] {
         assert!(html.contains(&format!("{stem}.svg")), "report holds {stem}");
     }
+    // Its provenance gives the grid and the range of the costs (24 s and 800 s per unit).
+    assert!(
+        html.contains("6 (1 noise level x 6 combinations of t_s, yaw)"),
+        "the grid in the provenance"
+    );
+    assert!(html.contains(&format!("{} to {}", 36 * 50 * 24, 36 * 50 * 800)));
 }
 
 #[test]
