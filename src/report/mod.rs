@@ -4,12 +4,14 @@
 //! Contents, in order: provenance (from `manifest.json`: version, git commit, configuration hash,
 //! times, threads, units), the noiseless verification of the run's configuration (the chain of
 //! [`crate::analysis::verify`] run again without noise: it takes about a second), the figures of
-//! [`crate::plot`] (with the predicted std and the bound of issue 15 as dashed and dotted lines),
-//! the summary tables (last pass, every solver and method: rms, mean and std of the relative
-//! error in % over seeds; the absolute error where the truth is 0), the prediction section
-//! (`efficiency`: bound / Monte Carlo std, Monte Carlo std / predicted std, and the cells
-//! where the Monte Carlo departs from the first-order prediction; a sentence instead for a run
-//! written before issue 15), and the resolved configuration (`config_toml`).
+//! [`crate::plot`] (those of `fogcal plot`, with the predicted std and the bound of issue 15 as
+//! dashed and dotted lines, and for a sweep with a numeric axis of 3 or more values those against
+//! the first such axis, as `fogcal plot --x`), the summary tables (last pass, every solver and
+//! method: rms, mean and std of the relative error in % over seeds; the absolute error where the
+//! truth is 0), the prediction section (`efficiency`: bound / Monte Carlo std, Monte Carlo std /
+//! predicted std, and the cells where the Monte Carlo departs from the first-order prediction; a
+//! sentence instead for a run written before issue 15), and the resolved configuration
+//! (`config_toml`).
 //!
 //! The document is built once as a list of [`Block`]s and rendered as self-contained HTML
 //! (figures inlined as SVG, no external resource, inline CSS) or as Markdown with the figure
@@ -27,7 +29,8 @@ mod verification;
 use std::path::Path;
 
 use crate::config::Config;
-use crate::plot::data::{FigureSet, Selection};
+use crate::model::names::counted;
+use crate::plot::data::FigureSet;
 use crate::plot::predicted::Predictions;
 use crate::plot::{self, draw};
 use crate::store::manifest::Manifest;
@@ -86,7 +89,7 @@ fn provenance(m: &Manifest) -> Block {
         ("end (UTC)", m.end_time.clone()),
         ("wall time, s", format!("{:.1}", m.wall_time_s)),
         ("threads", m.threads.to_string()),
-        ("units (noise levels x seeds)", m.units_total.to_string()),
+        ("units (grid points x seeds)", m.units_total.to_string()),
         (
             "units run / resumed / failed",
             format!("{} / {} / {}", m.units_run, m.units_resumed, m.units_failed),
@@ -99,7 +102,35 @@ fn provenance(m: &Manifest) -> Block {
     ]
     .into_iter()
     .map(|(label, v)| (label.to_string(), v))
-    .collect();
+    .collect::<Vec<_>>();
+    // The grid and its costs (issue 14), where the manifest lists them.
+    let mut rows = rows;
+    if let Some(g) = &m.grid {
+        let levels = counted(g.noise_levels as u64, "noise level");
+        let shape = if g.axes.is_empty() {
+            levels
+        } else {
+            format!(
+                "{levels} x {} of {}",
+                counted(g.axis_combinations as u64, "combination"),
+                g.axes.join(", ")
+            )
+        };
+        rows.insert(
+            9,
+            (
+                "grid points".to_string(),
+                format!("{} ({shape})", g.points.len()),
+            ),
+        );
+        let costs = g.points.iter().map(|p| p.imu_steps_per_unit);
+        if let (Some(lo), Some(hi)) = (costs.clone().min(), costs.max()) {
+            rows.push((
+                "IMU steps per unit, cheapest to dearest point".to_string(),
+                format!("{lo} to {hi}"),
+            ));
+        }
+    }
     Block::Facts(rows)
 }
 
@@ -132,7 +163,7 @@ pub fn build(dir: &Path, mut step: impl FnMut(&str)) -> Result<Report, ReportErr
     let summary = tables::read_summary(&summary_path)?;
     let predictions = Predictions::new(tables::read_summary_predictions(&summary_path)?);
     step("tables read");
-    let sets = plot::load_figures(dir, &Selection::default())?;
+    let sets = plot::load_document_figures(dir)?;
     let figures = figure_blocks(&sets)?;
     step("figures drawn");
     let verification = verification::blocks(&cfg)?;
@@ -140,7 +171,7 @@ pub fn build(dir: &Path, mut step: impl FnMut(&str)) -> Result<Report, ReportErr
     let name = manifest.sweep.clone();
     let mut blocks = vec![
         Block::Paragraph(format!(
-            "Monte Carlo noise sweep \u{201c}{name}\u{201d} of fogcal: calibration of the fiber-optic gyros of a strapdown INS from its navigation errors \
+            "Monte Carlo sweep \u{201c}{name}\u{201d} of fogcal: calibration of the fiber-optic gyros of a strapdown INS from its navigation errors \
              (after Nikolaev & Ivshina, 2014). Relative error = (estimate - truth) / truth; sigma is the per-sample standard deviation of the gyro noise."
         )),
         Block::Heading(2, "Provenance".into()),
