@@ -41,8 +41,9 @@
 //! 3. **Per-task results** ([`model`]): [`model::experiment::Experiment::run_orientation_pair`]:
 //!    IMU -> navigator -> output errors X(t) -> polynomial fit -> F, for both methods.
 //! 4. **Aggregation**: per pass, [`model::experiment::Experiment::reduce`] (S_d(k), the solvers,
-//!    the feedback); per unit, [`store::records::rows`] (table rows), written as one checkpoint
-//!    file pair by [`app::commands::run`].
+//!    the feedback); per unit, [`store::records::rows`] (table rows), gathered into checkpoint
+//!    batches by [`store::checkpoint::Checkpointer`] (a writer thread), driven by
+//!    [`app::commands::run`].
 //! 5. **Tables** ([`store::tables`]): the checkpoints merged into `runs.parquet` and
 //!    `estimates.parquet`, the statistics over seeds in `summary.parquet`, and `manifest.json`
 //!    ([`app::commands::run`]); shards merged into the same tables by [`store::merge`].

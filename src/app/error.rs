@@ -52,6 +52,16 @@ pub enum Error {
         /// The variable's value.
         value: String,
     },
+    /// `FOGCAL_CHECKPOINT_UNITS` is not a positive whole number.
+    #[error(
+        "FOGCAL_CHECKPOINT_UNITS={value:?}: the units per checkpoint batch must be a whole number of at least 1 (unset it for the default, {default})"
+    )]
+    CheckpointUnits {
+        /// The variable's value.
+        value: String,
+        /// The default.
+        default: usize,
+    },
     /// `fogcal summary`: the selection does not match the table.
     #[error("{}: {source}", path.display())]
     Summary {

@@ -12,8 +12,9 @@
 //! not depend on the order: each unit's numbers are a pure function of its key.
 //!
 //! The channel is bounded (the caller chooses its capacity): when the caller stores results more
-//! slowly than the pool makes them, for example checkpoints of very short units, the pool waits
-//! instead of piling finished units up in memory, where a kill would lose them.
+//! slowly than the pool makes them (`fogcal run` batches its checkpoints on a writer thread, so
+//! only when that writer falls a whole batch behind), the pool waits instead of piling finished
+//! units up in memory, where a kill would lose them.
 //!
 //! A task that panics or fails fails its unit, not the sweep. Cancellation (Ctrl-C) stops the
 //! admission of units and skips the remaining tasks; units cut short are not reported.

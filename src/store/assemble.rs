@@ -1,44 +1,105 @@
 //! The final tables of a run, assembled from partial files: the checkpoints of its units
 //! (`fogcal run`) or the partial tables of its shards (`fogcal merge`), through the same code.
 //!
-//! Units are in key order ([`crate::engine::plan::units`]) and each checkpoint is sorted within
-//! its unit ([`crate::store::records::rows`]), so the concatenation of the partial files in that
-//! order is the sorted table: no sort keys, which keeps polars' merge streaming and the memory
-//! flat in the size of the sweep.
+//! Units are in key order ([`crate::engine::plan::units`]: grid point, then seed), each
+//! checkpoint batch holds its units in that order and each unit's rows sorted
+//! ([`crate::store::records::rows`]). Batches whose units do not interleave with any other's are
+//! concatenated in the order of their units: no sort keys, which keeps polars' merge streaming
+//! and the memory flat in the size of the sweep. Batches whose unit ranges overlap (units that
+//! finished out of plan order on either side of a batch's write) are first merged with each
+//! other into one scratch pair: their rows read, stably sorted by (`sigma_index`, `seed`) in
+//! fogcal's own code (polars' sort, built at opt-level 0 in release, took 11 s for the soak's
+//! 250 000 rows) and written again; the memory of that step is bounded by the group's rows.
 
 use std::path::{Path, PathBuf};
 
-use crate::model::experiment::UnitNoise;
-use crate::store::run_dir::{self, RunDir};
+use crate::store::checkpoint::Batch;
+use crate::store::run_dir::{self, CheckpointFiles, RunDir};
 use crate::store::tables::{self, PredictedRow, TableError};
 
-/// Writes the tables of the run in `dir` from the checkpoints of the units `done` (in planned
-/// order). With no unit done (every unit failed) the tables are written without rows, so that
+/// Writes the tables of the run in `dir` from the checkpoint `batches` (complete, disjoint, in
+/// any order). With no batch (every unit failed) the tables are written without rows, so that
 /// they exist (and a shard's still merges with the others). The summary's prediction columns
 /// come from `predictions` (computed by the caller: `crate::analysis::predict`).
 pub fn write_run_tables(
     dir: &RunDir,
-    done: &[UnitNoise],
+    batches: &[Batch],
     predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
-    let files: Vec<_> = done
-        .iter()
-        .map(|u| dir.checkpoint(u.sigma_index, u.seed))
-        .collect();
+    let scratch = dir.checkpoints();
     let empty = dir.empty_checkpoint();
-    let files = if files.is_empty() {
+    let mut sorted = Vec::new();
+    let files = if batches.is_empty() {
         tables::write_runs(&empty.runs, &[])?;
         tables::write_estimates(&empty.estimates, &[])?;
         vec![empty.clone()]
     } else {
-        files
+        in_unit_order(batches, &scratch, &mut sorted)?
     };
     let (runs, estimates): (Vec<PathBuf>, Vec<PathBuf>) =
         files.into_iter().map(|f| (f.runs, f.estimates)).unzip();
-    let written = write_tables(&runs, &estimates, dir, &dir.checkpoints(), predictions);
-    let _ = std::fs::remove_file(&empty.runs);
-    let _ = std::fs::remove_file(&empty.estimates);
+    let written = write_tables(&runs, &estimates, dir, &scratch, predictions);
+    for f in sorted.iter().chain([&empty]) {
+        let _ = std::fs::remove_file(&f.runs);
+        let _ = std::fs::remove_file(&f.estimates);
+    }
     written
+}
+
+/// Files whose concatenation, in the order returned, holds the rows of `batches` in unit order:
+/// each group of batches with overlapping unit ranges merged (sorted by unit) into a pair of
+/// scratch files (listed in `sorted`, for removal), every other batch as it is.
+fn in_unit_order(
+    batches: &[Batch],
+    scratch: &Path,
+    sorted: &mut Vec<CheckpointFiles>,
+) -> Result<Vec<CheckpointFiles>, TableError> {
+    let range = |b: &Batch| {
+        let key = |u: &crate::model::experiment::UnitNoise| (u.sigma_index, u.seed);
+        (key(&b.units[0]), key(&b.units[b.units.len() - 1]))
+    };
+    let mut order: Vec<&Batch> = batches.iter().collect();
+    order.sort_by_key(|b| range(b));
+    let mut groups: Vec<Vec<&Batch>> = Vec::new();
+    let mut group_end = None;
+    for b in order {
+        let (first, last) = range(b);
+        match (groups.last_mut(), group_end) {
+            (Some(group), Some(end)) if first <= end => {
+                group.push(b);
+                group_end = Some(last.max(end));
+            }
+            _ => {
+                groups.push(vec![b]);
+                group_end = Some(last);
+            }
+        }
+    }
+    let mut files = Vec::with_capacity(groups.len());
+    for group in groups {
+        if let [single] = group[..] {
+            files.push(single.files.clone());
+            continue;
+        }
+        let merged = run_dir::sorted_group_files(scratch, sorted.len());
+        sorted.push(merged.clone());
+        // Stable sorts: each unit's rows keep their order (the tables' keys within the unit).
+        let mut runs = Vec::new();
+        for b in &group {
+            runs.extend(tables::read_runs(&b.files.runs)?);
+        }
+        runs.sort_by_key(|r| (r.sigma_index, r.seed));
+        tables::write_runs(&merged.runs, &runs)?;
+        drop(runs);
+        let mut estimates = Vec::new();
+        for b in &group {
+            estimates.extend(tables::read_estimates(&b.files.estimates)?);
+        }
+        estimates.sort_by_key(|r| (r.sigma_index, r.seed));
+        tables::write_estimates(&merged.estimates, &estimates)?;
+        files.push(merged);
+    }
+    Ok(files)
 }
 
 /// Writes `runs.parquet`, `estimates.parquet` and `summary.parquet` into `out` from the partial

@@ -5,8 +5,10 @@
 //!   fogcal.lock                         lock()            host and pid of the run writing here (crate::store::lock)
 //!   sweep.json                          sweep_stamp()     {config_hash, config_toml}: written first
 //!   checkpoints/                        checkpoints()
-//!     u-SSSS-EEEEEE.runs.parquet        checkpoint(s, e)  one pair per finished unit
-//!     u-SSSS-EEEEEE.estimates.parquet                     (SSSS = grid point, EEEEEE = seed)
+//!     b-NNNNNN.runs.parquet             batch(n)          one pair per batch of finished units
+//!     b-NNNNNN.estimates.parquet                          (NNNNNN = the batch's number)
+//!     u-SSSS-EEEEEE.runs.parquet        checkpoint(s, e)  one pair per unit: runs of fogcal before
+//!     u-SSSS-EEEEEE.estimates.parquet                     the batches (SSSS = grid point, EEEEEE = seed)
 //!   runs.parquet                        runs()            when the sweep is complete
 //!   estimates.parquet                   estimates()
 //!   summary.parquet                     summary()
@@ -32,7 +34,7 @@ use crate::store::shard::Shard;
 
 /// `sweep.json`: the configuration hash and text of the run in the folder.
 pub const SWEEP_STAMP: &str = "sweep.json";
-/// `checkpoints/`: one pair of partial tables per finished unit.
+/// `checkpoints/`: one pair of partial tables per batch of finished units.
 pub const CHECKPOINTS: &str = "checkpoints";
 /// The `runs` table of a finished run.
 pub const RUNS: &str = "runs.parquet";
@@ -69,20 +71,83 @@ pub const DOCUMENTS: [&str; 3] = [FIGURES, REPORT_HTML, REPORT_MARKDOWN];
 /// The prefix of `fogcal merge`'s staging folders in `shards/` (followed by the merge's pid).
 const MERGE_STAGING_PREFIX: &str = ".merge-";
 
-/// The two partial tables of one unit in `checkpoints/`.
+/// The two partial tables of one checkpoint (a batch of units, or one unit) in `checkpoints/`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CheckpointFiles {
     /// Its rows of the `runs` table.
     pub runs: PathBuf,
-    /// Its rows of the `estimates` table (written second: a unit is done when both exist).
+    /// Its rows of the `estimates` table (written second: the checkpoint is complete when both
+    /// exist).
     pub estimates: PathBuf,
 }
 
 impl CheckpointFiles {
-    /// Both files exist: the unit is done (each file is written atomically).
+    /// Both files exist (each file is written atomically).
     pub fn exist(&self) -> bool {
         self.runs.exists() && self.estimates.exists()
     }
+}
+
+/// What a checkpoint in `checkpoints/` is, from its files' names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum CheckpointName {
+    /// `b-NNNNNN`: a batch of units, numbered in the order written.
+    Batch(u32),
+    /// `u-SSSS-EEEEEE`: the one unit (grid point, seed), as fogcal wrote them before the batches.
+    Unit {
+        /// The grid point.
+        sigma_index: u32,
+        /// The seed.
+        seed: u32,
+    },
+}
+
+impl CheckpointName {
+    /// The files' common stem.
+    pub fn stem(self) -> String {
+        match self {
+            Self::Batch(n) => format!("b-{n:06}"),
+            Self::Unit { sigma_index, seed } => format!("u-{sigma_index:04}-{seed:06}"),
+        }
+    }
+}
+
+/// Which of a checkpoint's two files a name is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CheckpointHalf {
+    /// `STEM.runs.parquet`.
+    Runs,
+    /// `STEM.estimates.parquet`.
+    Estimates,
+}
+
+/// The checkpoint and half that `name`, a file name in `checkpoints/`, belongs to; `None` for
+/// any other file (temporary files, merge scratch files, the empty tables).
+pub fn checkpoint_file(name: &str) -> Option<(CheckpointName, CheckpointHalf)> {
+    let (stem, half) = if let Some(stem) = name.strip_suffix(".runs.parquet") {
+        (stem, CheckpointHalf::Runs)
+    } else {
+        (
+            name.strip_suffix(".estimates.parquet")?,
+            CheckpointHalf::Estimates,
+        )
+    };
+    let number = |digits: &str, width: usize| {
+        (digits.len() >= width && digits.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| digits.parse::<u32>().ok())
+            .flatten()
+    };
+    let parsed = if let Some(n) = stem.strip_prefix("b-") {
+        CheckpointName::Batch(number(n, 6)?)
+    } else {
+        let (s, e) = stem.strip_prefix("u-")?.split_once('-')?;
+        CheckpointName::Unit {
+            sigma_index: number(s, 4)?,
+            seed: number(e, 6)?,
+        }
+    };
+    // Only the spelling the writer uses: a file renamed by hand is not a checkpoint.
+    (parsed.stem() == stem).then_some((parsed, half))
 }
 
 /// An output folder of `fogcal run` (or of one shard, or of `fogcal merge`): the paths of
@@ -113,9 +178,20 @@ impl RunDir {
         self.root.join(CHECKPOINTS)
     }
 
-    /// The checkpoint files of the unit (grid point `sigma_index`, `seed`).
+    /// The checkpoint files of the unit (grid point `sigma_index`, `seed`), as fogcal wrote
+    /// them before the batches.
     pub fn checkpoint(&self, sigma_index: u32, seed: u32) -> CheckpointFiles {
-        self.checkpoint_named(&format!("u-{sigma_index:04}-{seed:06}"))
+        self.checkpoint_files(CheckpointName::Unit { sigma_index, seed })
+    }
+
+    /// The files of batch number `index`.
+    pub fn batch(&self, index: u32) -> CheckpointFiles {
+        self.checkpoint_files(CheckpointName::Batch(index))
+    }
+
+    /// The files of the checkpoint `name`.
+    pub fn checkpoint_files(&self, name: CheckpointName) -> CheckpointFiles {
+        self.checkpoint_named(&name.stem())
     }
 
     /// The row-less partial tables a run writes when every unit failed (so that its tables,
@@ -130,12 +206,6 @@ impl RunDir {
             runs: dir.join(format!("{stem}.runs.parquet")),
             estimates: dir.join(format!("{stem}.estimates.parquet")),
         }
-    }
-
-    /// Whether `name`, a file name in `checkpoints/`, is the second file of a unit's checkpoint
-    /// (one per finished unit).
-    pub fn is_unit_checkpoint(name: &str) -> bool {
-        name.starts_with("u-") && name.ends_with(".estimates.parquet")
     }
 
     /// `runs.parquet`.
@@ -223,6 +293,16 @@ pub fn merge_stage_file(scratch: &Path, table: &str, inputs: usize, index: usize
     scratch.join(format!("merge-{table}-{inputs}-{index:05}.parquet"))
 }
 
+/// The pair of files into which the `index`-th group of overlapping checkpoint batches is merged
+/// in unit order, in the scratch folder `scratch` (removed once the tables are written; the
+/// names are no checkpoint's, see [`checkpoint_file`]).
+pub fn sorted_group_files(scratch: &Path, index: usize) -> CheckpointFiles {
+    CheckpointFiles {
+        runs: scratch.join(format!("sorted-{index:06}.runs-part.parquet")),
+        estimates: scratch.join(format!("sorted-{index:06}.estimates-part.parquet")),
+    }
+}
+
 /// Where the summary is computed before it is copied into place (see
 /// [`crate::store::assemble::write_tables`]), in the scratch folder `scratch`.
 pub fn summary_scratch_file(scratch: &Path) -> PathBuf {
@@ -246,6 +326,7 @@ mod tests {
                 estimates: p("/r/checkpoints/u-0003-000012.estimates.parquet"),
             }
         );
+        assert_eq!(d.batch(7).runs, p("/r/checkpoints/b-000007.runs.parquet"));
         assert_eq!(
             d.empty_checkpoint().estimates,
             p("/r/checkpoints/empty.estimates.parquet")
@@ -278,13 +359,37 @@ mod tests {
         assert_eq!(RunDir::merge_staging_pid(name), Some(41));
         assert_eq!(RunDir::merge_staging_pid(".merge-x"), None);
         assert_eq!(RunDir::merge_staging_pid("1-of-3"), None);
-        let ckpt = d.checkpoint(0, 5);
         let name = |p: &Path| p.file_name().unwrap().to_str().unwrap().to_string();
-        assert!(RunDir::is_unit_checkpoint(&name(&ckpt.estimates)));
-        assert!(!RunDir::is_unit_checkpoint(&name(&ckpt.runs)));
-        assert!(!RunDir::is_unit_checkpoint(&name(
-            &d.empty_checkpoint().estimates
-        )));
+        for (files, stem) in [
+            (
+                d.checkpoint(0, 5),
+                CheckpointName::Unit {
+                    sigma_index: 0,
+                    seed: 5,
+                },
+            ),
+            (d.batch(17), CheckpointName::Batch(17)),
+            (d.batch(1_234_567), CheckpointName::Batch(1_234_567)),
+        ] {
+            assert_eq!(
+                checkpoint_file(&name(&files.runs)),
+                Some((stem, CheckpointHalf::Runs))
+            );
+            assert_eq!(
+                checkpoint_file(&name(&files.estimates)),
+                Some((stem, CheckpointHalf::Estimates))
+            );
+        }
+        for other in [
+            name(&d.empty_checkpoint().estimates),
+            ".b-000001.runs.parquet.tmp-12-0".into(),
+            "b-1.runs.parquet".into(),
+            "b-00000x.runs.parquet".into(),
+            "u-0001-000002.summary.parquet".into(),
+            "merge-runs-40-00002.parquet".into(),
+        ] {
+            assert_eq!(checkpoint_file(&other), None, "{other}");
+        }
     }
 
     #[test]

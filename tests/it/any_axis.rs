@@ -231,7 +231,10 @@ fn issue_14_a_grid_over_non_noise_keys_is_the_same_whatever_threads_resume_and_s
 
     // SIGKILL once some units are checkpointed, then --resume.
     let killed = dir.path().join("killed");
+    // Batches of 2 units: the kill comes after a few, which finished out of plan order (the
+    // longest first), so that the resume merges overlapping batches.
     let mut child = fogcal()
+        .env("FOGCAL_CHECKPOINT_UNITS", "2")
         .args([
             "run",
             p(&cfg),

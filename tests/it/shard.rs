@@ -11,8 +11,8 @@ use std::process::{Command, Output};
 use fogcal::store::tables::read_runs;
 
 use crate::support::{
-    SMOKE_SIGMAS, assert_ok, assert_same_tables, fogcal, fogcal_output, manifest, run_sweep,
-    smoke_with, tables, tempdir, text,
+    SMOKE_SIGMAS, assert_ok, assert_same_tables, checkpointed_units, checkpoints, fogcal,
+    fogcal_output, manifest, run_sweep, smoke_with, tables, tempdir, text,
 };
 
 /// The smoke sweep at a 60 s autonomous run (and other `edits`), written to `dir/file`.
@@ -140,16 +140,12 @@ fn issue5_shards_for_1_2_3_7_merge_to_exactly_the_unsharded_tables() {
         text(&o.stderr)
     );
     assert_eq!(std::fs::read(&shard_json).unwrap(), before);
-    // An interrupted shard (here: one unit's checkpoint lost, shard.json gone) resumes.
+    // An interrupted shard (here: a checkpoint batch lost, shard.json gone) resumes.
     std::fs::remove_file(&shard_json).unwrap();
-    let ckpt = out.join("shards/1-of-3/checkpoints");
-    let first = std::fs::read_dir(&ckpt)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .find(|p| p.to_string_lossy().ends_with(".estimates.parquet"))
-        .unwrap();
-    std::fs::remove_file(first).unwrap();
+    let shard_dir = out.join("shards/1-of-3");
+    let batches = checkpoints(&shard_dir);
+    let kept = checkpointed_units(&shard_dir) - batches[0].units.len();
+    std::fs::remove_file(&batches[0].estimates).unwrap();
     let o = assert_ok(
         fogcal_output([
             OsStr::new("run"),
@@ -162,11 +158,18 @@ fn issue5_shards_for_1_2_3_7_merge_to_exactly_the_unsharded_tables() {
         ]),
         "resumed shard",
     );
-    assert!(
-        text(&o.stderr).contains("3 units resumed from checkpoints"),
+    let resumed = match kept {
+        0 => "resumed from checkpoints".to_string(),
+        1 => "1 unit resumed from checkpoints".to_string(),
+        n => format!("{n} units resumed from checkpoints"),
+    };
+    assert_eq!(
+        text(&o.stderr).contains(&resumed),
+        kept > 0,
         "{}",
         text(&o.stderr)
     );
+    assert!(text(&o.stderr).contains("is damaged (its estimates file is missing)"));
     assert_ok(merge(&out), "merge after the resumed shard");
     assert_same_tables(&tables(&out), &expected, "resumed shard");
 }

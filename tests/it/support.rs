@@ -240,20 +240,54 @@ pub fn table_bytes(dir: &Path) -> Vec<Vec<u8>> {
         .collect()
 }
 
-/// Units with both checkpoint files.
-pub fn checkpointed_units(out: &Path) -> usize {
-    let Ok(entries) = std::fs::read_dir(out.join("checkpoints")) else {
-        return 0;
+/// A complete checkpoint in `out/checkpoints/` (a batch of units, or one unit's of fogcal before
+/// the batches): both files, and its units (grid point, seed) in row order.
+#[derive(Debug, Clone)]
+pub struct Checkpoint {
+    pub runs: PathBuf,
+    pub estimates: PathBuf,
+    pub units: Vec<(u32, u32)>,
+}
+
+/// The complete checkpoints of `out`, by file name (a file that does not read is left out).
+pub fn checkpoints(out: &Path) -> Vec<Checkpoint> {
+    let dir = out.join("checkpoints");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Vec::new();
     };
-    let names: Vec<String> = entries
+    let mut stems: Vec<String> = entries
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("u-"))
+        .filter(|n| n.starts_with("b-") || n.starts_with("u-"))
+        .filter_map(|n| n.strip_suffix(".estimates.parquet").map(str::to_string))
         .collect();
-    names
-        .iter()
-        .filter_map(|n| n.strip_suffix(".estimates.parquet"))
-        .filter(|stem| names.contains(&format!("{stem}.runs.parquet")))
-        .count()
+    stems.sort();
+    stems
+        .into_iter()
+        .filter_map(|stem| {
+            let runs = dir.join(format!("{stem}.runs.parquet"));
+            let estimates = dir.join(format!("{stem}.estimates.parquet"));
+            let rows = read_estimates(&estimates).ok()?;
+            if !runs.exists() {
+                return None;
+            }
+            let mut units: Vec<(u32, u32)> = Vec::new();
+            for r in rows {
+                if units.last() != Some(&(r.sigma_index, r.seed)) {
+                    units.push((r.sigma_index, r.seed));
+                }
+            }
+            Some(Checkpoint {
+                runs,
+                estimates,
+                units,
+            })
+        })
+        .collect()
+}
+
+/// Units with a complete checkpoint.
+pub fn checkpointed_units(out: &Path) -> usize {
+    checkpoints(out).iter().map(|c| c.units.len()).sum()
 }
 
 /// `dir/manifest.json`, parsed.

@@ -19,8 +19,9 @@ use fogcal::model::spec::Method;
 use fogcal::store::tables::{EstimateRow, SummaryRow, read_estimates, read_runs, read_summary};
 
 use crate::support::{
-    SMOKE, SMOKE_SIGMAS, Tables, assert_same_tables, checkpointed_units, fogcal, fogcal_fails,
-    fogcal_ok, manifest, run_sweep, smoke_with, tables, tempdir, text, without_slurm_array,
+    SMOKE, SMOKE_SIGMAS, Tables, assert_same_tables, checkpointed_units, checkpoints, fogcal,
+    fogcal_fails, fogcal_ok, manifest, run_sweep, smoke_with, table_bytes, tables, tempdir, text,
+    without_slurm_array,
 };
 
 fn u64_field(m: &serde_json::Value, key: &str) -> u64 {
@@ -214,8 +215,10 @@ fn start_and_stop(work: &Path, stop: Stop) -> Interrupted {
         let units = plan(&sweep).units;
         let wait_for = (units as usize / 8).max(1);
         let start = Instant::now();
-        // Two threads, so that units finish one after another on any machine.
+        // Two threads, so that units finish one after another on any machine; batches of 4
+        // units, so that the stop comes after several.
         let mut child = fogcal()
+            .env("FOGCAL_CHECKPOINT_UNITS", "4")
             .arg("run")
             .arg(&sweep)
             .arg("--out")
@@ -313,7 +316,8 @@ fn assert_resumed_equals_uninterrupted(work: &Path, stopped: &Interrupted, resum
     );
     assert_same_tables(&resumed, &tables(&reference), "resumed vs uninterrupted");
     let (n_tables, _) = assert_no_partial_tables(&stopped.out);
-    assert_eq!(n_tables as u64, 2 * stopped.units + 3);
+    assert_eq!(n_tables, 2 * checkpoints(&stopped.out).len() + 3);
+    assert_eq!(checkpointed_units(&stopped.out) as u64, stopped.units);
 }
 
 #[test]
@@ -334,8 +338,14 @@ fn issue_3_sigint_then_resume_equals_an_uninterrupted_run() {
     assert_eq!(tmp, 0, "temporary files left after SIGINT");
     assert_eq!(
         n_tables,
-        2 * stopped.checkpointed,
+        2 * checkpoints(&stopped.out).len(),
         "only complete checkpoint pairs"
+    );
+    assert!(
+        checkpoints(&stopped.out).len() >= 2,
+        "batches of 4 units: {} units in {} batches",
+        stopped.checkpointed,
+        checkpoints(&stopped.out).len()
     );
     for table in ["runs", "estimates", "summary"] {
         assert!(!stopped.out.join(format!("{table}.parquet")).exists());
@@ -375,27 +385,20 @@ fn issue_3_sigkill_then_resume_equals_an_uninterrupted_run() {
     );
     assert!(!stopped.out.join("manifest.json").exists());
 
-    // What a kill at an unlucky moment leaves, made sure of: a unit killed between its two
-    // checkpoint files, and a checkpoint killed while being written (a truncated temporary file).
+    // What a kill at an unlucky moment leaves, made sure of: a batch killed between its two
+    // files, and a batch killed while being written (a truncated temporary file).
     let ckpt = stopped.out.join("checkpoints");
-    let complete: Vec<PathBuf> = files(&ckpt)
-        .into_iter()
-        .filter(|p| name_of(p).starts_with("u-") && name_of(p).ends_with(".estimates.parquet"))
-        .filter(|p| {
-            let stem = name_of(p).replace(".estimates.parquet", "");
-            ckpt.join(format!("{stem}.runs.parquet")).exists()
-        })
-        .collect();
-    std::fs::remove_file(&complete[0]).unwrap();
-    stopped.checkpointed -= 1;
-    let bytes = std::fs::read(&complete[1]).unwrap();
-    let tmp_name = format!(".{}.tmp-999999-0", name_of(&complete[1]));
+    let complete = checkpoints(&stopped.out);
+    std::fs::remove_file(&complete[0].estimates).unwrap();
+    stopped.checkpointed -= complete[0].units.len();
+    let bytes = std::fs::read(&complete[1].estimates).unwrap();
+    let tmp_name = format!(".{}.tmp-999999-0", name_of(&complete[1].estimates));
     std::fs::write(ckpt.join(&tmp_name), &bytes[..bytes.len() / 2]).unwrap();
     assert_eq!(checkpointed_units(&stopped.out), stopped.checkpointed);
     assert_no_partial_tables(&stopped.out);
 
     let t = Instant::now();
-    fogcal_ok([
+    let resumed = fogcal_ok([
         OsStr::new("run"),
         stopped.sweep.as_os_str(),
         OsStr::new("--out"),
@@ -403,6 +406,16 @@ fn issue_3_sigkill_then_resume_equals_an_uninterrupted_run() {
         OsStr::new("--resume"),
         OsStr::new("--quiet"),
     ]);
+    // The batch without its estimates is named, removed and its units recomputed.
+    let err = text(&resumed.stderr);
+    let stem = name_of(&complete[0].runs).replace(".runs.parquet", "");
+    assert!(
+        err.contains(&format!(
+            "checkpoint {stem} is damaged (its estimates file is missing)"
+        )) && err.contains("recomputing"),
+        "{err}"
+    );
+    assert!(!complete[0].runs.exists());
     // The killed writer's temporary file (its pid 999999 is not running) is cleaned up.
     assert!(
         !ckpt.join(&tmp_name).exists(),
@@ -1182,24 +1195,48 @@ fn issue_6_a_unit_whose_numbers_become_non_finite_fails_alone() {
     assert!(summary.iter().all(|r| r.sigma_index == 0 && r.n_total == 4));
 }
 
+/// The smoke sweep's noise levels, rad/s, as the unit keys print them.
+const SMOKE_SIGMA_VALUES: [f64; 3] = [1e-8, 1e-7, 1e-6];
+
+/// `fogcal run SWEEP --out OUT --quiet EXTRA` with checkpoint batches of at most `units` units
+/// (`FOGCAL_CHECKPOINT_UNITS`), asserting success.
+fn run_with_batches(sweep: &Path, out: &Path, units: usize, extra: &[&str]) -> Output {
+    let o = fogcal()
+        .env("FOGCAL_CHECKPOINT_UNITS", units.to_string())
+        .arg("run")
+        .arg(sweep)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    o
+}
+
 #[test]
 fn issue_6_corrupted_checkpoints_are_detected_on_resume_and_recomputed() {
     let dir = tempdir();
     let out = dir.path().join("out");
-    run_sweep(Path::new(SMOKE), &out, &[]);
+    // Batches of at most 2 units: at least 6 for the smoke sweep's 12 units.
+    run_with_batches(Path::new(SMOKE), &out, 2, &[]);
     let before = tables(&out);
-    let ckpt = out.join("checkpoints");
-    // Truncate one checkpoint, flip bytes in the middle of another (both still look like files).
-    let truncated = ckpt.join("u-0000-000001.runs.parquet");
-    let bytes = std::fs::read(&truncated).unwrap();
-    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
-    let flipped = ckpt.join("u-0002-000003.estimates.parquet");
-    let mut bytes = std::fs::read(&flipped).unwrap();
+    let batches = checkpoints(&out);
+    assert!(batches.len() >= 6, "{batches:?}");
+    assert_eq!(checkpointed_units(&out), 12);
+    // A truncated runs file; bytes flipped in the middle of an estimates file (both still look
+    // like files); an estimates file replaced by another batch's (a valid file of other units).
+    let bytes = std::fs::read(&batches[0].runs).unwrap();
+    std::fs::write(&batches[0].runs, &bytes[..bytes.len() / 2]).unwrap();
+    let mut bytes = std::fs::read(&batches[1].estimates).unwrap();
     let mid = bytes.len() / 2;
     for b in &mut bytes[mid..mid + 8] {
         *b ^= 0x5a;
     }
-    std::fs::write(&flipped, &bytes).unwrap();
+    std::fs::write(&batches[1].estimates, &bytes).unwrap();
+    std::fs::copy(&batches[3].estimates, &batches[2].estimates).unwrap();
+    let damaged: usize = batches[..3].iter().map(|b| b.units.len()).sum();
     let resumed = fogcal_ok([
         OsStr::new("run"),
         OsStr::new(SMOKE),
@@ -1208,18 +1245,117 @@ fn issue_6_corrupted_checkpoints_are_detected_on_resume_and_recomputed() {
         OsStr::new("--resume"),
     ]);
     let err = text(&resumed.stderr);
+    let key = |(point, seed): (u32, u32)| {
+        format!("sigma={:e},seed={seed}", SMOKE_SIGMA_VALUES[point as usize])
+    };
+    for (i, b) in batches[..3].iter().enumerate() {
+        let stem = name_of(&b.runs).replace(".runs.parquet", "");
+        let line = err
+            .lines()
+            .find(|l| l.contains(&format!("checkpoint {stem} is damaged")))
+            .unwrap_or_else(|| panic!("batch {i} ({stem}) is not reported:\n{err}"));
+        assert!(line.contains("recomputing"), "{line}");
+        // Every unit recomputed is named (the units of batch 3 are not: they are resumed).
+        for u in &b.units {
+            assert!(line.contains(&key(*u)), "{line}");
+        }
+        for u in &batches[3].units {
+            assert!(!line.contains(&key(*u)), "{line}");
+        }
+    }
     assert!(
-        err.contains("sigma=1e-8,seed=1") && err.contains("recomputing"),
+        err.contains(&format!("{} units resumed", 12 - damaged)),
         "{err}"
     );
-    assert!(
-        err.contains("seed=3") && err.contains("10 units resumed"),
-        "{err}"
+    assert_eq!(
+        u64_field(&manifest(&out), "units_run"),
+        damaged as u64,
+        "only the damaged batches' units are recomputed"
     );
     assert_same_tables(
         &before,
         &tables(&out),
         "after recomputing the corrupted units",
+    );
+}
+
+#[test]
+fn issue_18_many_short_units_share_few_checkpoint_files_and_the_tables_do_not_change() {
+    let work = tempdir();
+    let sweep = smoke_with(work.path(), "many.toml", &[("seeds = 4", "seeds = 80")]);
+    let units = plan(&sweep).units as usize;
+    let batched = work.path().join("batched");
+    let t = Instant::now();
+    run_sweep(&sweep, &batched, &["--threads", "2"]);
+    let wall = t.elapsed().as_secs_f64();
+    let batches = checkpoints(&batched);
+    eprintln!(
+        "{units} units in {wall:.1} s: {} checkpoint batches",
+        batches.len()
+    );
+    // About one batch per second of the run (the first unit of a batch starts its clock).
+    assert!(
+        batches.len() as f64 <= wall + 2.0 && batches.len() * 10 <= units,
+        "{} batches for {units} units in {wall:.1} s",
+        batches.len()
+    );
+    // Every unit once, in plan order within each batch.
+    let mut all: Vec<(u32, u32)> = batches.iter().flat_map(|b| b.units.clone()).collect();
+    assert!(batches.iter().all(|b| b.units.is_sorted()));
+    all.sort();
+    all.dedup();
+    assert_eq!(all.len(), units);
+    // The same tables, byte for byte, with one unit per batch (the old layout's files) and on
+    // one thread (other finishing orders, so other batches and overlaps).
+    let single = work.path().join("single");
+    run_with_batches(&sweep, &single, 1, &["--threads", "2"]);
+    assert_eq!(checkpoints(&single).len(), units);
+    assert_eq!(
+        table_bytes(&single),
+        table_bytes(&batched),
+        "1 unit per batch"
+    );
+    let one_thread = work.path().join("one-thread");
+    run_with_batches(&sweep, &one_thread, 7, &["--threads", "1"]);
+    assert_eq!(
+        table_bytes(&one_thread),
+        table_bytes(&batched),
+        "1 vs 2 threads"
+    );
+}
+
+#[test]
+fn issue_18_a_folder_of_per_unit_checkpoints_resumes() {
+    // fogcal before the batches wrote one pair per unit, u-SSSS-EEEEEE: the same files as a
+    // batch of one unit, under the unit's name.
+    let work = tempdir();
+    let out = work.path().join("old");
+    run_with_batches(Path::new(SMOKE), &out, 1, &[]);
+    let expected = tables(&out);
+    let ckpt = out.join("checkpoints");
+    for b in checkpoints(&out) {
+        let (point, seed) = b.units[0];
+        let stem = format!("u-{point:04}-{seed:06}");
+        std::fs::rename(&b.runs, ckpt.join(format!("{stem}.runs.parquet"))).unwrap();
+        std::fs::rename(&b.estimates, ckpt.join(format!("{stem}.estimates.parquet"))).unwrap();
+    }
+    for t in ["runs", "estimates", "summary"] {
+        std::fs::remove_file(out.join(format!("{t}.parquet"))).unwrap();
+    }
+    std::fs::remove_file(out.join("manifest.json")).unwrap();
+    // Two old checkpoints lost: those units are recomputed into a new batch.
+    std::fs::remove_file(ckpt.join("u-0000-000001.estimates.parquet")).unwrap();
+    std::fs::remove_file(ckpt.join("u-0002-000003.runs.parquet")).unwrap();
+    let resumed = run_sweep(Path::new(SMOKE), &out, &["--resume"]);
+    let err = text(&resumed.stderr);
+    assert!(err.contains("checkpoint u-0000-000001 is damaged"), "{err}");
+    assert_eq!(u64_field(&manifest(&out), "units_resumed"), 10);
+    assert_eq!(u64_field(&manifest(&out), "units_run"), 2);
+    assert!(ckpt.join("b-000000.estimates.parquet").exists());
+    assert_same_tables(
+        &expected,
+        &tables(&out),
+        "resumed from per-unit checkpoints",
     );
 }
 
@@ -1237,11 +1373,9 @@ fn issue_6_only_reruns_one_unit_and_the_tables_wait_for_the_rest() {
     ckpt.sort();
     assert_eq!(
         ckpt,
-        [
-            "u-0001-000002.estimates.parquet",
-            "u-0001-000002.runs.parquet"
-        ]
+        ["b-000000.estimates.parquet", "b-000000.runs.parquet"]
     );
+    assert_eq!(checkpoints(&out)[0].units, [(1, 2)]);
     assert!(!out.join("runs.parquet").exists() && !out.join("manifest.json").exists());
     // An unknown unit is named.
     let (status, err) = fogcal_fails([
@@ -1274,6 +1408,8 @@ fn fogcal_with_file_size_limit(limit_kib: u64, args: &[&OsStr]) -> Output {
         .arg(format!(
             "trap '' XFSZ; ulimit -f {limit_kib}; exec \"$0\" \"$@\""
         ))
+        // One unit per checkpoint batch: each checkpoint stays smaller than the tables.
+        .env("FOGCAL_CHECKPOINT_UNITS", "1")
         .arg(env!("CARGO_BIN_EXE_fogcal"))
         .args(args);
     cmd.output().expect("bash starts")
@@ -1283,7 +1419,7 @@ fn fogcal_with_file_size_limit(limit_kib: u64, args: &[&OsStr]) -> Output {
 fn issue_6_a_full_disk_keeps_the_checkpoints_and_resume_finishes_the_run() {
     let work = tempdir();
     let reference = work.path().join("reference");
-    run_sweep(Path::new(SMOKE), &reference, &[]);
+    run_with_batches(Path::new(SMOKE), &reference, 1, &[]);
     let expected = tables(&reference);
     let size = |p: &Path| std::fs::metadata(p).unwrap().len();
     let largest_checkpoint = files(&reference.join("checkpoints"))
@@ -1341,7 +1477,11 @@ fn issue_6_a_full_disk_keeps_the_checkpoints_and_resume_finishes_the_run() {
             "no manifest of a failed run"
         );
         let (complete_tables, _) = assert_no_partial_tables(&out);
-        assert_eq!(complete_tables, 2 * kept, "only the checkpoints are tables");
+        assert_eq!(
+            complete_tables,
+            2 * checkpoints(&out).len(),
+            "only the checkpoints are tables"
+        );
 
         // Space is back: the run finishes to the tables of an uninterrupted run.
         let resumed = run_sweep(Path::new(SMOKE), &out, &["--resume"]);

@@ -28,6 +28,7 @@ use crate::config::{Config, DEFAULT_TOML};
 use crate::model::lanes::Width;
 use crate::model::names::counted;
 use crate::report::text as summary;
+use crate::store::checkpoint::Limits;
 use crate::store::run_dir::RunDir;
 use crate::store::shard::Shard;
 use crate::store::shell;
@@ -97,6 +98,23 @@ fn lanes(flag: Option<Width>) -> Result<Width, Error> {
     }
 }
 
+/// When checkpoint batches are written: after [`crate::store::checkpoint::BATCH_AGE`], or at
+/// `FOGCAL_CHECKPOINT_UNITS` units (default [`crate::store::checkpoint::BATCH_UNITS`]; 1 writes every unit
+/// alone, as the tests of a kill at a given unit need).
+fn checkpoint_limits() -> Result<Limits, Error> {
+    let default = Limits::default();
+    match env::var("FOGCAL_CHECKPOINT_UNITS") {
+        Some(v) if !v.trim().is_empty() => match v.trim().parse::<usize>() {
+            Ok(units) if units >= 1 => Ok(Limits { units, ..default }),
+            _ => Err(Error::CheckpointUnits {
+                value: v,
+                default: default.units,
+            }),
+        },
+        _ => Ok(default),
+    }
+}
+
 static CANCEL: AtomicBool = AtomicBool::new(false);
 
 /// Runs the command; `given` is its command line as given, which the hints repeat.
@@ -107,7 +125,8 @@ pub fn run(args: RunArgs, given: &Invocation) -> Result<ExitCode, Error> {
         "sweeps/default.toml (embedded)",
     )?)?;
     let shard = args.shard.map(|spec| spec.resolve(env::var)).transpose()?;
-    let opts = options(&args, &cfg, given, shard, lanes(args.lanes)?);
+    let mut opts = options(&args, &cfg, given, shard, lanes(args.lanes)?);
+    opts.checkpoints = checkpoint_limits()?;
     warn_oversubscription(args.threads);
     let hints = Hints::new(given, &opts.out, shard);
     // First Ctrl-C (or SIGTERM): stop cleanly and keep the checkpoints; a second one: now.
@@ -217,6 +236,7 @@ fn options(
         yes: args.yes,
         only: args.only.clone(),
         host: env::hostname(),
+        checkpoints: Limits::default(),
     }
 }
 

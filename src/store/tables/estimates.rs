@@ -82,6 +82,12 @@ pub(crate) const SPEC: &[ColumnSpec] = &[
 /// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite
 /// (`rel_error` may be `None`, stored as null).
 pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableError> {
+    write_frame(path, &mut estimates_frame(path, rows)?)
+}
+
+/// `rows` as the columns of an `estimates` file (`path` names it in errors), not yet checked
+/// finite.
+pub(crate) fn estimates_frame(path: &Path, rows: &[EstimateRow]) -> Result<DataFrame, TableError> {
     let mut columns = vec![
         Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
         Column::new("sigma_rad_s".into(), column_of(rows, |r| r.sigma_rad_s)),
@@ -107,8 +113,7 @@ pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableErr
         Column::new("rel_error".into(), column_of(rows, |r| r.rel_error)),
     ];
     columns.extend(axis_columns(rows, |r| &r.axes));
-    let mut df = frame(path, rows.len(), columns)?;
-    write_frame(path, &mut df)
+    frame(path, rows.len(), columns)
 }
 
 /// Reads an `estimates` file, checking its schema (missing column, wrong type, nulls outside

@@ -61,11 +61,13 @@
 //!
 //! # Checkpoints
 //!
-//! A sweep writes one `runs` and one `estimates` partial file per finished unit (paths chosen by
-//! the caller, e.g. `checkpoints/u-0003-000012.runs.parquet`) with [`write_runs`] and
-//! [`write_estimates`]; each is atomic, so a file that exists is complete. At the end
-//! [`merge_parquet`] concatenates the partial files of each table into one file sorted by its keys,
-//! and [`write_summary`] computes the summary from the merged estimates.
+//! A sweep writes the rows of its finished units in batches: one `runs` and one `estimates`
+//! partial file per batch of units (paths chosen by the caller, e.g.
+//! `checkpoints/b-000003.runs.parquet`), each unit's rows converted and checked as it finishes
+//! ([`UnitPart`]) and the batch written with [`write_parts`]; each file is atomic, so a file
+//! that exists is complete. At the end [`merge_parquet`] concatenates (or sorts by the unit
+//! keys) the partial files of each table into one file, and [`write_summary`] computes the
+//! summary from the merged estimates.
 
 mod allan;
 mod atomic;
@@ -75,6 +77,7 @@ mod estimates;
 mod frame;
 mod merge;
 mod named;
+mod partial;
 mod predicted;
 mod runs;
 mod summary;
@@ -86,6 +89,7 @@ pub use error::TableError;
 pub use estimates::{ESTIMATES_KEY, EstimateRow, UNIT_COLUMN, read_estimates, write_estimates};
 pub use merge::merge_parquet;
 pub use named::by_spelling;
+pub use partial::{UnitPart, write_parts};
 pub use predicted::{
     PREDICTION_COLUMNS, PredictedRow, PredictionColumns, read_predicted, read_prediction_columns,
     write_predicted,

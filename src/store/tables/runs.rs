@@ -83,6 +83,11 @@ const SPEC: &[ColumnSpec] = &[
 
 /// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite.
 pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
+    write_frame(path, &mut runs_frame(path, rows)?)
+}
+
+/// `rows` as the columns of a `runs` file (`path` names it in errors), not yet checked finite.
+pub(crate) fn runs_frame(path: &Path, rows: &[RunRow]) -> Result<DataFrame, TableError> {
     let mut columns = vec![
         Column::new("sigma_index".into(), column_of(rows, |r| r.sigma_index)),
         Column::new("sigma_rad_s".into(), column_of(rows, |r| r.sigma_rad_s)),
@@ -131,8 +136,7 @@ pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
         ),
     ];
     columns.extend(axis_columns(rows, |r| &r.axes));
-    let mut df = frame(path, rows.len(), columns)?;
-    write_frame(path, &mut df)
+    frame(path, rows.len(), columns)
 }
 
 /// Reads a `runs` file, checking its schema (missing column, wrong type, nulls, NaN = error).

@@ -3,11 +3,13 @@
 //! progress on the terminal.
 //!
 //! Every file is written to a temporary name and renamed, so a reader never sees half a file.
-//! A unit counts as done when both of its checkpoint files exist; after a crash, a kill or
-//! Ctrl-C, `--resume` validates the checkpoints (a file that does not read back is recomputed,
-//! with a message) and runs only the missing units. The final tables are merged from the
-//! checkpoints in unit order, so they equal those of an uninterrupted run. The folder's layout:
-//! [`crate::store::run_dir`].
+//! The finished units are checkpointed in batches by a writer thread of the store
+//! ([`crate::store::checkpoint::Checkpointer`]): this thread only hands it the results, so the
+//! simulation does not wait for the files. A unit counts as done when both files of its batch
+//! exist; after a crash, a kill or Ctrl-C, `--resume` validates the checkpoints (a batch that
+//! does not read back is removed and its units recomputed, with a message) and runs only the
+//! missing units. The final tables are merged from the checkpoints in unit order, so they equal
+//! those of an uninterrupted run. The folder's layout: [`crate::store::run_dir`].
 
 use crate::app::output::errln;
 use std::path::PathBuf;
@@ -29,7 +31,7 @@ use crate::model::lanes::Width;
 use crate::model::names::counted;
 use crate::store::StoreError;
 use crate::store::assemble::write_run_tables;
-use crate::store::checkpoint::{self, Scan};
+use crate::store::checkpoint::{self, Batch, Checkpointer, Limits, Scan};
 use crate::store::identity::ConfigIdentity;
 use crate::store::lock::{LockOwner, RunLock};
 use crate::store::manifest::{FailedUnit, Manifest, MemoryStage, Work, rfc3339};
@@ -62,6 +64,8 @@ pub struct RunOptions {
     pub only: Vec<UnitSelector>,
     /// The name of this host, for the lock.
     pub host: String,
+    /// When a checkpoint batch is written.
+    pub checkpoints: Limits,
 }
 
 /// Why `fogcal run` refused or stopped.
@@ -182,6 +186,8 @@ struct Run<'a> {
     start: Instant,
     /// Units (and their tasks) resumed from checkpoints.
     resumed: (usize, u64),
+    /// The complete checkpoints found at the start.
+    batches: Vec<Batch>,
     /// The `--max-minutes` guard's calibration, if it ran one.
     calibration: Option<Measured>,
 }
@@ -189,6 +195,8 @@ struct Run<'a> {
 /// What the simulation of the pending units gave.
 struct Simulated {
     failed: Vec<FailedUnit>,
+    /// The checkpoint batches written.
+    batches: Vec<Batch>,
     units_run: usize,
     tasks_run: u64,
     steps: u64,
@@ -218,29 +226,31 @@ pub fn run_units(
         start_time,
         start,
         resumed: (0, 0),
+        batches: Vec::new(),
         calibration: None,
     };
     run.calibration = refuse_long_runs(&run, cancel)?;
     let lock = open_folder(&run)?;
     let scan = checkpoint::scan(&run.dir, &run.units);
-    report_discarded(&scan);
+    report_discarded(cfg, &scan);
     run.resumed = (scan.done.len(), run.size.tasks(&scan.done));
+    let first_batch = scan.next_batch;
+    run.batches = scan.batches;
     let pending = select(&run, scan.pending)?;
     let announced_s = if opts.quiet {
         None
     } else {
         Some(announce(&run, &pending))
     };
-    let sim = simulate(&run, pending, announced_s, cancel)?;
+    let sim = simulate(&run, pending, announced_s, first_batch, cancel)?;
     let interrupted = cancel.load(Ordering::SeqCst);
     // With --only, the tables wait until every unit has its checkpoint.
     let missing_units = if interrupted {
         0
     } else {
         run.units
-            .iter()
-            .filter(|u| !checkpoint::exists(&run.dir, u) && !sim.failed.iter().any(|f| f.is(u)))
-            .count()
+            .len()
+            .saturating_sub(checkpointed(&run.batches, &sim.batches) + sim.failed.len())
     };
     let failed_units = sim.failed.clone();
     let manifest = if interrupted || missing_units > 0 {
@@ -258,17 +268,19 @@ pub fn run_units(
     })
 }
 
-/// Writes the tables from the checkpoints of the units that did not fail, then the manifest.
+/// The units in `found` and `written` checkpoints.
+fn checkpointed(found: &[Batch], written: &[Batch]) -> usize {
+    found.iter().chain(written).map(|b| b.units.len()).sum()
+}
+
+/// Writes the tables from the checkpoints (every unit that did not fail), then the manifest.
 fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
-    let done: Vec<UnitNoise> = run
-        .units
-        .iter()
-        .filter(|u| !sim.failed.iter().any(|f| f.is(u)))
-        .copied()
-        .collect();
+    let batches: Vec<Batch> = run.batches.iter().chain(&sim.batches).cloned().collect();
+    let kept = checkpointed(&batches, &[]);
     let mut memory = sim.memory;
     let predictions = summary_predictions(run.cfg);
-    write_run_tables(&run.dir, &done, &predictions).map_err(|e| storage_failure(e.into(), run))?;
+    write_run_tables(&run.dir, &batches, &predictions)
+        .map_err(|e| storage_failure(e.into(), run, kept))?;
     memory.record(100, MemoryStage::TablesWritten);
     let exp = &run.exps[0];
     let work = Work {
@@ -292,7 +304,7 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
     let manifest = Manifest::new(run.cfg, work);
     manifest
         .write(&run.dir)
-        .map_err(|e| storage_failure(e, run))?;
+        .map_err(|e| storage_failure(e, run, kept))?;
     Ok(manifest)
 }
 
@@ -388,12 +400,22 @@ fn open_folder(run: &Run<'_>) -> Result<RunLock, Error> {
     Ok(lock)
 }
 
-fn report_discarded(scan: &Scan) {
+/// One line per checkpoint that did not read back: which, why, and the units recomputed.
+fn report_discarded(cfg: &Config, scan: &Scan) {
     for d in &scan.discarded {
+        let units = if d.units.is_empty() {
+            "its units (unknown: no file of it reads back)".to_string()
+        } else {
+            let keys: Vec<String> = d
+                .units
+                .iter()
+                .map(|u| checkpoint::unit_key(cfg, u))
+                .collect();
+            format!("{}: {}", counted(keys.len() as u64, "unit"), keys.join(" "))
+        };
         errln!(
-            "fogcal: checkpoint of unit sigma={:e},seed={} is unreadable ({}); recomputing it",
-            d.unit.sigma_rad_s,
-            d.unit.seed,
+            "fogcal: checkpoint {} is damaged ({}); removed, recomputing {units}",
+            d.name.stem(),
             d.reason
         );
     }
@@ -487,12 +509,14 @@ fn announce_grid(cfg: &Config) {
     }
 }
 
-/// Runs the `pending` units on the scheduler, checkpointing each as it finishes, with progress.
-/// A checkpoint that cannot be written stops the sweep.
+/// Runs the `pending` units on the scheduler, checkpointing them in batches (the first numbered
+/// `first_batch`) as they finish, with progress. A checkpoint that cannot be written stops the
+/// sweep.
 fn simulate(
     run: &Run<'_>,
     pending: Vec<UnitNoise>,
     announced_s: Option<f64>,
+    first_batch: u32,
     cancel: &AtomicBool,
 ) -> Result<Simulated, Error> {
     let (resumed_tasks, tasks_total) = (run.resumed.1, run.size.tasks(&run.units));
@@ -509,6 +533,8 @@ fn simulate(
     let pending = plan::longest_first(run.cfg, pending);
     // Bounded: finished units wait in the pool, not in memory, when checkpoints lag behind.
     let (tx, rx) = mpsc::sync_channel::<UnitResult>(2 * run.size.threads.max(1));
+    let mut checkpoints = Checkpointer::start(&run.dir, first_batch, run.opts.checkpoints)
+        .map_err(|e| storage_failure(e, run, checkpointed(&run.batches, &[])))?;
     let mut failed = Vec::new();
     let mut write_error = None;
     let options = SweepOptions {
@@ -521,17 +547,14 @@ fn simulate(
         let worker = s.spawn(|| scheduler::run(exps, pending, options, cancel, &progress, tx));
         loop {
             match rx.recv_timeout(Duration::from_millis(200)) {
-                Ok(result) => match store_unit(run, &result) {
-                    Ok(Some(f)) => failed.push(f),
-                    Ok(None) => {}
-                    Err(e) => {
-                        // Stop the sweep: nothing more can be saved.
-                        cancel.store(true, Ordering::SeqCst);
-                        write_error.get_or_insert(e);
-                    }
-                },
+                Ok(result) => failed.extend(store_unit(run, &mut checkpoints, &result)),
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            if let Err(e) = checkpoints.tick() {
+                // Stop the sweep: nothing more can be saved.
+                cancel.store(true, Ordering::SeqCst);
+                write_error.get_or_insert(e);
             }
             let done = resumed_tasks + progress.tasks_done.load(Ordering::Relaxed);
             let measured = eta.measured(&progress);
@@ -543,15 +566,19 @@ fn simulate(
         }
         worker.join().expect("scheduler thread")
     });
+    // The units finished last (all of them after Ctrl-C) are written before anything else.
+    let (batches, last_write) = checkpoints.finish();
     pool.map_err(SweepError::from)?;
     reporter.finish();
     let tasks_run = progress.tasks_done.load(Ordering::Relaxed);
     memory.progress(resumed_tasks + tasks_run, tasks_total);
-    if let Some(e) = write_error {
-        return Err(storage_failure(e, run).into());
+    if let Some(e) = write_error.or(last_write.err()) {
+        let kept = checkpointed(&run.batches, &batches);
+        return Err(storage_failure(e, run, kept).into());
     }
     Ok(Simulated {
         failed,
+        batches,
         units_run,
         tasks_run,
         steps: progress.steps.load(Ordering::Relaxed),
@@ -592,24 +619,29 @@ impl Eta {
     }
 }
 
-/// Checkpoints a finished unit; a failed one (or one with non-finite results) is returned.
-fn store_unit(run: &Run<'_>, result: &UnitResult) -> Result<Option<FailedUnit>, StoreError> {
+/// Hands a finished unit to the checkpoints; a failed one (or one with non-finite results) is
+/// returned.
+fn store_unit(
+    run: &Run<'_>,
+    checkpoints: &mut Checkpointer,
+    result: &UnitResult,
+) -> Option<FailedUnit> {
     let u = &result.noise;
     match &result.status {
         UnitStatus::Done(passes) => {
             let exp = &run.exps[u.sigma_index as usize];
-            checkpoint::write(&run.dir, exp, run.cfg, u, passes)
+            checkpoints.add(exp, run.cfg, u, passes)
         }
-        UnitStatus::Failed(msg) => Ok(Some(FailedUnit::new(run.cfg, u, msg.clone()))),
+        UnitStatus::Failed(msg) => Some(FailedUnit::new(run.cfg, u, msg.clone())),
     }
 }
 
 /// A checkpoint or a table that could not be written (a full disk, a file-size limit, a folder
-/// that became unwritable).
-fn storage_failure(source: StoreError, run: &Run<'_>) -> SweepError {
+/// that became unwritable); `kept` units have their checkpoint.
+fn storage_failure(source: StoreError, run: &Run<'_>, kept: usize) -> SweepError {
     SweepError::Storage {
         source: Box::new(source),
-        kept: checkpoint::count(&run.dir),
+        kept,
         checkpoints: run.dir.checkpoints(),
         command: run.opts.command.clone(),
     }
