@@ -104,6 +104,9 @@ fn query_error(output: &Path) -> impl Fn(PolarsError) -> TableError + '_ {
     }
 }
 
+/// The rows of a row group of a merged table.
+const MERGED_ROW_GROUP_ROWS: usize = 65_536;
+
 /// Scans `inputs` and writes them, sorted by `sort_by` (none: concatenated), to the temporary
 /// file `tmp` of `output` with polars' streaming engine; `checksum` goes into its metadata.
 fn sink_merged(
@@ -132,6 +135,10 @@ fn sink_merged(
     let format = FileWriteFormat::Parquet(Arc::new(ParquetWriteOptions {
         compression: ParquetCompression::Zstd(None),
         key_value_metadata: checksum.map(checksum_metadata),
+        // Row groups of exactly this many rows (the last one shorter): without a size the sink
+        // splits where its input morsels end, so the bytes of the file would follow the
+        // checkpoint batches and the shards; with it they depend on the rows alone.
+        row_group_size: Some(MERGED_ROW_GROUP_ROWS),
         ..Default::default()
     }));
     let sink_args = UnifiedSinkArgs {

@@ -301,6 +301,46 @@ fn writers_reject_non_finite_values() {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
 
+/// Issue 18: the bytes of a merged table depend on its rows alone, not on how they were split
+/// into partial files (checkpoint batches and shards differ from run to run): 300 000 rows (more
+/// than one row group) merged from one file and from 7 files of uneven sizes.
+#[test]
+fn merged_bytes_do_not_depend_on_the_split_into_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Lcg(18);
+    let one = run_rows(1000, &mut rng);
+    let rows: Vec<RunRow> = (0..300)
+        .flat_map(|k| {
+            one.iter().map(move |r| RunRow {
+                seed: k,
+                ..r.clone()
+            })
+        })
+        .collect();
+    let whole = dir.path().join("whole.parquet");
+    write_runs(&whole, &rows).unwrap();
+    let mut parts = Vec::new();
+    let mut start = 0;
+    for (i, len) in [1usize, 70_000, 3, 100_000, 29_996, 60_000, 40_000]
+        .into_iter()
+        .enumerate()
+    {
+        let p = dir.path().join(format!("part-{i}.parquet"));
+        write_runs(&p, &rows[start..start + len]).unwrap();
+        parts.push(p);
+        start += len;
+    }
+    assert_eq!(start, rows.len());
+    let (a, b) = (dir.path().join("a.parquet"), dir.path().join("b.parquet"));
+    merge_parquet(&[whole], &a, &[]).unwrap();
+    merge_parquet(&parts, &b, &[]).unwrap();
+    assert_eq!(read_runs(&b).unwrap().len(), rows.len());
+    assert!(
+        std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+        "the bytes differ"
+    );
+}
+
 /// Splits rows into `k` partial files in a scrambled way, merges them, and compares with the
 /// concatenation sorted (stably) by the keys.
 #[test]
