@@ -279,6 +279,11 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
     let batches: Vec<Batch> = run.batches.iter().chain(&sim.batches).cloned().collect();
     let kept = checkpointed(&batches, &[]);
     let mut memory = sim.memory;
+    if !run.opts.quiet {
+        // The prediction and the final merge can take as long as a short sweep's simulation:
+        // say what is happening after the last progress line.
+        errln!("fogcal: computing the predicted spreads (issue 15) and writing the tables");
+    }
     let predictions = summary_predictions(run.cfg);
     write_run_tables(&run.dir, &batches, &predictions)
         .map_err(|e| storage_failure(e.into(), run, kept))?;
