@@ -159,6 +159,44 @@ fn issue_14_a_grid_point_equals_a_run_of_the_file_with_its_value_written() {
     }
 }
 
+/// Issue 16 with issue 14: the accelerometer truth is swept like any key. A grid point over
+/// `truth.accelerometer.bias_ug.0` and over the velocity random walk equals, bit for bit, a run of
+/// the file with the value written in, acc_* rows included.
+#[test]
+fn issue_16_accelerometer_keys_are_sweep_axes() {
+    let dir = tempdir();
+    let accelerometer = |bias_x: &str, vrw: &str| {
+        format!(
+            "[truth.accelerometer]\nbias_ug = [{bias_x}, -30.0, 20.0]\nscale_factor_ppm = [30.0, -20.0, 50.0]\n\
+             misalignment_arcsec = {{ xy = 10.0, yx = -8.0, zx = 6.0, xz = -10.0, yz = 12.0, zy = -5.0 }}\n\
+             vrw_m_s_sqrt_h = {vrw}\n\n[imu]"
+        )
+    };
+    let base = accelerometer("50.0", "0.0");
+    let axes = "\n[[axis]]\nname = \"acc_bias_x_ug\"\nkeys = [\"truth.accelerometer.bias_ug.0\"]\nvalues = [50.0, 500.0]\n\
+                \n[[axis]]\nname = \"vrw\"\nkeys = [\"truth.accelerometer.vrw_m_s_sqrt_h\"]\nvalues = [0.0, 0.02]\n";
+    let swept = sweep(dir.path(), "axes.toml", &[("[imu]", &base)], axes);
+    let direct_text = accelerometer("500.0", "0.02");
+    let direct = sweep(dir.path(), "direct.toml", &[("[imu]", &direct_text)], "");
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    fogcal_ok(["run", p(&swept), "--out", p(&a), "--quiet"]);
+    fogcal_ok(["run", p(&direct), "--out", p(&b), "--quiet"]);
+    let (grid, one) = (tables(&a), tables(&b));
+    // Points in the order of the axes, the last one varying fastest: (500, 0.02) is point 3.
+    assert_same_tables(&rows_of(&grid, 3), &rows_of(&one, 0), "accelerometer axes");
+    let acc_rows = |t: &Tables, point: u32| {
+        t.estimates
+            .iter()
+            .filter(|r| r.sigma_index == point && r.quantity.name().starts_with("acc_"))
+            .count()
+    };
+    assert!(
+        acc_rows(&grid, 3) > 0,
+        "the grid point has accelerometer rows"
+    );
+    assert_ne!(rows_of(&grid, 1).estimates, rows_of(&grid, 3).estimates);
+}
+
 /// A 2 x 2 grid over a string and a numeric key of unequal costs (600 s and 120 s), 3 seeds.
 const GRID: &str = "
 [[axis]]
