@@ -60,23 +60,27 @@ fn issue_6_soak_of_100_000_orientation_runs_has_flat_memory_and_white_noise_stat
     assert_eq!(manifest["units_failed"], 0);
     assert_eq!(manifest["units_total"], units);
 
-    // Flat memory while simulating: what a run holds does not grow with the units done.
-    let (rss_10, peak_10) = memory_at(&manifest, "simulating", 10);
+    // Flat memory while simulating: what a run holds does not grow with the units done. The
+    // checkpoint writer (issue 18) holds up to a batch (about a second) of finished units' rows
+    // and the buffers of one Parquet write, a steady state reached within the first few
+    // batches (41 MiB at 10 %, 103 MiB at 30 %, 110 MiB from 40 % to 100 % on an AMD EPYC):
+    // the second half of the run must hold no more than the first half did.
+    let (rss_50, peak_50) = memory_at(&manifest, "simulating", 50);
     let (rss_100, peak_100) = memory_at(&manifest, "simulating", 100);
     let (_, peak_tables) = memory_at(&manifest, "tables written", 100);
     eprintln!(
-        "soak: {orientation_runs} orientation runs in {:.1} s; RSS at 10 %: {rss_10:.1} MiB \
-         (peak {peak_10:.1}), at 100 %: {rss_100:.1} MiB (peak {peak_100:.1}); peak after the \
+        "soak: {orientation_runs} orientation runs in {:.1} s; RSS at 50 %: {rss_50:.1} MiB \
+         (peak {peak_50:.1}), at 100 %: {rss_100:.1} MiB (peak {peak_100:.1}); peak after the \
          tables: {peak_tables:.1} MiB",
         manifest["wall_time_s"].as_f64().unwrap()
     );
     assert!(
-        peak_100 <= 1.10 * peak_10 + 10.0,
-        "peak RSS grew from {peak_10:.1} MiB at 10 % to {peak_100:.1} MiB at 100 %"
+        peak_100 <= 1.10 * peak_50 + 10.0,
+        "peak RSS grew from {peak_50:.1} MiB at 50 % to {peak_100:.1} MiB at 100 %"
     );
     assert!(
-        rss_100 <= 1.10 * rss_10 + 10.0,
-        "RSS grew from {rss_10:.1} MiB at 10 % to {rss_100:.1} MiB at 100 %"
+        rss_100 <= 1.10 * rss_50 + 10.0,
+        "RSS grew from {rss_50:.1} MiB at 50 % to {rss_100:.1} MiB at 100 %"
     );
 
     // Statistics over the seeds. The traditional method is linear in the white noise and
