@@ -302,14 +302,10 @@ fn issue_14_a_grid_over_non_noise_keys_is_the_same_whatever_threads_resume_and_s
         eprintln!("the run finished before the kill; the resume reruns nothing");
     }
     run(&killed, &["--resume", "--threads", "2"]);
-    // Every value bit for bit (the Parquet pages of runs and estimates follow the checkpoint
-    // batches, so those files' bytes may differ; the summary's do not).
+    // Every value bit for bit, and the files byte for byte: the merged tables' row groups have a
+    // fixed size, so their bytes do not follow the checkpoint batches.
     assert_same_tables(&tables(&killed), &t, "a resume after SIGKILL");
-    assert_eq!(
-        table_bytes(&killed)[2],
-        reference[2],
-        "summary after SIGKILL"
-    );
+    assert_eq!(table_bytes(&killed), reference, "a resume after SIGKILL");
 
     // Three shards of unequal costs, merged.
     let sharded = dir.path().join("sharded");

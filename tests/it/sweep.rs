@@ -1305,22 +1305,26 @@ fn issue_18_many_short_units_share_few_checkpoint_files_and_the_tables_do_not_ch
     all.sort();
     all.dedup();
     assert_eq!(all.len(), units);
-    // The same tables, every value bit for bit, with one unit per batch (the old layout's
-    // files) and on one thread (other finishing orders, so other batches and overlaps). The
-    // Parquet pages of runs and estimates follow the batches' boundaries, so those files' bytes
-    // may differ; the summary's do not.
+    // The same tables, every value bit for bit and every file byte for byte, with one unit per
+    // batch (the old layout's files) and on one thread (other finishing orders, so other batches
+    // and overlaps).
     let single = work.path().join("single");
     run_with_batches(&sweep, &single, 1, &["--threads", "2"]);
     assert_eq!(checkpoints(&single).len(), units);
     let expected = tables(&batched);
     assert_same_tables(&tables(&single), &expected, "1 unit per batch");
+    assert_eq!(
+        table_bytes(&single),
+        table_bytes(&batched),
+        "1 unit per batch"
+    );
     let one_thread = work.path().join("one-thread");
     run_with_batches(&sweep, &one_thread, 7, &["--threads", "1"]);
     assert_same_tables(&tables(&one_thread), &expected, "1 vs 2 threads");
     assert_eq!(
-        table_bytes(&one_thread)[2],
-        table_bytes(&batched)[2],
-        "summary.parquet, 1 vs 2 threads"
+        table_bytes(&one_thread),
+        table_bytes(&batched),
+        "1 vs 2 threads"
     );
 }
 
