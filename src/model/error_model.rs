@@ -47,6 +47,17 @@ pub fn full(site: &Site) -> SMatrix<f64, 7, 7> {
     m
 }
 
+/// The drift input matrix `B_g` of the 7-state model: the residual gyro drift in navigation axes
+/// `d^n = (north, up, east)` (rad/s) enters the attitude rows, `F = (0, dw_n, 0, dw_e, 0, 0,
+/// dw_up)` (eq. 4).
+pub fn drift_input() -> SMatrix<f64, 7, 3> {
+    let mut b = SMatrix::<f64, 7, 3>::zeros();
+    b[(1, 0)] = 1.0;
+    b[(6, 1)] = 1.0;
+    b[(3, 2)] = 1.0;
+    b
+}
+
 /// The accelerometer input matrix `B_a` of the 7-state model (issue 16): the residual
 /// accelerometer error in navigation axes `d_a = (north, up, east)` (m/s^2) enters the velocity
 /// rows, `dV_e' += d_a_e`, `dV_n' += d_a_n`; the vertical channel is held, so `d_a_up` does not

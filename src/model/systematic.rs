@@ -30,7 +30,7 @@
 //!
 //! The sensor errors are constants (their noise is the filter's process noise).
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 
 use crate::model::error_model;
 use crate::model::site::Site;
@@ -51,13 +51,6 @@ pub mod index {
     /// The accelerometer matrix `N_a`, row-major.
     pub const ACC_N: usize = 22;
 }
-
-/// The rows of `X` that the navigation-axes components (north, up, east) of the residual drift
-/// enter.
-const DRIFT_ROWS: [usize; 3] = [1, 6, 3];
-/// The rows of `X` that the north and east components of the residual specific-force error
-/// enter (the up component enters none).
-const FORCE_ROWS: [(usize, usize); 2] = [(0, 2), (2, 0)];
 
 /// The true motion at one instant: body-to-navigation attitude, angular rate and specific force
 /// in body axes.
@@ -80,28 +73,29 @@ pub fn sensor_errors_nav(x: &DVector<f64>, m: &Motion) -> (Vector3<f64>, Vector3
     (m.c_b_n * drift, m.c_b_n * force)
 }
 
-/// The system matrix `F(t)` at the motion `m` (module doc).
+/// The Jacobian of `C (N v + b)` in `(b, N)` (`N` row-major): `C`, then `C e_i v_j`.
+fn sensor_jacobian(c: &Matrix3<f64>, v: &Vector3<f64>) -> SMatrix<f64, 3, 12> {
+    let mut j = SMatrix::<f64, 3, 12>::zeros();
+    j.fixed_view_mut::<3, 3>(0, 0).copy_from(c);
+    for i in 0..3 {
+        for k in 0..3 {
+            j.column_mut(3 + 3 * i + k).copy_from(&(c.column(i) * v[k]));
+        }
+    }
+    j
+}
+
+/// The system matrix `F(t)` at the motion `m` (module doc): `A`, and the sensor columns as the
+/// error model's input matrices ([`error_model::drift_input`], [`error_model::accelerometer_input`])
+/// times the Jacobians of `d^n` and `d_a^n` in the sensor states.
 pub fn system_matrix(site: &Site, m: &Motion) -> DMatrix<f64> {
     let mut f = DMatrix::zeros(STATES, STATES);
-    let a = error_model::full(site);
-    f.view_mut((index::NAV, index::NAV), (7, 7)).copy_from(&a);
-    let c = &m.c_b_n;
-    for (nav, &row) in DRIFT_ROWS.iter().enumerate() {
-        for i in 0..3 {
-            f[(row, index::GYRO_BIAS + i)] = c[(nav, i)];
-            for j in 0..3 {
-                f[(row, index::GYRO_N + 3 * i + j)] = c[(nav, i)] * m.omega_b[j];
-            }
-        }
-    }
-    for &(row, nav) in &FORCE_ROWS {
-        for i in 0..3 {
-            f[(row, index::ACC_BIAS + i)] = c[(nav, i)];
-            for j in 0..3 {
-                f[(row, index::ACC_N + 3 * i + j)] = c[(nav, i)] * m.f_b[j];
-            }
-        }
-    }
+    f.view_mut((index::NAV, index::NAV), (7, 7))
+        .copy_from(&error_model::full(site));
+    f.view_mut((index::NAV, index::GYRO_BIAS), (7, 12))
+        .copy_from(&(error_model::drift_input() * sensor_jacobian(&m.c_b_n, &m.omega_b)));
+    f.view_mut((index::NAV, index::ACC_BIAS), (7, 12))
+        .copy_from(&(error_model::accelerometer_input() * sensor_jacobian(&m.c_b_n, &m.f_b)));
     f
 }
 
@@ -201,8 +195,9 @@ mod tests {
             let mut e = DVector::zeros(STATES);
             e[j] = 1.0;
             let (dn, da) = sensor_errors_nav(&e, &m);
+            // d^n (north, up, east) into eps_n, eps_up, eps_e; d_a north and east into dV_n, dV_e.
             let mut column = DVector::<f64>::zeros(7);
-            for (nav, &row) in DRIFT_ROWS.iter().enumerate() {
+            for (nav, row) in [1, 6, 3].into_iter().enumerate() {
                 column[row] += dn[nav];
             }
             column[2] += da[0];

@@ -601,8 +601,10 @@ mod tests {
         }
         // The drift enters as F = (0, dw_n, 0, dw_e, 0, 0, dw_up).
         let x0 = [0.0; 7];
-        let f = error_rates(&p, &x0, &Vector3::new(1e-7, 2e-7, 3e-7));
+        let dn = Vector3::new(1e-7, 2e-7, 3e-7);
+        let f = error_rates(&p, &x0, &dn);
         assert_eq!(f, [0.0, 1e-7, 0.0, 3e-7, 0.0, 0.0, 2e-7]);
+        assert_eq!(f.as_slice(), (error_model::drift_input() * dn).as_slice());
     }
 
     #[test]
