@@ -190,6 +190,7 @@ fn base_spec(raw: &RawConfig) -> Result<ExperimentSpec, ConfigError> {
         truth,
         accelerometer,
         orientations,
+        sequence: None,
         rate_hz: timing.rate_hz,
         alignment: timing.alignment,
         alignment_samples: timing.alignment_samples,

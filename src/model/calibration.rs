@@ -38,6 +38,10 @@ pub const RANK_TOLERANCE: f64 = 1e-8;
 pub enum Solver {
     /// The paper's closed forms (11) over the 12 standard orientations.
     ClosedForm,
+    /// All twelve coefficients as states of the Kalman filter of systematic calibration
+    /// ([`crate::model::sequence_experiment`]): the solver of method `kalman` only, not a
+    /// formula over drifts.
+    Filter,
     /// The same nine scalar quantities by least squares over any orientation set.
     LeastSquares,
     /// All twelve coefficients by least squares on the drift vectors.
@@ -46,7 +50,15 @@ pub enum Solver {
 
 impl Solver {
     /// Every solver, in the order of the tables.
-    pub const ALL: [Solver; 3] = [Solver::ClosedForm, Solver::LeastSquares, Solver::Vector];
+    pub const ALL: [Solver; 4] = [
+        Solver::ClosedForm,
+        Solver::Filter,
+        Solver::LeastSquares,
+        Solver::Vector,
+    ];
+
+    /// The solvers that turn drifts into coefficients ([`estimate`]): every one but the filter.
+    pub const FROM_DRIFTS: [Solver; 3] = [Solver::ClosedForm, Solver::LeastSquares, Solver::Vector];
 
     /// The solver's name in the configuration and the tables.
     pub fn name(self) -> &'static str {
@@ -57,7 +69,7 @@ impl Solver {
     /// whatever the solver, [`crate::model::accelerometer::calibrate`]).
     pub fn quantities(self) -> &'static [Quantity] {
         match self {
-            Self::Vector => &Quantity::GYRO,
+            Self::Vector | Self::Filter => &Quantity::GYRO,
             _ => &Quantity::SCALAR,
         }
     }
@@ -67,6 +79,7 @@ impl Named for Solver {
     const WHAT: &'static str = "solver";
     const NAMES: &'static [(&'static str, Self)] = &[
         ("closed-form", Self::ClosedForm),
+        ("filter", Self::Filter),
         ("least-squares", Self::LeastSquares),
         ("vector", Self::Vector),
     ];
@@ -98,6 +111,11 @@ pub enum CalibrationError {
         "solver closed-form needs the 12 standard orientations of the paper; use solver \"least-squares\" or \"vector\" with other orientations"
     )]
     NotStandardSet,
+    /// The filter is not a formula over drifts.
+    #[error(
+        "solver filter is the Kalman filter of method \"kalman\" on a table sequence; it does not turn drifts into coefficients"
+    )]
+    NotFromDrifts,
     /// The orientation set leaves some quantities undetermined.
     #[error("solver {solver}: the orientations cannot identify {}; add orientations that excite them", missing.join(", "))]
     Unidentifiable {
@@ -182,6 +200,7 @@ pub fn check_solver(
     let lat = phi.to_degrees();
     let near_45 = (2.0 * phi).cos().abs() < SINGULAR_TOLERANCE;
     match solver {
+        Solver::Filter => Err(CalibrationError::NotFromDrifts),
         Solver::ClosedForm => {
             if !turntable::is_standard_set(orientations) {
                 return Err(CalibrationError::NotStandardSet);
@@ -268,6 +287,7 @@ pub fn estimate(
     }
     let n_d: Vec<_> = orientations.iter().map(|o| o.n_d(site)).collect();
     match solver {
+        Solver::Filter => Err(CalibrationError::NotFromDrifts),
         Solver::ClosedForm => {
             check_solver(solver, site, orientations)?;
             let s = scalar_products(site, &n_d, drifts);

@@ -81,6 +81,9 @@ pub enum RunError {
         /// Why.
         source: CalibrationError,
     },
+    /// The specification is of the other scheme (the static runs or a table sequence).
+    #[error("{0}")]
+    Scheme(&'static str),
     /// The polynomial fit of X(t) failed.
     #[error("polynomial fit: {0}")]
     Fit(#[from] FitError),
@@ -122,21 +125,33 @@ impl Estimates {
     }
 
     /// A method's accelerometer estimate.
+    ///
+    /// # Panics
+    /// For [`Method::Kalman`], which the static scheme does not run.
     pub fn accelerometer(&self, m: Method) -> &AccelerometerErrors {
         match m {
             Method::Paper => &self.paper_accelerometer,
             Method::Traditional => &self.traditional_accelerometer,
+            Method::Kalman => unreachable!("{STATIC_ONLY}"),
         }
     }
 
     /// The estimate of method `m`.
+    ///
+    /// # Panics
+    /// For [`Method::Kalman`], which the static scheme does not run.
     pub fn get(&self, m: Method) -> &GyroErrors {
         match m {
             Method::Paper => &self.paper,
             Method::Traditional => &self.traditional,
+            Method::Kalman => unreachable!("{STATIC_ONLY}"),
         }
     }
 }
+
+/// The static chain runs [`Method::STATIC`] only ([`Experiment::new`] refuses other methods).
+pub(crate) const STATIC_ONLY: &str =
+    "the static scheme runs the paper's and the traditional method only";
 
 /// Which record of the sweep a unit reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -190,10 +205,14 @@ pub struct AccelerometerDrifts {
 
 impl OrientationOutcome {
     /// The drift of method `m`.
+    ///
+    /// # Panics
+    /// For [`Method::Kalman`], which the static scheme does not run.
     pub fn drift(&self, m: Method) -> &MethodDrift {
         match m {
             Method::Paper => &self.paper,
             Method::Traditional => &self.traditional,
+            Method::Kalman => unreachable!("{STATIC_ONLY}"),
         }
     }
 }
@@ -225,7 +244,7 @@ pub struct PassOutcome {
     pub used: Estimates,
     /// The orientation runs, in the set's order.
     pub orientations: Vec<OrientationOutcome>,
-    /// Both methods, in [`Method::ALL`] order.
+    /// Both methods, in [`Method::STATIC`] order.
     pub methods: Vec<MethodPass>,
     /// The estimates for the next pass.
     pub next: Estimates,
@@ -237,7 +256,7 @@ pub struct PassOutcome {
 impl PassOutcome {
     /// Method `m`'s accelerometer estimate of this pass, with accelerometer errors in the truth.
     pub fn accelerometer_estimate(&self, m: Method) -> Option<&AccelerometerErrors> {
-        let i = Method::ALL.iter().position(|&x| x == m).expect("a method");
+        let i = Method::STATIC.iter().position(|&x| x == m)?;
         self.accelerometer.as_ref().map(|a| &a[i])
     }
 
@@ -317,6 +336,14 @@ pub struct Experiment {
 impl Experiment {
     /// The chain of one experiment, from its specification.
     pub fn new(spec: &ExperimentSpec) -> Result<Self, RunError> {
+        if spec.sequence.is_some() {
+            return Err(RunError::Scheme(
+                "a table sequence runs in model::sequence_experiment, not in the static chain",
+            ));
+        }
+        if spec.methods.iter().any(|m| !Method::STATIC.contains(m)) {
+            return Err(RunError::Scheme(STATIC_ONLY));
+        }
         let steps = spec.autonomous_samples;
         let degree = spec.polynomial_degree;
         let fit = ChebyshevFit::new(steps + 1, degree, spec.autonomous_s)?;
@@ -343,7 +370,7 @@ impl Experiment {
                 }
             })?;
         }
-        let solvers = Solver::ALL
+        let solvers = Solver::FROM_DRIFTS
             .into_iter()
             .filter(|&s| calibration::check_solver(s, &spec.site, &spec.orientations).is_ok())
             .collect();
@@ -720,7 +747,7 @@ impl Experiment {
             .collect();
         let mut methods = Vec::with_capacity(2);
         let mut next = used;
-        for method in Method::ALL {
+        for method in Method::STATIC {
             let drifts: Vec<_> = orientations
                 .iter()
                 .map(|o| o.drift(method).total_body)
@@ -747,6 +774,7 @@ impl Experiment {
             match method {
                 Method::Paper => next.paper = fb,
                 Method::Traditional => next.traditional = fb,
+                Method::Kalman => unreachable!("{STATIC_ONLY}"),
             }
             methods.push(MethodPass {
                 method,
@@ -777,7 +805,7 @@ impl Experiment {
             return Ok(None);
         }
         let mut out = [AccelerometerErrors::zero(); 2];
-        for (slot, method) in out.iter_mut().zip(Method::ALL) {
+        for (slot, method) in out.iter_mut().zip(Method::STATIC) {
             let errors: Vec<_> = orientations
                 .iter()
                 .map(|o| {
@@ -788,6 +816,7 @@ impl Experiment {
                     match method {
                         Method::Paper => a.paper.total_body,
                         Method::Traditional => a.traditional.total_body,
+                        Method::Kalman => unreachable!("{STATIC_ONLY}"),
                     }
                 })
                 .collect();

@@ -15,6 +15,7 @@ use crate::model::coefficients::GyroErrors;
 use crate::model::names::Named;
 use crate::model::noise::NoiseModel;
 use crate::model::site::Site;
+use crate::model::table_sequence::TableSequence;
 use crate::model::turntable::Orientation;
 
 /// Identification methods.
@@ -24,11 +25,21 @@ pub enum Method {
     Paper,
     /// From the time-averaged gyro outputs minus the known Earth rate.
     Traditional,
+    /// Systematic calibration: a Kalman filter on the velocity errors of one continuous table
+    /// sequence (issue 17, [`crate::model::sequence_experiment`]).
+    Kalman,
 }
 
 impl Method {
-    /// Every method, in the model's order.
-    pub const ALL: [Method; 2] = [Method::Paper, Method::Traditional];
+    /// Every method, in the model's order (the order of the tables).
+    pub const ALL: [Method; 3] = [Method::Paper, Method::Traditional, Method::Kalman];
+
+    /// The methods of the paper's static scheme (twelve separate runs).
+    pub const STATIC: [Method; 2] = [Method::Paper, Method::Traditional];
+
+    /// The methods of a table sequence: the filter, and the traditional method on the dwell
+    /// averages (a multi-position calibration).
+    pub const SEQUENCE: [Method; 2] = [Method::Traditional, Method::Kalman];
 
     /// The spelling in files and tables.
     pub fn name(self) -> &'static str {
@@ -38,8 +49,11 @@ impl Method {
 
 impl Named for Method {
     const WHAT: &'static str = "method";
-    const NAMES: &'static [(&'static str, Self)] =
-        &[("paper", Self::Paper), ("traditional", Self::Traditional)];
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("paper", Self::Paper),
+        ("traditional", Self::Traditional),
+        ("kalman", Self::Kalman),
+    ];
 }
 
 impl std::fmt::Display for Method {
@@ -65,6 +79,25 @@ impl Named for Feedback {
         &[("vector", Self::Vector), ("scalar", Self::Scalar)];
 }
 
+/// The settings of the Kalman filter of systematic calibration
+/// ([`crate::model::sequence_experiment`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FilterSpec {
+    /// Time between zero-velocity measurements (and filter time updates), s; a whole number
+    /// of IMU steps.
+    pub measurement_interval_s: f64,
+}
+
+/// One continuous table sequence and its filter: the scheme of systematic calibration, instead
+/// of the static runs of [`ExperimentSpec::orientations`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SequenceSpec {
+    /// The table's motion.
+    pub sequence: TableSequence,
+    /// The Kalman filter.
+    pub filter: FilterSpec,
+}
+
 /// Every parameter of one experiment (one grid point), validated, in internal units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExperimentSpec {
@@ -74,8 +107,11 @@ pub struct ExperimentSpec {
     pub truth: GyroErrors,
     /// The accelerometer errors (`None`: ideal accelerometers, the paper's case).
     pub accelerometer: Option<AccelerometerTruth>,
-    /// The table orientations, in order.
+    /// The table orientations of the static scheme, in order (one separate run each).
     pub orientations: Vec<Orientation>,
+    /// A continuous table sequence instead of the static runs (`None`: the paper's static
+    /// scheme).
+    pub sequence: Option<SequenceSpec>,
     /// Gyro sample rate = integration rate, Hz.
     pub rate_hz: f64,
     /// How the computer's initial attitude is found.
@@ -158,13 +194,14 @@ pub(crate) fn test_spec(autonomous_s: f64) -> ExperimentSpec {
         },
         accelerometer: None,
         orientations: crate::model::turntable::standard_orientations(),
+        sequence: None,
         rate_hz: 100.0,
         alignment: Alignment::Reference,
         alignment_samples: 0,
         autonomous_s,
         autonomous_samples: (autonomous_s * 100.0).round() as usize,
         yaw_reset: true,
-        methods: Method::ALL.to_vec(),
+        methods: Method::STATIC.to_vec(),
         solver: Solver::ClosedForm,
         polynomial_degree: 10,
         iterations: 3,

@@ -79,7 +79,7 @@ fn run_rows(exp: &Experiment, unit: &UnitColumns, p: &PassOutcome, method: Metho
             let drift = exp.orientations()[k].c_b_n * o.drift(method).total_body;
             let fit = match method {
                 Method::Paper => Some(o.fit_residual_rms),
-                Method::Traditional => None,
+                Method::Traditional | Method::Kalman => None,
             };
             RunRow {
                 sigma_index: unit.sigma_index,

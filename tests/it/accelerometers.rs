@@ -92,6 +92,7 @@ fn issue_16_every_width_writes_the_same_tables_with_accelerometer_errors() {
                     moved += 1;
                 }
             }
+            Method::Kalman => panic!("a static sweep has no Kalman rows"),
         }
     }
     assert!(

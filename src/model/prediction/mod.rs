@@ -419,6 +419,9 @@ impl Plan {
                             Method::Paper => {
                                 paper_variance(c, &propagation[p], &paper, self.noiseless.len())
                             }
+                            Method::Kalman => {
+                                unreachable!("{}", crate::model::experiment::STATIC_ONLY)
+                            }
                         };
                         let truth = self.spec.truth.value(*q);
                         if !var.is_finite() {
@@ -541,7 +544,7 @@ mod tests {
             })
             .collect();
         let mut worst = vec![0.0f64; plan.passes() as usize];
-        for method in Method::ALL {
+        for method in Method::STATIC {
             let weights: Vec<Vec<DriftWeights>> = (0..records.len())
                 .map(|k| {
                     (0..plan.passes())
@@ -568,6 +571,7 @@ mod tests {
             let t = match method {
                 Method::Paper => plan.propagation(&gains),
                 // The traditional chain has no feedback term: J = 0.
+                Method::Kalman => unreachable!("the static scheme only"),
                 Method::Traditional => (0..plan.passes() as usize)
                     .map(|p| {
                         let mut row = vec![DMatrix::zeros(direct[0].len(), direct[0].len()); p];
@@ -729,6 +733,7 @@ mod tests {
                 Solver::ClosedForm => closed_form(p.quantity),
                 Solver::LeastSquares => least_squares(p.quantity),
                 Solver::Vector => vector(p.quantity),
+                Solver::Filter => unreachable!("no filter in the static scheme"),
             }
             .sqrt();
             let rel = (p.std - exact).abs() / exact;

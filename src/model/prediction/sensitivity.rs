@@ -177,6 +177,7 @@ impl LinearChain {
                 alignment: None,
             }),
             Method::Paper => self.paper_weights(k, used),
+            Method::Kalman => unreachable!("the prediction covers the static scheme only"),
         }
     }
 
