@@ -90,7 +90,7 @@ fn small_sweep(c: &mut Criterion) {
     let units = fogcal::engine::plan::units(&cfg);
     let steps = units.len() as u64
         * u64::from(exp.passes())
-        * (exp.orientation_count() * exp.steps_per_run()) as u64;
+        * (exp.runs_per_pass() * exp.steps_per_run()) as u64;
     let mut g = c.benchmark_group("sweep");
     g.throughput(Throughput::Elements(steps));
     g.sample_size(10);

@@ -78,11 +78,16 @@ pub fn summary_predictions(cfg: &Config) -> Vec<PredictedRow> {
         .collect()
 }
 
-/// The grid points, grouped by [`chain_key`], in grid order.
+/// The grid points of the static scheme, grouped by [`chain_key`], in grid order. The
+/// prediction linearises the static chain; a table sequence's filter reports its own std
+/// (`filter_std`), so its grid points have no prediction.
 fn groups(cfg: &Config) -> Vec<Vec<usize>> {
     let mut keys: Vec<ExperimentSpec> = Vec::new();
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for (i, p) in cfg.points.iter().enumerate() {
+        if p.spec.sequence.is_some() {
+            continue;
+        }
         let key = chain_key(&p.spec);
         match keys.iter().position(|k| *k == key) {
             Some(g) => groups[g].push(i),

@@ -16,16 +16,20 @@
 //! factors) and arcsec (misalignments); where a truth is 0 the absolute error is held to the
 //! tolerance times the largest truth of its group, as for the gyros.
 //!
+//! On a table sequence (issue 17) the same report covers the Kalman filter (solver `filter`,
+//! all fifteen gyro quantities) and the traditional method on the dwell averages.
+//!
 //! This module runs the chain and returns the report (and its text form); the binary prints
 //! it.
 
 use serde::Serialize;
 
 use crate::config::{Config, named};
-use crate::model::accelerometer::AccelerometerTruth;
-use crate::model::calibration::Solver;
-use crate::model::coefficients::{GyroErrors, Quantity};
-use crate::model::experiment::{Experiment, PassOutcome, RunError, UnitNoise};
+use crate::model::accelerometer::{AccelerometerErrors, AccelerometerTruth};
+use crate::model::calibration::{Estimate, Solver};
+use crate::model::chain::{Chain, UnitOutcome};
+use crate::model::coefficients::Quantity;
+use crate::model::experiment::{RunError, UnitNoise};
 use crate::model::spec::{ExperimentSpec, Method};
 
 /// The paper's bound on the relative error of the noiseless verification, %.
@@ -71,6 +75,11 @@ pub struct MethodReport {
     /// The method.
     #[serde(with = "named")]
     pub method: Method,
+    /// The solver of its estimates (the configured one; `filter` for the Kalman method, the
+    /// vector solver for the traditional method on a sequence when the configured one does not
+    /// apply there).
+    #[serde(with = "named")]
+    pub solver: Solver,
     /// Every feedback pass, the first identification first.
     pub passes: Vec<PassReport>,
 }
@@ -130,30 +139,108 @@ pub fn verify_with(
     let passes = noiseless_passes(&noiseless)?;
     let mut report = report(&cfg.name, &noiseless, &passes);
     report.accelerometer = match noiseless.accelerometer {
-        Some(truth) => accelerometer_report(&noiseless, TRUTH_CONFIGURED, &truth, &passes),
+        Some(truth) => accelerometer_report(TRUTH_CONFIGURED, &truth, &passes),
         None if built_in == BuiltInAccelerometers::Skip => report.accelerometer,
         None => {
             let mut with = noiseless.clone();
             let truth = AccelerometerTruth::navigation_grade(0.0);
             with.accelerometer = Some(truth);
             let passes = noiseless_passes(&with)?;
-            accelerometer_report(&with, TRUTH_BUILT_IN, &truth, &passes)
+            accelerometer_report(TRUTH_BUILT_IN, &truth, &passes)
         }
     };
     Ok(report)
 }
 
+/// One method's noiseless estimates in one pass, internal units: the gyro quantities of its
+/// solver and, with accelerometer errors in the truth, the accelerometer coefficients.
+struct MethodEstimates {
+    method: Method,
+    solver: Solver,
+    gyro: Vec<(Quantity, f64)>,
+    accelerometer: Option<AccelerometerErrors>,
+}
+
+/// Every configured method's estimates of one pass.
+struct NoiselessPass {
+    pass: u32,
+    methods: Vec<MethodEstimates>,
+}
+
 /// Every pass of the noiseless unit of `spec`, with the white noise and the accelerometer
-/// noise at 0.
-fn noiseless_passes(spec: &ExperimentSpec) -> Result<Vec<PassOutcome>, RunError> {
+/// noise at 0, on either scheme: on the static one each method with the configured solver; on
+/// a table sequence the traditional method with the configured solver where it applies to the
+/// dwell positions (else the vector solver), the filter with its own.
+fn noiseless_passes(spec: &ExperimentSpec) -> Result<Vec<NoiselessPass>, RunError> {
     let mut spec = spec.clone();
     if let Some(a) = spec.accelerometer.as_mut() {
         a.vrw_m_s_sqrt_s = [0.0; 3];
     }
-    Experiment::new(&spec)?.run_unit(&UnitNoise {
+    let unit = UnitNoise {
         sigma_index: 0,
         sigma_rad_s: 0.0,
         seed: 0,
+    };
+    let of_estimate = |method, est: &Estimate, accelerometer| MethodEstimates {
+        method,
+        solver: est.solver,
+        gyro: est
+            .solver
+            .quantities()
+            .iter()
+            .map(|&q| (q, est.value(q).expect("solver determines its quantities")))
+            .collect(),
+        accelerometer,
+    };
+    Ok(match Chain::new(&spec)?.run_unit(&unit)? {
+        UnitOutcome::Static(passes) => passes
+            .iter()
+            .map(|p| NoiselessPass {
+                pass: p.pass,
+                methods: spec
+                    .methods
+                    .iter()
+                    .map(|&m| {
+                        let est = p
+                            .method(m)
+                            .estimate(spec.solver)
+                            .expect("configured solver is evaluated");
+                        of_estimate(m, est, p.accelerometer_estimate(m).copied())
+                    })
+                    .collect(),
+            })
+            .collect(),
+        UnitOutcome::Sequence(passes) => passes
+            .iter()
+            .map(|p| NoiselessPass {
+                pass: p.pass,
+                methods: spec
+                    .methods
+                    .iter()
+                    .map(|&m| match m {
+                        Method::Kalman => MethodEstimates {
+                            method: m,
+                            solver: Solver::Filter,
+                            gyro: Quantity::GYRO
+                                .iter()
+                                .map(|&q| (q, p.kalman.gyro.value(q)))
+                                .collect(),
+                            accelerometer: spec.accelerometer.map(|_| p.kalman.accelerometer),
+                        },
+                        _ => {
+                            let t = &p.traditional;
+                            let est = t
+                                .estimates
+                                .iter()
+                                .find(|e| e.solver == spec.solver)
+                                .or_else(|| t.estimates.iter().find(|e| e.solver == Solver::Vector))
+                                .expect("the vector solver runs on the dwell positions");
+                            of_estimate(m, est, spec.accelerometer.map(|_| t.accelerometer))
+                        }
+                    })
+                    .collect(),
+            })
+            .collect(),
     })
 }
 
@@ -166,22 +253,50 @@ fn worst_of_last(reports: &[PassReport]) -> f64 {
         .fold(0.0, |a: f64, b| a.max(b.abs()))
 }
 
-/// The report of the noiseless `passes` of `spec` (the gyro quantities; the accelerometer part
-/// empty, [`verify`] fills it).
-fn report(name: &str, spec: &ExperimentSpec, passes: &[PassOutcome]) -> VerifyReport {
+/// The reports of every method of `passes`, one pass report per pass from `quantities` (`None`:
+/// the method has nothing to report), and the worst relative error of each method's last pass.
+fn method_reports(
+    passes: &[NoiselessPass],
+    quantities: impl Fn(&MethodEstimates) -> Option<Vec<QuantityReport>>,
+) -> (Vec<MethodReport>, std::collections::BTreeMap<String, f64>) {
     let mut methods = Vec::new();
     let mut max = std::collections::BTreeMap::new();
-    for &method in &spec.methods {
-        let reports: Vec<PassReport> = passes
+    let Some(first) = passes.first() else {
+        return (methods, max);
+    };
+    for (i, m) in first.methods.iter().enumerate() {
+        let reports: Option<Vec<PassReport>> = passes
             .iter()
-            .map(|p| pass_report(spec, &spec.truth, p, method))
+            .map(|p| {
+                quantities(&p.methods[i]).map(|quantities| PassReport {
+                    pass: p.pass,
+                    quantities,
+                })
+            })
             .collect();
-        max.insert(method.name().to_string(), worst_of_last(&reports));
+        let Some(reports) = reports else { continue };
+        max.insert(m.method.name().to_string(), worst_of_last(&reports));
         methods.push(MethodReport {
-            method,
+            method: m.method,
+            solver: m.solver,
             passes: reports,
         });
     }
+    (methods, max)
+}
+
+/// The report of the noiseless `passes` of `spec` (the gyro quantities; the accelerometer part
+/// empty, [`verify`] fills it).
+fn report(name: &str, spec: &ExperimentSpec, passes: &[NoiselessPass]) -> VerifyReport {
+    let truth = &spec.truth;
+    let (methods, max) = method_reports(passes, |m| {
+        Some(
+            m.gyro
+                .iter()
+                .map(|&(q, e)| quantity_report(q, truth.value(q), e))
+                .collect(),
+        )
+    });
     VerifyReport {
         config: name.to_string(),
         solver: spec.solver,
@@ -195,38 +310,22 @@ fn report(name: &str, spec: &ExperimentSpec, passes: &[PassOutcome]) -> VerifyRe
     }
 }
 
-/// The accelerometer report of the noiseless `passes` of `spec`, whose accelerometer truth is
-/// `truth` (from `source`).
+/// The accelerometer report of the noiseless `passes`, whose accelerometer truth is `truth`
+/// (from `source`).
 fn accelerometer_report(
-    spec: &ExperimentSpec,
     source: &'static str,
     truth: &AccelerometerTruth,
-    passes: &[PassOutcome],
+    passes: &[NoiselessPass],
 ) -> AccelerometerReport {
-    let mut methods = Vec::new();
-    let mut max = std::collections::BTreeMap::new();
-    for &method in &spec.methods {
-        let reports: Vec<PassReport> = passes
-            .iter()
-            .map(|p| {
-                let est = p
-                    .accelerometer_estimate(method)
-                    .expect("a run with accelerometer errors estimates them");
-                PassReport {
-                    pass: p.pass,
-                    quantities: Quantity::ACCELEROMETER
-                        .iter()
-                        .map(|&q| quantity_report(q, truth.errors.value(q), est.value(q)))
-                        .collect(),
-                }
-            })
-            .collect();
-        max.insert(method.name().to_string(), worst_of_last(&reports));
-        methods.push(MethodReport {
-            method,
-            passes: reports,
-        });
-    }
+    let (methods, max) = method_reports(passes, |m| {
+        let est = m.accelerometer?;
+        Some(
+            Quantity::ACCELEROMETER
+                .iter()
+                .map(|&q| quantity_report(q, truth.errors.value(q), est.value(q)))
+                .collect(),
+        )
+    });
     AccelerometerReport {
         truth: source,
         methods,
@@ -245,35 +344,6 @@ fn quantity_report(q: Quantity, truth: f64, estimate: f64) -> QuantityReport {
         estimate: e,
         abs_error: e - t,
         rel_error_pct: (t != 0.0).then(|| 100.0 * (e - t) / t),
-    }
-}
-
-/// Every quantity of the configured solver in one pass of one method, in display units.
-fn pass_report(
-    spec: &ExperimentSpec,
-    truth: &GyroErrors,
-    p: &PassOutcome,
-    method: Method,
-) -> PassReport {
-    let est = p
-        .method(method)
-        .estimate(spec.solver)
-        .expect("configured solver is evaluated");
-    let quantities = spec
-        .solver
-        .quantities()
-        .iter()
-        .map(|&q| {
-            quantity_report(
-                q,
-                truth.value(q),
-                est.value(q).expect("solver determines its quantities"),
-            )
-        })
-        .collect();
-    PassReport {
-        pass: p.pass,
-        quantities,
     }
 }
 

@@ -13,6 +13,7 @@ pub mod error;
 pub mod named;
 mod noise;
 pub mod raw;
+mod sequence;
 mod validate;
 
 use std::path::Path;
@@ -22,7 +23,8 @@ pub use error::ConfigError;
 pub use raw::*;
 pub use validate::{MAX_DEGREE, MAX_ITERATIONS, MAX_RATE_HZ, MAX_SAMPLES};
 
-use crate::model::spec::ExperimentSpec;
+use crate::model::names::Named;
+use crate::model::spec::{ExperimentSpec, Method, Scheme};
 
 /// The paper's experiment, embedded: what `fogcal verify` uses without a file.
 pub const PAPER_TOML: &str = include_str!("../../sweeps/paper.toml");
@@ -177,27 +179,48 @@ fn base_spec(raw: &RawConfig) -> Result<ExperimentSpec, ConfigError> {
     let site = validate::site(&raw.site, raw.run.yaw_reset)?;
     let truth = validate::truth(&raw.truth)?;
     let orientations = validate::orientations(&raw.table)?;
-    let timing = validate::timing(&raw.imu, &raw.run)?;
-    let id = validate::identification(
-        &raw.identification,
-        timing.autonomous_samples,
-        &site,
-        &orientations,
+    let rate_hz = validate::rate(&raw.imu)?;
+    let sequence = sequence::sequence(&raw.table, raw.kalman.as_ref(), rate_hz)?;
+    let scheme = raw.table.scheme();
+    let methods = scheme_methods(raw, scheme)?;
+    let (timing, id) = match scheme {
+        Scheme::Static => {
+            let timing = validate::timing(&raw.imu, &raw.run)?;
+            let id = validate::identification(
+                &raw.identification,
+                timing.autonomous_samples,
+                &site,
+                &orientations,
+            )?;
+            (timing, id)
+        }
+        Scheme::Sequence => (
+            validate::sequence_timing(&raw.imu, &raw.run)?,
+            validate::sequence_identification(&raw.identification)?,
+        ),
+    };
+    let accelerometer = validate::accelerometer(
+        &raw.truth,
+        match &sequence {
+            // The traditional method's accelerometer fit runs over the dwell positions.
+            Some(s) => s.positions(),
+            None => orientations.clone(),
+        }
+        .as_slice(),
     )?;
-    let accelerometer = validate::accelerometer(&raw.truth, &orientations)?;
     Ok(ExperimentSpec {
         site,
         truth,
         accelerometer,
         orientations,
-        sequence: None,
+        sequence,
         rate_hz: timing.rate_hz,
         alignment: timing.alignment,
         alignment_samples: timing.alignment_samples,
         autonomous_s: timing.autonomous_s,
         autonomous_samples: timing.autonomous_samples,
         yaw_reset: raw.run.yaw_reset,
-        methods: id.methods,
+        methods,
         solver: id.solver,
         polynomial_degree: id.polynomial_degree,
         iterations: id.iterations,
@@ -206,6 +229,55 @@ fn base_spec(raw: &RawConfig) -> Result<ExperimentSpec, ConfigError> {
         master_seed: raw.noise.master_seed,
         common_random_numbers: raw.noise.common_random_numbers,
     })
+}
+
+/// The configured methods that run on `scheme`. A method of the other scheme is an error,
+/// unless an axis sweeps `table.scheme` (then each grid point keeps the methods of its scheme).
+fn scheme_methods(raw: &RawConfig, scheme: Scheme) -> Result<Vec<Method>, ConfigError> {
+    let Some(listed) = &raw.identification.methods else {
+        return Ok(scheme.methods().to_vec());
+    };
+    let swept = raw
+        .axis
+        .iter()
+        .any(|a| a.keys.iter().any(|k| k == "table.scheme"));
+    let mut kept = Vec::with_capacity(listed.len());
+    for &m in listed {
+        if scheme.methods().contains(&m) {
+            kept.push(m);
+        } else if !swept {
+            return Err(error::err(
+                "identification.methods",
+                format!("{:?}", m.spelling()),
+                format!(
+                    "does not run on the {} scheme (table.scheme = {:?}: {})",
+                    scheme.spelling(),
+                    scheme.spelling(),
+                    spelled(scheme.methods())
+                ),
+            ));
+        }
+    }
+    if kept.is_empty() && !listed.is_empty() {
+        return Err(error::err(
+            "identification.methods",
+            spelled(listed),
+            format!(
+                "none runs on the {} scheme of this grid point ({})",
+                scheme.spelling(),
+                spelled(scheme.methods())
+            ),
+        ));
+    }
+    Ok(kept)
+}
+
+fn spelled(methods: &[Method]) -> String {
+    methods
+        .iter()
+        .map(|m| format!("{:?}", m.spelling()))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 #[cfg(test)]

@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 use super::named;
 use crate::model::alignment::Alignment;
 use crate::model::calibration::Solver;
-use crate::model::spec::{Feedback, Method};
+use crate::model::spec::{Feedback, Method, Scheme};
+use crate::model::table_sequence::{AxisFrame, TurnProfile};
 use crate::model::turntable::NavAxis;
 
 /// The sweep file as written.
@@ -32,6 +33,9 @@ pub struct RawConfig {
     pub identification: RawIdentification,
     /// `[noise]`: the noise grid, seeds and the noise processes.
     pub noise: RawNoise,
+    /// `[kalman]`: the filter of method `"kalman"` on a table sequence (absent: its defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kalman: Option<RawKalman>,
     /// Extra sweep axes (`[[axis]]`): the grid is the product of the sigma grid and these.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub axis: Vec<RawAxis>,
@@ -163,6 +167,113 @@ pub struct RawTable {
     /// `orientations` (and an axis over it) may name.
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub sets: std::collections::BTreeMap<String, Vec<RawOrientation>>,
+    /// `"static"` (default: the orientations, one separate run each) or `"sequence"` (one
+    /// continuous run through [`Self::sequence`]).
+    /// (Absent is static; kept as written, so that an axis may sweep a key the file gives.)
+    #[serde(
+        default,
+        with = "named::option",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub scheme: Option<Scheme>,
+    /// The table sequence: a named one (`"nineteen-position"`) or its steps
+    /// (`[[table.sequence]]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sequence: Option<RawSequence>,
+    /// The orientation at the start of the sequence (default: the named sequence's start, or
+    /// body axes along north, up, east for steps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<RawOrientation>,
+    /// The mean rate of the named sequence's turns, deg/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_rate_deg_s: Option<f64>,
+    /// The rate profile of the named sequence's turns: `"smooth"` or `"constant"`.
+    #[serde(
+        default,
+        with = "named::option",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub turn_profile: Option<TurnProfile>,
+    /// The dwell before, between and after the named sequence's turns, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dwell_s: Option<f64>,
+}
+
+impl RawTable {
+    /// The scheme (absent: static).
+    pub fn scheme(&self) -> Scheme {
+        self.scheme.unwrap_or_default()
+    }
+}
+
+/// The name of the 19-position sequence.
+pub const NINETEEN_POSITION: &str = "nineteen-position";
+
+/// A table sequence as written: a name or the steps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RawSequence {
+    /// [`NINETEEN_POSITION`].
+    Named(String),
+    /// `[[table.sequence]]`: the steps in order.
+    Steps(Vec<RawSequenceStep>),
+}
+
+/// One step of `[[table.sequence]]`: a turn (`turn` or `axis`, `angle_deg`, `rate_deg_s`) or a
+/// dwell (`dwell_s` alone).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSequenceStep {
+    /// A signed axis by name: `"+x"`, `"-y"`, ... (of `frame`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<String>,
+    /// Or the axis as a vector (of `frame`), any nonzero length.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<[f64; 3]>,
+    /// `"body"` (default: the axis turns with the IMU) or `"table"` (fixed in north, up, east).
+    #[serde(
+        default,
+        with = "named::option",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub frame: Option<AxisFrame>,
+    /// The signed angle of the turn, deg (right-handed about the axis).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_deg: Option<f64>,
+    /// The mean rate of the turn, deg/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_deg_s: Option<f64>,
+    /// `"smooth"` (default) or `"constant"`.
+    #[serde(
+        default,
+        with = "named::option",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub profile: Option<TurnProfile>,
+    /// A dwell of this many seconds (alone in its step).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dwell_s: Option<f64>,
+}
+
+/// `[kalman]`: the Kalman filter of systematic calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawKalman {
+    /// Time between zero-velocity measurements, s (a whole number of IMU samples).
+    #[serde(default = "default_measurement_interval")]
+    pub measurement_interval_s: f64,
+}
+
+impl Default for RawKalman {
+    fn default() -> Self {
+        Self {
+            measurement_interval_s: default_measurement_interval(),
+        }
+    }
+}
+
+fn default_measurement_interval() -> f64 {
+    0.1
 }
 
 /// The name of the paper's twelve-orientation set.
@@ -221,7 +332,9 @@ pub struct RawRun {
     /// Duration of the coarse alignment, s (with `alignment = "sensors"`).
     #[serde(default)]
     pub alignment_s: f64,
-    /// Duration of the autonomous navigation of each orientation, s.
+    /// Duration of the autonomous navigation of each orientation, s (the static scheme's;
+    /// unused by a table sequence).
+    #[serde(default)]
     pub autonomous_s: f64,
     /// Whether the computer resets its yaw error (the paper's reduced model).
     #[serde(default = "yes")]
@@ -240,9 +353,14 @@ fn yes() -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawIdentification {
-    /// The calibration methods to run (default: all).
-    #[serde(default = "all_methods", with = "named::list")]
-    pub methods: Vec<Method>,
+    /// The calibration methods to run (absent: every method of the scheme, `"paper"` and
+    /// `"traditional"` on the static scheme, `"traditional"` and `"kalman"` on a sequence).
+    #[serde(
+        default,
+        with = "named::option_list",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub methods: Option<Vec<Method>>,
     /// The solver of the paper's method (default: the closed forms (11)).
     #[serde(default = "default_solver", with = "named")]
     pub solver: Solver,
@@ -253,10 +371,6 @@ pub struct RawIdentification {
     /// What is fed back between passes.
     #[serde(default = "default_feedback", with = "named")]
     pub feedback: Feedback,
-}
-
-fn all_methods() -> Vec<Method> {
-    Method::ALL.to_vec()
 }
 
 fn default_solver() -> Solver {

@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::model::calibration::Solver;
+use crate::model::spec::{Method, Scheme};
 use crate::model::turntable;
 use crate::model::units::deg_per_h_to_rad_per_s;
 
@@ -588,4 +589,261 @@ fn issue_14_axis_steps_are_checked_before_the_points() {
         e.contains("cannot be swept") && e.contains("axis `x`"),
         "{e}"
     );
+}
+
+/// Issue 17: the paper's file with a `[table]` (and more) appended, and its methods line
+/// replaced by `methods` (absent: removed).
+fn sequence_file(table: &str, methods: Option<&str>) -> String {
+    let methods_line = "methods = [\"paper\", \"traditional\"]\n";
+    let text = PAPER_TOML.replace(
+        "sigma_rad_s = { from = 1e-8, to = 1e-6, points = 9 }",
+        "sigma_rad_s = [1e-8]",
+    );
+    let text = match methods {
+        Some(m) => text.replace(methods_line, &format!("methods = {m}\n")),
+        None => text.replace(methods_line, ""),
+    };
+    format!("{text}\n{table}")
+}
+
+const NINETEEN: &str = "[table]\nscheme = \"sequence\"\nsequence = \"nineteen-position\"\nturn_rate_deg_s = 9.0\ndwell_s = 20.0\n";
+
+/// Issue 17: the named 19-position sequence: 19 dwells and 18 turns, radians inside, the
+/// sequence's methods by default, one run per pass of the whole sequence.
+#[test]
+fn issue_17_the_nineteen_position_sequence_is_built_from_the_file() {
+    let cfg = Config::from_toml(&sequence_file(NINETEEN, None), "seq").unwrap();
+    let spec = cfg.spec(0);
+    let seq = spec.sequence.as_ref().expect("a sequence");
+    assert_eq!(spec.scheme(), Scheme::Sequence);
+    assert_eq!(spec.methods, Method::SEQUENCE);
+    assert_eq!(seq.sequence.steps.len(), 37);
+    assert_eq!(seq.positions().len(), 19);
+    // 19 dwells of 20 s and 18 quarter turns at a mean 9 deg/s (10 s each).
+    assert!((seq.sequence.duration_s() - 560.0).abs() < 1e-9);
+    assert_eq!(spec.steps_per_run(), 56_000);
+    assert_eq!(spec.runs_per_pass(), 1);
+    assert_eq!(
+        spec.steps_per_unit(),
+        4 * 56_000,
+        "iterations = 3: four passes"
+    );
+    match seq.sequence.steps[1] {
+        crate::model::table_sequence::SequenceStep::Turn {
+            angle_rad,
+            rate_rad_s,
+            profile,
+            ..
+        } => {
+            assert!((angle_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+            assert!((rate_rad_s - 9f64.to_radians()).abs() < 1e-15);
+            assert_eq!(profile, crate::model::table_sequence::TurnProfile::Smooth);
+        }
+        other => panic!("a turn, not {other:?}"),
+    }
+    assert!((seq.filter.measurement_interval_s - 0.1).abs() < 1e-15);
+}
+
+/// Issue 17: explicit `[[table.sequence]]` steps: named and vector axes, both frames, both
+/// profiles, a start orientation.
+#[test]
+fn issue_17_explicit_steps_are_converted_once() {
+    let table = "[table]\nscheme = \"sequence\"\nstart = { rotations = [{ axis = \"north\", angle_deg = 90 }] }\n\
+        [[table.sequence]]\ndwell_s = 5\n\
+        [[table.sequence]]\nturn = \"-z\"\nangle_deg = 180\nrate_deg_s = 10\nprofile = \"constant\"\n\
+        [[table.sequence]]\naxis = [0, 2, 0]\nframe = \"table\"\nangle_deg = -90\nrate_deg_s = 15\n\
+        [[table.sequence]]\ndwell_s = 5\n\
+        [kalman]\nmeasurement_interval_s = 0.05\n";
+    let cfg = Config::from_toml(&sequence_file(table, None), "steps").unwrap();
+    let seq = cfg.spec(0).sequence.clone().unwrap();
+    use crate::model::table_sequence::{AxisFrame, SequenceStep, TurnProfile};
+    assert_eq!(seq.sequence.steps.len(), 4);
+    assert_eq!(
+        seq.sequence.steps[1],
+        SequenceStep::Turn {
+            axis: nalgebra::Vector3::new(0.0, 0.0, -1.0),
+            frame: AxisFrame::Body,
+            angle_rad: std::f64::consts::PI,
+            rate_rad_s: 10f64.to_radians(),
+            profile: TurnProfile::Constant,
+        }
+    );
+    assert!(matches!(
+        seq.sequence.steps[2],
+        SequenceStep::Turn {
+            frame: AxisFrame::Table,
+            profile: TurnProfile::Smooth,
+            ..
+        }
+    ));
+    // 5 + 18 + 6 + 5 s.
+    assert!((seq.sequence.duration_s() - 34.0).abs() < 1e-12);
+    let start = turntable::Orientation::from_rotations(&[(
+        turntable::NavAxis::North,
+        std::f64::consts::FRAC_PI_2,
+    )]);
+    assert_eq!(seq.sequence.start, start);
+    assert!((seq.filter.measurement_interval_s - 0.05).abs() < 1e-15);
+}
+
+/// Issue 17: every mistake in a sequence or its filter names its key and the reason.
+#[test]
+fn issue_17_bad_sequences_name_their_key() {
+    let steps = |s: &str| format!("[table]\nscheme = \"sequence\"\n[[table.sequence]]\n{s}\n");
+    let cases: Vec<(String, Option<&str>, &str, &str)> = vec![
+        (
+            "[table]\nscheme = \"sequence\"\n".into(),
+            None,
+            "table.sequence",
+            "needs a sequence",
+        ),
+        (
+            NINETEEN.replace("nineteen-position", "eighteen"),
+            None,
+            "table.sequence",
+            "names no sequence",
+        ),
+        (
+            NINETEEN.replace("turn_rate_deg_s = 9.0\n", ""),
+            None,
+            "table.turn_rate_deg_s",
+            "needs its turn rate",
+        ),
+        (
+            NINETEEN.replace("dwell_s = 20.0", "dwell_s = -1"),
+            None,
+            "table.dwell_s",
+            "negative",
+        ),
+        (
+            NINETEEN.replace("dwell_s = 20.0", "dwell_s = 20.001"),
+            None,
+            "table.sequence",
+            "whole number of samples",
+        ),
+        (
+            steps("dwell_s = 5\nangle_deg = 90"),
+            None,
+            "table.sequence[0].angle_deg",
+            "split it in two",
+        ),
+        (
+            steps("turn = \"+w\"\nangle_deg = 90\nrate_deg_s = 9"),
+            None,
+            "table.sequence[0].turn",
+            "signed axis",
+        ),
+        (
+            steps("axis = [0, 0, 0]\nangle_deg = 90\nrate_deg_s = 9"),
+            None,
+            "table.sequence[0].axis",
+            "nonzero",
+        ),
+        (
+            steps("turn = \"+x\"\naxis = [1, 0, 0]\nangle_deg = 90\nrate_deg_s = 9"),
+            None,
+            "table.sequence[0].axis",
+            "not both",
+        ),
+        (
+            steps("turn = \"+x\"\nangle_deg = 0\nrate_deg_s = 9"),
+            None,
+            "table.sequence[0].angle_deg",
+            "zero",
+        ),
+        (
+            steps("turn = \"+x\"\nangle_deg = 90\nrate_deg_s = -9"),
+            None,
+            "table.sequence[0].rate_deg_s",
+            "positive",
+        ),
+        (
+            steps("turn = \"+x\"\nangle_deg = 90"),
+            None,
+            "table.sequence[0].rate_deg_s",
+            "needs its rate",
+        ),
+        (
+            steps("frame = \"body\""),
+            None,
+            "table.sequence[0].dwell_s",
+            "a step needs",
+        ),
+        (
+            steps("dwell_s = 5").replace(
+                "[[table.sequence]]",
+                "turn_rate_deg_s = 9\n[[table.sequence]]",
+            ),
+            None,
+            "table.turn_rate_deg_s",
+            "named sequence only",
+        ),
+        (
+            format!("{NINETEEN}[kalman]\nmeasurement_interval_s = 0.015\n"),
+            None,
+            "kalman.measurement_interval_s",
+            "whole number",
+        ),
+        (
+            NINETEEN.into(),
+            Some("[\"paper\", \"kalman\"]"),
+            "identification.methods",
+            "does not run on the sequence scheme",
+        ),
+        (
+            "".into(),
+            Some("[\"kalman\"]"),
+            "identification.methods",
+            "does not run on the static scheme",
+        ),
+    ];
+    for (table, methods, key, reason) in cases {
+        let text = sequence_file(&table, methods);
+        let e = match Config::from_toml(&text, "seq") {
+            Ok(_) => panic!("accepted:\n{table}"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains(key) && e.contains(reason), "{table}\n-> {e}");
+    }
+    let sensors = sequence_file(NINETEEN, None)
+        .replace("alignment = \"reference\"", "alignment = \"sensors\"");
+    let e = Config::from_toml(&sensors, "seq").unwrap_err().to_string();
+    assert!(
+        e.contains("run.alignment") && e.contains("reference"),
+        "{e}"
+    );
+    let filter = sequence_file("", None).replace("solver = \"closed-form\"", "solver = \"filter\"");
+    let e = Config::from_toml(&filter, "seq").unwrap_err().to_string();
+    assert!(
+        e.contains("identification.solver") && e.contains("kalman"),
+        "{e}"
+    );
+}
+
+/// Issue 17: an axis over `table.scheme` puts the static runs and the sequence in one sweep,
+/// each grid point with the methods of its scheme; a file without the new keys serialises as
+/// before (its hash, hence exact comparisons and resumes of older runs, unchanged).
+#[test]
+fn issue_17_an_axis_over_the_scheme_keeps_each_points_methods() {
+    let table = NINETEEN.replace("scheme = \"sequence\"", "scheme = \"static\"")
+        + "[[axis]]\nname = \"scheme\"\nkeys = [\"table.scheme\"]\nvalues = [\"static\", \"sequence\"]\n";
+    let text = sequence_file(&table, Some("[\"paper\", \"traditional\", \"kalman\"]"));
+    let cfg = Config::from_toml(&text, "schemes").unwrap();
+    assert_eq!(cfg.points.len(), 2);
+    assert_eq!(cfg.spec(0).scheme(), Scheme::Static);
+    assert_eq!(cfg.spec(0).methods, Method::STATIC);
+    assert_eq!(cfg.spec(1).scheme(), Scheme::Sequence);
+    assert_eq!(cfg.spec(1).methods, Method::SEQUENCE);
+    let raw: RawConfig = toml::from_str(PAPER_TOML).unwrap();
+    let written = toml::to_string(&raw).unwrap();
+    for key in [
+        "scheme",
+        "sequence",
+        "kalman",
+        "turn_rate",
+        "dwell_s",
+        "start",
+    ] {
+        assert!(!written.contains(key), "{key} in:\n{written}");
+    }
 }

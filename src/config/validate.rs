@@ -14,6 +14,7 @@ use crate::model::accelerometer::{
 use crate::model::alignment::Alignment;
 use crate::model::calibration::{self, Solver};
 use crate::model::coefficients::{GyroErrors, Misalignment};
+use crate::model::names::Named;
 use crate::model::site::Site;
 use crate::model::spec::{Feedback, Method};
 use crate::model::turntable::{self, Orientation};
@@ -286,15 +287,20 @@ pub(crate) fn orientations(table: &RawTable) -> Result<Vec<Orientation>, ConfigE
 }
 
 /// An explicit list of distinct orientations under `key`.
+/// One orientation of `key` (its rotations applied in order).
+pub(crate) fn orientation(key: &str, o: &RawOrientation) -> Result<Orientation, ConfigError> {
+    let mut seq = Vec::new();
+    for (j, r) in o.rotations.iter().enumerate() {
+        let key = format!("{key}.rotations[{j}].angle_deg");
+        seq.push((r.axis, deg_to_rad(finite(&key, r.angle_deg)?)));
+    }
+    Ok(Orientation::from_rotations(&seq))
+}
+
 fn orientation_list(key: &str, list: &[RawOrientation]) -> Result<Vec<Orientation>, ConfigError> {
     let mut out = Vec::with_capacity(list.len());
     for (i, o) in list.iter().enumerate() {
-        let mut seq = Vec::new();
-        for (j, r) in o.rotations.iter().enumerate() {
-            let key = format!("{key}[{i}].rotations[{j}].angle_deg");
-            seq.push((r.axis, deg_to_rad(finite(&key, r.angle_deg)?)));
-        }
-        out.push(Orientation::from_rotations(&seq));
+        out.push(orientation(&format!("{key}[{i}]"), o)?);
     }
     for i in 0..out.len() {
         for j in 0..i {
@@ -320,8 +326,8 @@ pub(crate) struct Timing {
     pub autonomous_samples: usize,
 }
 
-/// `[imu]` and `[run]`: each interval a whole number of samples at the rate.
-pub(crate) fn timing(imu: &RawImu, r: &RawRun) -> Result<Timing, ConfigError> {
+/// `imu.rate_hz`: positive, at most [`MAX_RATE_HZ`].
+pub(crate) fn rate(imu: &RawImu) -> Result<f64, ConfigError> {
     let rate_hz = positive("imu.rate_hz", imu.rate_hz)?;
     if rate_hz > MAX_RATE_HZ {
         return Err(err(
@@ -330,6 +336,72 @@ pub(crate) fn timing(imu: &RawImu, r: &RawRun) -> Result<Timing, ConfigError> {
             format!("must be at most {MAX_RATE_HZ} Hz"),
         ));
     }
+    Ok(rate_hz)
+}
+
+/// `[run]` of a table sequence: the computer starts from the table's attitude (the table's
+/// orientation is known, as the paper assumes), so `alignment = "sensors"` is refused; the
+/// autonomous interval is the static scheme's and not used.
+pub(crate) fn sequence_timing(imu: &RawImu, r: &RawRun) -> Result<Timing, ConfigError> {
+    let rate_hz = rate(imu)?;
+    if r.alignment != Alignment::Reference {
+        return Err(err(
+            "run.alignment",
+            format!("{:?}", r.alignment.spelling()),
+            "a table sequence starts from the table's attitude: use \"reference\"",
+        ));
+    }
+    Ok(Timing {
+        rate_hz,
+        alignment: Alignment::Reference,
+        alignment_samples: 0,
+        autonomous_s: r.autonomous_s,
+        autonomous_samples: 0,
+    })
+}
+
+/// `[identification]` of a table sequence: the methods, the iterations; the solver and the
+/// polynomial fit belong to the static scheme (the traditional method on the dwell averages
+/// evaluates the least-squares and vector solvers, and feeds back the vector estimate).
+pub(crate) fn sequence_identification(
+    id: &RawIdentification,
+) -> Result<Identification, ConfigError> {
+    methods(&id.methods)?;
+    iterations(id.iterations)?;
+    solver_is_not_the_filter(id.solver)?;
+    Ok(Identification {
+        solver: id.solver,
+        polynomial_degree: id.polynomial_degree,
+        iterations: id.iterations,
+        feedback: Feedback::Vector,
+    })
+}
+
+fn iterations(n: u32) -> Result<(), ConfigError> {
+    if n > MAX_ITERATIONS {
+        return Err(err(
+            "identification.iterations",
+            n,
+            format!("must be at most {MAX_ITERATIONS}"),
+        ));
+    }
+    Ok(())
+}
+
+fn solver_is_not_the_filter(s: Solver) -> Result<(), ConfigError> {
+    if s == Solver::Filter {
+        return Err(err(
+            "identification.solver",
+            "\"filter\"",
+            "the filter is method \"kalman\"'s own; the solver setting chooses among \"closed-form\", \"least-squares\" and \"vector\" for the other methods",
+        ));
+    }
+    Ok(())
+}
+
+/// `[imu]` and `[run]`: each interval a whole number of samples at the rate.
+pub(crate) fn timing(imu: &RawImu, r: &RawRun) -> Result<Timing, ConfigError> {
+    let rate_hz = rate(imu)?;
     let autonomous_s = positive("run.autonomous_s", r.autonomous_s)?;
     let autonomous_samples = samples("run.autonomous_s", autonomous_s, rate_hz)?;
     let alignment_s = finite("run.alignment_s", r.alignment_s)?;
@@ -379,7 +451,6 @@ fn samples(key: &str, seconds: f64, rate_hz: f64) -> Result<usize, ConfigError> 
 /// The validated `[identification]` section.
 #[derive(Debug, Clone)]
 pub(crate) struct Identification {
-    pub methods: Vec<Method>,
     pub solver: Solver,
     pub polynomial_degree: usize,
     pub iterations: u32,
@@ -414,13 +485,8 @@ pub(crate) fn identification(
             ),
         ));
     }
-    if id.iterations > MAX_ITERATIONS {
-        return Err(err(
-            "identification.iterations",
-            id.iterations,
-            format!("must be at most {MAX_ITERATIONS}"),
-        ));
-    }
+    iterations(id.iterations)?;
+    solver_is_not_the_filter(id.solver)?;
     calibration::check_solver(id.solver, site, orientations)
         .map_err(|e| err("identification.solver", id.solver, e.to_string()))?;
     calibration::check_solver(Solver::Vector, site, orientations).map_err(|e| {
@@ -431,7 +497,6 @@ pub(crate) fn identification(
         )
     })?;
     Ok(Identification {
-        methods: id.methods.clone(),
         solver: id.solver,
         polynomial_degree: degree,
         iterations: id.iterations,
@@ -439,13 +504,16 @@ pub(crate) fn identification(
     })
 }
 
-/// `identification.methods`: at least one, none twice.
-fn methods(methods: &[Method]) -> Result<(), ConfigError> {
+/// `identification.methods`: at least one, none twice (absent: the scheme's).
+fn methods(methods: &Option<Vec<Method>>) -> Result<(), ConfigError> {
+    let Some(methods) = methods else {
+        return Ok(());
+    };
     if methods.is_empty() {
         return Err(err(
             "identification.methods",
             "[]",
-            "name at least one of \"paper\", \"traditional\"",
+            "name at least one of \"paper\", \"traditional\", \"kalman\"",
         ));
     }
     let mut sorted = methods.to_vec();

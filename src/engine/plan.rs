@@ -9,7 +9,8 @@
 //! cores idle; the order changes no number.
 
 use crate::config::Config;
-use crate::model::experiment::{Experiment, RunError, UnitNoise};
+use crate::model::chain::Chain;
+use crate::model::experiment::{RunError, UnitNoise};
 
 /// The units of a sweep, in a fixed order: grid point (`sigma_index`) major, then seed.
 pub fn units(cfg: &Config) -> Vec<UnitNoise> {
@@ -44,11 +45,8 @@ pub fn longest_first(cfg: &Config, mut units: Vec<UnitNoise>) -> Vec<UnitNoise> 
 }
 
 /// The experiment of every grid point, indexed as the units' `sigma_index`.
-pub fn experiments(cfg: &Config) -> Result<Vec<Experiment>, RunError> {
-    cfg.points
-        .iter()
-        .map(|p| Experiment::new(&p.spec))
-        .collect()
+pub fn experiments(cfg: &Config) -> Result<Vec<Chain>, RunError> {
+    cfg.points.iter().map(|p| Chain::new(&p.spec)).collect()
 }
 
 #[cfg(test)]

@@ -28,16 +28,18 @@ use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::SyncSender;
 use std::sync::{Arc, Mutex};
 
+use crate::model::chain::{Chain, UnitOutcome};
 use crate::model::experiment::{
     Estimates, Experiment, OrientationOutcome, PassOutcome, Scratch, UnitNoise,
 };
 use crate::model::lanes::Width;
+use crate::model::sequence_experiment::{SequenceEstimates, SequenceExperiment};
 
 /// How a unit ended.
 #[derive(Debug, Clone)]
 pub enum UnitStatus {
     /// Every pass ran: their outcomes, in pass order.
-    Done(Vec<PassOutcome>),
+    Done(UnitOutcome),
     /// A task or reduction failed or panicked: why.
     Failed(String),
 }
@@ -86,7 +88,7 @@ struct UnitState {
 
 struct Shared<'a> {
     /// One per grid point, indexed by [`UnitNoise::sigma_index`].
-    experiments: &'a [Experiment],
+    experiments: &'a [Chain],
     queue: Mutex<std::vec::IntoIter<UnitNoise>>,
     cancel: &'a AtomicBool,
     progress: &'a Progress,
@@ -96,16 +98,28 @@ struct Shared<'a> {
 }
 
 impl Shared<'_> {
-    /// The experiment of a unit's grid point.
+    /// The static experiment of a unit's grid point (the units this is asked of are static).
     fn exp(&self, unit: &UnitNoise) -> &Experiment {
-        &self.experiments[unit.sigma_index as usize]
+        self.experiments[unit.sigma_index as usize]
+            .as_static()
+            .expect("a static unit")
+    }
+
+    /// A finished unit goes to the caller. A closed receiver means the caller stopped
+    /// listening; nothing to do then.
+    fn send(&self, noise: UnitNoise, status: UnitStatus) {
+        let _ = self
+            .sink
+            .lock()
+            .expect("lock")
+            .send(UnitResult { noise, status });
     }
 }
 
 /// Run `units`, each on the experiment of its grid point (`experiments[sigma_index]`), sending
 /// each finished unit to `sink`. Returns when every admitted unit is finished or cancelled.
 pub fn run(
-    experiments: &[Experiment],
+    experiments: &[Chain],
     units: Vec<UnitNoise>,
     options: SweepOptions,
     cancel: &AtomicBool,
@@ -144,7 +158,17 @@ fn admit<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>) {
     let Some(noise) = shared.queue.lock().expect("queue lock").next() else {
         return;
     };
-    let k = shared.exp(&noise).orientation_count();
+    let exp = match &shared.experiments[noise.sigma_index as usize] {
+        Chain::Static(e) => e,
+        Chain::Sequence(seq) => {
+            s.spawn(move |s| {
+                run_sequence_unit(shared, seq, noise);
+                admit(s, shared);
+            });
+            return;
+        }
+    };
+    let k = exp.orientation_count();
     let state = Arc::new(UnitState {
         noise,
         used: Mutex::new(Estimates::initial()),
@@ -278,14 +302,61 @@ fn finish_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<Unit
         .fetch_add(skipped, Ordering::Relaxed);
     let status = match state.failure.lock().expect("lock").clone() {
         Some(msg) => UnitStatus::Failed(msg),
-        None => UnitStatus::Done(std::mem::take(&mut *state.passes.lock().expect("lock"))),
+        None => UnitStatus::Done(UnitOutcome::Static(std::mem::take(
+            &mut *state.passes.lock().expect("lock"),
+        ))),
     };
-    // A closed receiver means the caller stopped listening; nothing to do then.
-    let _ = shared.sink.lock().expect("lock").send(UnitResult {
-        noise: state.noise,
-        status,
-    });
+    shared.send(state.noise, status);
     admit(s, shared);
+}
+
+/// A unit on a table sequence: its passes one after the other in one task (a pass is one
+/// continuous run, and each pass needs the previous one's estimates), the units in parallel.
+fn run_sequence_unit(shared: &Shared<'_>, seq: &SequenceExperiment, noise: UnitNoise) {
+    let mut used = SequenceEstimates::initial();
+    let mut passes = Vec::with_capacity(seq.passes() as usize);
+    let mut failure = None;
+    for pass in 0..seq.passes() {
+        if shared.cancel.load(Ordering::Relaxed) {
+            return; // cut short: not reported, recomputed on resume
+        }
+        let outcome = catch_unwind(AssertUnwindSafe(|| {
+            #[cfg(test)]
+            tests::injected_panic(&noise, pass);
+            seq.run_pass(pass, &noise, &used)
+        }));
+        shared
+            .progress
+            .steps
+            .fetch_add(seq.steps_per_run() as u64, Ordering::Relaxed);
+        shared.progress.tasks_done.fetch_add(1, Ordering::Relaxed);
+        match outcome {
+            Ok(Ok(p)) => {
+                used = p.next;
+                passes.push(p);
+            }
+            Ok(Err(e)) => failure = Some(e.to_string()),
+            Err(panic) => {
+                failure = Some(format!(
+                    "sequence, pass {pass}: panicked: {}",
+                    panic_message(&panic)
+                ));
+            }
+        }
+        if failure.is_some() {
+            let skipped = u64::from(seq.passes() - pass - 1);
+            shared
+                .progress
+                .tasks_done
+                .fetch_add(skipped, Ordering::Relaxed);
+            break;
+        }
+    }
+    let status = match failure {
+        Some(msg) => UnitStatus::Failed(msg),
+        None => UnitStatus::Done(UnitOutcome::Sequence(passes)),
+    };
+    shared.send(noise, status);
 }
 
 #[cfg(test)]
@@ -319,7 +390,7 @@ mod tests {
         threads: usize,
         in_flight: usize,
         lanes: Width,
-    ) -> Vec<(u32, u32, Vec<PassOutcome>)> {
+    ) -> Vec<(u32, u32, UnitOutcome)> {
         let exps = experiments(cfg).unwrap();
         let (tx, rx) = std::sync::mpsc::sync_channel(1024);
         let cancel = AtomicBool::new(false);
@@ -345,7 +416,7 @@ mod tests {
             })
             .collect();
         out.sort_by_key(|(s, seed, _)| (*s, *seed));
-        let per_unit = u64::from(exps[0].passes()) * exps[0].orientation_count() as u64;
+        let per_unit = u64::from(exps[0].passes()) * exps[0].runs_per_pass() as u64;
         assert_eq!(
             progress.tasks_done.load(Ordering::Relaxed),
             per_unit * out.len() as u64

@@ -10,6 +10,7 @@ pub mod accelerometer;
 pub mod alignment;
 pub mod bound;
 pub mod calibration;
+pub mod chain;
 pub mod coefficients;
 pub mod error_model;
 pub mod experiment;

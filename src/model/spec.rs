@@ -15,7 +15,7 @@ use crate::model::coefficients::GyroErrors;
 use crate::model::names::Named;
 use crate::model::noise::NoiseModel;
 use crate::model::site::Site;
-use crate::model::table_sequence::TableSequence;
+use crate::model::table_sequence::{TableMotion, TableSequence};
 use crate::model::turntable::Orientation;
 
 /// Identification methods.
@@ -62,6 +62,32 @@ impl std::fmt::Display for Method {
     }
 }
 
+/// How the table moves the IMU during a calibration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Scheme {
+    /// The paper's: separate static runs, one per orientation (methods paper, traditional).
+    #[default]
+    Static,
+    /// One continuous table sequence (methods kalman, traditional on the dwell averages).
+    Sequence,
+}
+
+impl Scheme {
+    /// The methods that run on this scheme.
+    pub fn methods(self) -> &'static [Method] {
+        match self {
+            Self::Static => &Method::STATIC,
+            Self::Sequence => &Method::SEQUENCE,
+        }
+    }
+}
+
+impl Named for Scheme {
+    const WHAT: &'static str = "table scheme";
+    const NAMES: &'static [(&'static str, Self)] =
+        &[("static", Self::Static), ("sequence", Self::Sequence)];
+}
+
 /// Which estimate is fed back into the computer between passes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Feedback {
@@ -96,6 +122,21 @@ pub struct SequenceSpec {
     pub sequence: TableSequence,
     /// The Kalman filter.
     pub filter: FilterSpec,
+}
+
+impl SequenceSpec {
+    /// The orientations of the sequence's dwells, in order.
+    ///
+    /// # Panics
+    /// If the sequence cannot run ([`TableMotion::new`] refuses it): validate it first.
+    pub fn positions(&self) -> Vec<Orientation> {
+        TableMotion::new(&self.sequence)
+            .expect("a validated sequence")
+            .positions()
+            .iter()
+            .map(|p| p.orientation)
+            .collect()
+    }
 }
 
 /// Every parameter of one experiment (one grid point), validated, in internal units.
@@ -153,8 +194,20 @@ impl ExperimentSpec {
         self.iterations + 1
     }
 
-    /// IMU steps of one orientation run (the alignment interval included when simulated).
+    /// The scheme: static runs, or the table sequence of [`Self::sequence`].
+    pub fn scheme(&self) -> Scheme {
+        match self.sequence {
+            None => Scheme::Static,
+            Some(_) => Scheme::Sequence,
+        }
+    }
+
+    /// IMU steps of one run: of one orientation (the alignment interval included when
+    /// simulated), or of the whole table sequence.
     pub fn steps_per_run(&self) -> usize {
+        if let Some(s) = &self.sequence {
+            return (s.sequence.duration_s() * self.rate_hz).round() as usize;
+        }
         self.autonomous_samples
             + match self.alignment {
                 Alignment::Sensors => self.alignment_samples,
@@ -162,14 +215,22 @@ impl ExperimentSpec {
             }
     }
 
-    /// IMU steps of one unit: every pass of every orientation.
-    pub fn steps_per_unit(&self) -> u64 {
-        u64::from(self.passes()) * (self.orientations.len() * self.steps_per_run()) as u64
+    /// Runs of one pass: one per orientation, or the one sequence.
+    pub fn runs_per_pass(&self) -> usize {
+        match self.sequence {
+            None => self.orientations.len(),
+            Some(_) => 1,
+        }
     }
 
-    /// Orientation runs of one unit (every pass), the scheduler's tasks.
+    /// IMU steps of one unit: every run of every pass.
+    pub fn steps_per_unit(&self) -> u64 {
+        u64::from(self.passes()) * (self.runs_per_pass() * self.steps_per_run()) as u64
+    }
+
+    /// Runs of one unit (every pass): what the progress counts.
     pub fn tasks_per_unit(&self) -> u64 {
-        u64::from(self.passes()) * self.orientations.len() as u64
+        u64::from(self.passes()) * self.runs_per_pass() as u64
     }
 }
 

@@ -34,6 +34,7 @@
 
 use nalgebra::{Matrix3, Unit, Vector3};
 
+use crate::model::names::Named;
 use crate::model::site::Site;
 use crate::model::turntable::Orientation;
 
@@ -111,7 +112,34 @@ pub enum SequenceError {
     Empty,
 }
 
+impl Named for AxisFrame {
+    const WHAT: &'static str = "turn axis frame";
+    const NAMES: &'static [(&'static str, Self)] = &[("body", Self::Body), ("table", Self::Table)];
+}
+
+impl Named for TurnProfile {
+    const WHAT: &'static str = "turn profile";
+    const NAMES: &'static [(&'static str, Self)] =
+        &[("smooth", Self::Smooth), ("constant", Self::Constant)];
+}
+
 impl TableSequence {
+    /// The sequence's duration, s: its dwells plus `|angle| / rate` per turn (both profiles
+    /// last that long).
+    pub fn duration_s(&self) -> f64 {
+        self.steps
+            .iter()
+            .map(|s| match *s {
+                SequenceStep::Dwell { duration_s } => duration_s,
+                SequenceStep::Turn {
+                    angle_rad,
+                    rate_rad_s,
+                    ..
+                } => angle_rad.abs() / rate_rad_s,
+            })
+            .sum()
+    }
+
     /// The start of [`Self::nineteen_position`]: body `x` up, `y` north, `z` west.
     pub const NINETEEN_POSITION_START: [[f64; 3]; 3] =
         [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]];

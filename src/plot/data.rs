@@ -495,6 +495,7 @@ mod tests {
                                 estimate: 1.0 + e,
                                 abs_error: e,
                                 rel_error: (q != Quantity::DYz).then_some(e),
+                                filter_std: None,
                                 axes: Vec::new(),
                             });
                             ebi.push(bv.to_string());
@@ -662,6 +663,7 @@ mod tests {
                                     estimate: 1.0 - e,
                                     abs_error: -e,
                                     rel_error: (q == Quantity::DkX).then_some(-e),
+                                    filter_std: None,
                                     axes: Vec::new(),
                                 });
                                 edegree.push(dv.to_string());

@@ -24,7 +24,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crate::config::Config;
-use crate::model::experiment::{Experiment, PassOutcome, UnitNoise};
+use crate::model::chain::{Chain, UnitOutcome};
+use crate::model::experiment::UnitNoise;
 use crate::store::error::StoreError;
 use crate::store::manifest::FailedUnit;
 use crate::store::records;
@@ -373,10 +374,10 @@ impl Checkpointer {
     /// checkpoint: it is returned as failed.
     pub fn add(
         &mut self,
-        exp: &Experiment,
+        exp: &Chain,
         cfg: &Config,
         u: &UnitNoise,
-        passes: &[PassOutcome],
+        passes: &UnitOutcome,
     ) -> Option<FailedUnit> {
         let open = self.open.get_or_insert_with(|| {
             let number = self.next;

@@ -169,6 +169,7 @@ mod tests {
             estimate,
             abs_error: estimate - truth,
             rel_error: (truth != 0.0).then(|| (estimate - truth) / truth),
+            filter_std: None,
             axes: Vec::new(),
         }
     }

@@ -43,6 +43,9 @@ pub struct EstimateRow {
     pub abs_error: f64,
     /// (estimate - truth) / truth (signed fraction, not %); `None` where truth == 0.
     pub rel_error: Option<f64>,
+    /// The Kalman filter's own posterior standard deviation of the estimate, in the quantity's
+    /// unit (method `kalman` only; `None` for the others).
+    pub filter_std: Option<f64>,
     /// The sweep axes beyond sigma at this grid point: `(axis_<name>, value)`, one column each.
     pub axes: Vec<(String, AxisValue)>,
 }
@@ -57,6 +60,10 @@ pub const ESTIMATES_KEY: &[&str] = &[
     "solver",
     "quantity",
 ];
+
+/// The column of the filter's own std ([`EstimateRow::filter_std`]), after `rel_error`; tables
+/// written before it existed (issue 17) read as without it.
+pub const FILTER_STD_COLUMN: &str = "filter_std";
 
 /// The column of the unit of `truth`, `estimate` and `abs_error` (the [`Named`] spelling of the
 /// quantity's [`DisplayUnit`](crate::model::coefficients::DisplayUnit): `1`, `deg/h`, `deg`),
@@ -111,6 +118,7 @@ pub(crate) fn estimates_frame(path: &Path, rows: &[EstimateRow]) -> Result<DataF
         Column::new("estimate".into(), column_of(rows, |r| r.estimate)),
         Column::new("abs_error".into(), column_of(rows, |r| r.abs_error)),
         Column::new("rel_error".into(), column_of(rows, |r| r.rel_error)),
+        Column::new(FILTER_STD_COLUMN.into(), column_of(rows, |r| r.filter_std)),
     ];
     columns.extend(axis_columns(rows, |r| &r.axes));
     frame(path, rows.len(), columns)
@@ -133,6 +141,10 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>, TableError> {
     let estimate = c.f64("estimate")?;
     let abs_error = c.f64("abs_error")?;
     let rel_error = c.opt_f64("rel_error")?;
+    let filter_std = match df.column(FILTER_STD_COLUMN) {
+        Ok(_) => c.opt_f64(FILTER_STD_COLUMN)?,
+        Err(_) => vec![None; df.height()],
+    };
     let mut axes = read_axes(&c)?.into_iter();
     Ok(method
         .into_iter()
@@ -152,6 +164,7 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>, TableError> {
             estimate: estimate[i],
             abs_error: abs_error[i],
             rel_error: rel_error[i],
+            filter_std: filter_std[i],
             axes: axes.next().unwrap_or_default(),
         })
         .collect())

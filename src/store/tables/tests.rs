@@ -83,6 +83,7 @@ fn estimate_row(key: EstKey, truth: f64, estimate: f64) -> EstimateRow {
         estimate,
         abs_error,
         rel_error: (truth != 0.0).then(|| abs_error / truth.abs()),
+        filter_std: None,
         axes: Vec::new(),
     }
 }

@@ -26,7 +26,8 @@ use crate::app::progress::Reporter;
 use crate::config::Config;
 use crate::engine::plan;
 use crate::engine::scheduler::{self, Progress, SweepOptions, UnitResult, UnitStatus};
-use crate::model::experiment::{Experiment, UnitNoise};
+use crate::model::chain::Chain;
+use crate::model::experiment::UnitNoise;
 use crate::model::lanes::Width;
 use crate::model::names::counted;
 use crate::store::StoreError;
@@ -180,7 +181,7 @@ struct Run<'a> {
     cfg: &'a Config,
     opts: &'a RunOptions,
     dir: RunDir,
-    exps: Vec<Experiment>,
+    exps: Vec<Chain>,
     units: Vec<UnitNoise>,
     size: Size<'a>,
     start_time: SystemTime,
@@ -298,7 +299,7 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
         failed_units: sim.failed,
         tasks_total: run.size.tasks(&run.units),
         tasks_run: sim.tasks_run,
-        orientations: exp.orientation_count(),
+        orientations: exp.runs_per_pass(),
         passes: exp.passes(),
         steps_per_orientation_run: exp.steps_per_run(),
         steps_simulated: sim.steps,
