@@ -65,6 +65,13 @@ impl Solver {
         self.spelling()
     }
 
+    /// Whether a selection of solver `self` (a figure, a report table) shows rows of solver
+    /// `row`: its own, and the filter's, the only solver of method `kalman`, so that a view
+    /// selected by a drift solver compares the three methods.
+    pub fn shows(self, row: Solver) -> bool {
+        row == self || row == Solver::Filter
+    }
+
     /// The gyro quantities the solver determines (the accelerometer fit is one least squares
     /// whatever the solver, [`crate::model::accelerometer::calibrate`]).
     pub fn quantities(self) -> &'static [Quantity] {

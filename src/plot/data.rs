@@ -306,7 +306,7 @@ pub fn build_with_predictions(
     // Rows of the selection, per axis combination.
     let mut combos: BTreeMap<AxisKey, Vec<&SummaryRow>> = BTreeMap::new();
     for (i, r) in summary.iter().enumerate() {
-        if r.pass == pass && r.solver == solver {
+        if r.pass == pass && solver.shows(r.solver) {
             combos.entry(axis_key(summary_axes, i)).or_default().push(r);
         }
     }

@@ -163,7 +163,7 @@ pub(super) fn build(
     solver: Solver,
 ) -> Vec<FigureSet> {
     let selected: Vec<usize> = (0..summary.len())
-        .filter(|&i| summary[i].pass == pass && summary[i].solver == solver)
+        .filter(|&i| summary[i].pass == pass && solver.shows(summary[i].solver))
         .collect();
     let grid = GridPoints::new(summary_axes, &selected);
     // Noise levels by value: a sweep with axes numbers its units (and so `sigma_index`) over the

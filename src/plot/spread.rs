@@ -26,7 +26,7 @@ impl Spread {
     pub fn of(estimates: &[EstimateRow], axes: &[AxisColumn], pass: u32, solver: Solver) -> Self {
         let mut spread = Self::default();
         for (i, r) in estimates.iter().enumerate() {
-            if r.pass != pass || r.solver != solver {
+            if r.pass != pass || !solver.shows(r.solver) {
                 continue;
             }
             if let Some(e) = r.rel_error {

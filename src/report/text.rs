@@ -114,7 +114,7 @@ fn select<'r>(
         .filter(|r| {
             r.pass == pass
                 && method.is_none_or(|m| r.method == m)
-                && solver.is_none_or(|s| r.solver == s)
+                && solver.is_none_or(|s| s.shows(r.solver))
         })
         .collect();
     if selected.is_empty() {
