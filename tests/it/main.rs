@@ -21,6 +21,7 @@ mod layering;
 mod plot_axes;
 mod predict;
 mod recovery;
+mod schemes;
 mod shard;
 mod slurm;
 mod soak;
