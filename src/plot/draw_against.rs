@@ -37,18 +37,18 @@ pub fn size(panels: usize) -> (u32, u32) {
     (WIDTH, HEAD + ROW * rows + LEGEND)
 }
 
-/// How the line of `method` and `solver` is drawn.
+/// How the line of `method` and `solver` is drawn: the colour of the solver, the marker of the
+/// method (paper circles, traditional triangles, the filter squares), solid for the paper's.
 fn line_style(method: Method, solver: Solver) -> QuantityStyle {
     let s = Solver::ALL.iter().position(|&x| x == solver).unwrap_or(0);
-    let paper = method == Method::Paper;
     QuantityStyle {
         colour: PALETTE[s % PALETTE.len()],
-        marker: if paper {
-            Marker::Circle
-        } else {
-            Marker::Triangle
+        marker: match method {
+            Method::Paper => Marker::Circle,
+            Method::Traditional => Marker::Triangle,
+            Method::Kalman => Marker::Square,
         },
-        dashed: !paper,
+        dashed: method != Method::Paper,
     }
 }
 
