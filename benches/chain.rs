@@ -14,6 +14,9 @@ use fogcal::model::experiment::{Estimates, Experiment, Scratch, UnitNoise};
 use fogcal::model::lanes::Width;
 use fogcal::model::navigator::{self, NavParams, NavState};
 use fogcal::model::polyfit::ChebyshevFit;
+use fogcal::model::sequence_experiment::{SequenceEstimates, SequenceExperiment};
+use fogcal::model::spec::{FilterSpec, Method, SequenceSpec};
+use fogcal::model::table_sequence::{TableSequence, TurnProfile};
 use nalgebra::Vector3;
 
 fn navigator_step(c: &mut Criterion) {
@@ -120,5 +123,49 @@ fn small_sweep(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, navigator_step, fit, orientation_run, small_sweep);
+/// One pass of the 19-position sequence (turns of 90 deg at 9 deg/s, 20 s dwells: 560 s) at
+/// 100 Hz with the paper's truth, a navigation-grade accelerometer triad and white noise: the
+/// record, the computer, the 30-state filter every 0.1 s and the dwell averages (issue 17).
+/// Throughput in IMU steps, as the orientation runs above.
+fn sequence_pass(c: &mut Criterion) {
+    let cfg = Config::paper();
+    let mut spec = cfg.spec(0).clone();
+    spec.sequence = Some(SequenceSpec {
+        sequence: TableSequence::nineteen_position(
+            TableSequence::nineteen_position_start(),
+            9f64.to_radians(),
+            20.0,
+            TurnProfile::Smooth,
+        ),
+        filter: FilterSpec {
+            measurement_interval_s: 0.1,
+        },
+    });
+    spec.methods = Method::SEQUENCE.to_vec();
+    spec.accelerometer =
+        Some(fogcal::model::accelerometer::AccelerometerTruth::navigation_grade(1e-4));
+    let exp = SequenceExperiment::new(&spec).unwrap();
+    let noise = UnitNoise {
+        sigma_index: 0,
+        sigma_rad_s: 1e-7,
+        seed: 0,
+    };
+    let used = SequenceEstimates::initial();
+    let mut g = c.benchmark_group("sequence_pass");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(exp.steps_per_run() as u64));
+    g.bench_function("nineteen_position_560s_100Hz_interval0.1s", |b| {
+        b.iter(|| exp.run_pass(0, &noise, &used).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    navigator_step,
+    fit,
+    orientation_run,
+    small_sweep,
+    sequence_pass
+);
 criterion_main!(benches);

@@ -97,6 +97,20 @@ pub enum RunError {
         /// Which coefficients are not identifiable.
         source: Unidentifiable,
     },
+    /// The table sequence cannot run.
+    #[error(transparent)]
+    Sequence(#[from] crate::model::table_sequence::SequenceError),
+    /// A specification of a table sequence that cannot run, with the reason.
+    #[error("{0}")]
+    SequenceSpec(String),
+    /// The Kalman filter refused a step.
+    #[error("pass {pass}: {source}")]
+    Filter {
+        /// The pass.
+        pass: u32,
+        /// Why.
+        source: crate::model::kalman::KalmanError,
+    },
 }
 
 /// The coefficient estimates the computer uses in a pass, one per method.
@@ -932,14 +946,14 @@ fn consistency<const C: usize>(f: &SVector<f64, C>) -> [f64; 4] {
 /// Kahan-Babuska-Neumaier summation of 3-vectors: the mean of 60 000 equal samples stays exact
 /// to round-off instead of drifting by N * eps.
 #[derive(Debug, Default, Clone, Copy)]
-struct KahanSum3 {
+pub(crate) struct KahanSum3 {
     sum: [f64; 3],
     comp: [f64; 3],
 }
 
 impl KahanSum3 {
     #[inline(always)]
-    fn add(&mut self, v: &Vector3<f64>) {
+    pub(crate) fn add(&mut self, v: &Vector3<f64>) {
         for i in 0..3 {
             let (s, x) = (self.sum[i], v[i]);
             let t = s + x;
@@ -952,7 +966,7 @@ impl KahanSum3 {
         }
     }
 
-    fn value(&self) -> Vector3<f64> {
+    pub(crate) fn value(&self) -> Vector3<f64> {
         Vector3::new(
             self.sum[0] + self.comp[0],
             self.sum[1] + self.comp[1],

@@ -118,6 +118,20 @@ impl GyroRecord {
     /// `other` is zero and `white` the draws of [`Self::next_normals`]).
     #[inline(always)]
     pub fn next_noise(&mut self) -> NoiseSample {
+        let output = match self.colored.as_deref() {
+            Some(c) => c.omega_k + self.systematic,
+            None => Vector3::zeros(),
+        };
+        self.next_noise_of(&output)
+    }
+
+    /// [`Self::next_noise`] for a sample whose output without noise (true mean rate plus
+    /// systematic error, rad/s) is `output`: what the quantizer rounds together with the noise.
+    /// A table sequence ([`crate::model::sequence_experiment`]) calls it with the changing rate of
+    /// each sample; the resting record passes its constant `omega_k + C_d + N_d omega_k`, so both
+    /// draw and round alike.
+    #[inline(always)]
+    pub(crate) fn next_noise_of(&mut self, output: &Vector3<f64>) -> NoiseSample {
         let z = self.next_normals();
         let Some(c) = self.colored.as_deref_mut() else {
             return NoiseSample {
@@ -137,7 +151,7 @@ impl GyroRecord {
             other += r.sample();
         }
         if let Some(q) = &mut c.quantizer {
-            let rate = c.omega_k + self.systematic + white * self.sigma_rad_s + other;
+            let rate = output + white * self.sigma_rad_s + other;
             other += q.error(&rate);
         }
         NoiseSample { white, other }

@@ -74,7 +74,7 @@ pub fn sensor_errors_nav(x: &DVector<f64>, m: &Motion) -> (Vector3<f64>, Vector3
 }
 
 /// The Jacobian of `C (N v + b)` in `(b, N)` (`N` row-major): `C`, then `C e_i v_j`.
-fn sensor_jacobian(c: &Matrix3<f64>, v: &Vector3<f64>) -> SMatrix<f64, 3, 12> {
+pub(crate) fn sensor_jacobian(c: &Matrix3<f64>, v: &Vector3<f64>) -> SMatrix<f64, 3, 12> {
     let mut j = SMatrix::<f64, 3, 12>::zeros();
     j.fixed_view_mut::<3, 3>(0, 0).copy_from(c);
     for i in 0..3 {
