@@ -139,6 +139,7 @@ fn sequence_pass(c: &mut Criterion) {
         ),
         filter: FilterSpec {
             measurement_interval_s: 0.1,
+            priors: fogcal::model::spec::FilterPriors::default(),
         },
     });
     spec.methods = Method::SEQUENCE.to_vec();

@@ -262,12 +262,41 @@ pub struct RawKalman {
     /// Time between zero-velocity measurements, s (a whole number of IMU samples).
     #[serde(default = "default_measurement_interval")]
     pub measurement_interval_s: f64,
+    /// Prior std of the attitude error, arcsec (absent: 1e-8 rad, the table's known start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_attitude_arcsec: Option<f64>,
+    /// Prior std of the velocity error, m/s (absent: 1e-6, at rest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_velocity_m_s: Option<f64>,
+    /// Prior std of each gyro bias, deg/h (absent: 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_gyro_bias_deg_h: Option<f64>,
+    /// Prior std of each entry of the gyros' `N` (scale factors and misalignments), ppm
+    /// (absent: 50 000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_gyro_matrix_ppm: Option<f64>,
+    /// Prior std of each accelerometer bias, micro-g (absent: 1000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_accelerometer_bias_ug: Option<f64>,
+    /// Prior std of each entry of the accelerometers' `N`, ppm (absent: 10 000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_accelerometer_matrix_ppm: Option<f64>,
+    /// Std of the zero-velocity measurement, m/s (absent: 1e-6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zupt_std_m_s: Option<f64>,
 }
 
 impl Default for RawKalman {
     fn default() -> Self {
         Self {
             measurement_interval_s: default_measurement_interval(),
+            prior_attitude_arcsec: None,
+            prior_velocity_m_s: None,
+            prior_gyro_bias_deg_h: None,
+            prior_gyro_matrix_ppm: None,
+            prior_accelerometer_bias_ug: None,
+            prior_accelerometer_matrix_ppm: None,
+            zupt_std_m_s: None,
         }
     }
 }

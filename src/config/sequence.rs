@@ -10,12 +10,13 @@
 use super::error::{ConfigError, err, finite, positive};
 use super::raw::{NINETEEN_POSITION, RawKalman, RawSequence, RawSequenceStep, RawTable};
 use super::validate::orientation;
-use crate::model::spec::{FilterSpec, Scheme, SequenceSpec};
+use crate::model::accelerometer::STANDARD_GRAVITY_M_S2;
+use crate::model::spec::{FilterPriors, FilterSpec, Scheme, SequenceSpec};
 use crate::model::table_sequence::{
     AxisFrame, SequenceStep, TableMotion, TableSequence, TurnProfile,
 };
 use crate::model::turntable::Orientation;
-use crate::model::units::deg_to_rad;
+use crate::model::units::{arcsec_to_rad, deg_per_h_to_rad_per_s, deg_to_rad};
 use nalgebra::Vector3;
 
 /// The sequence of a grid point: `None` for the static scheme (a sequence the file gives is
@@ -82,6 +83,56 @@ fn filter(k: RawKalman, rate_hz: f64) -> Result<FilterSpec, ConfigError> {
     }
     Ok(FilterSpec {
         measurement_interval_s: t,
+        priors: priors(&k)?,
+    })
+}
+
+/// The filter's priors: each key given replaces [`FilterPriors::default`]'s value, converted
+/// from the file's unit once.
+fn priors(k: &RawKalman) -> Result<FilterPriors, ConfigError> {
+    let d = FilterPriors::default();
+    let std = |key: &str, x: Option<f64>, to_internal: fn(f64) -> f64, default: f64| match x {
+        Some(v) => positive(&format!("kalman.{key}"), v).map(to_internal),
+        None => Ok(default),
+    };
+    Ok(FilterPriors {
+        attitude_rad: std(
+            "prior_attitude_arcsec",
+            k.prior_attitude_arcsec,
+            arcsec_to_rad,
+            d.attitude_rad,
+        )?,
+        velocity_m_s: std(
+            "prior_velocity_m_s",
+            k.prior_velocity_m_s,
+            |v| v,
+            d.velocity_m_s,
+        )?,
+        gyro_bias_rad_s: std(
+            "prior_gyro_bias_deg_h",
+            k.prior_gyro_bias_deg_h,
+            deg_per_h_to_rad_per_s,
+            d.gyro_bias_rad_s,
+        )?,
+        gyro_n: std(
+            "prior_gyro_matrix_ppm",
+            k.prior_gyro_matrix_ppm,
+            |ppm| ppm * 1e-6,
+            d.gyro_n,
+        )?,
+        accelerometer_bias_m_s2: std(
+            "prior_accelerometer_bias_ug",
+            k.prior_accelerometer_bias_ug,
+            |ug| ug * 1e-6 * STANDARD_GRAVITY_M_S2,
+            d.accelerometer_bias_m_s2,
+        )?,
+        accelerometer_n: std(
+            "prior_accelerometer_matrix_ppm",
+            k.prior_accelerometer_matrix_ppm,
+            |ppm| ppm * 1e-6,
+            d.accelerometer_n,
+        )?,
+        zupt_m_s: std("zupt_std_m_s", k.zupt_std_m_s, |v| v, d.zupt_m_s)?,
     })
 }
 

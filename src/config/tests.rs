@@ -686,6 +686,34 @@ fn issue_17_explicit_steps_are_converted_once() {
     assert!((seq.filter.measurement_interval_s - 0.05).abs() < 1e-15);
 }
 
+/// Issue 17: the filter's priors from `[kalman]`, in the file's units (deg/h, ppm, micro-g,
+/// arcsec), converted once; the keys not given keep the defaults.
+#[test]
+fn issue_17_the_filters_priors_come_from_the_file() {
+    let kalman = "[kalman]\nprior_gyro_bias_deg_h = 0.05\nprior_gyro_matrix_ppm = 1000\n\
+        prior_accelerometer_bias_ug = 200\nprior_accelerometer_matrix_ppm = 500\n\
+        prior_attitude_arcsec = 2\nzupt_std_m_s = 1e-5\n";
+    let cfg = Config::from_toml(&sequence_file(&format!("{NINETEEN}{kalman}"), None), "p").unwrap();
+    let p = cfg.spec(0).sequence.as_ref().unwrap().filter.priors;
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    assert!(close(
+        p.gyro_bias_rad_s,
+        0.05 / 3600.0 * std::f64::consts::PI / 180.0
+    ));
+    assert!(close(p.gyro_n, 1e-3));
+    assert!(close(p.accelerometer_bias_m_s2, 200e-6 * 9.80665));
+    assert!(close(p.accelerometer_n, 5e-4));
+    assert!(close(p.attitude_rad, 2.0 / 206_264.806_247_096_36));
+    assert!(close(p.zupt_m_s, 1e-5));
+    let defaults = crate::model::spec::FilterPriors::default();
+    assert_eq!(p.velocity_m_s, defaults.velocity_m_s);
+    let cfg = Config::from_toml(&sequence_file(NINETEEN, None), "d").unwrap();
+    assert_eq!(
+        cfg.spec(0).sequence.as_ref().unwrap().filter.priors,
+        defaults
+    );
+}
+
 /// Issue 17: every mistake in a sequence or its filter names its key and the reason.
 #[test]
 fn issue_17_bad_sequences_name_their_key() {
@@ -783,6 +811,18 @@ fn issue_17_bad_sequences_name_their_key() {
             None,
             "kalman.measurement_interval_s",
             "whole number",
+        ),
+        (
+            format!("{NINETEEN}[kalman]\nprior_gyro_matrix_ppm = 0\n"),
+            None,
+            "kalman.prior_gyro_matrix_ppm",
+            "positive",
+        ),
+        (
+            format!("{NINETEEN}[kalman]\nprior_gyro_bias = 0.1\n"),
+            None,
+            "prior_gyro_bias_deg_h",
+            "unknown field `prior_gyro_bias`",
         ),
         (
             NINETEEN.into(),

@@ -62,9 +62,10 @@
 //!   bias instability and rate
 //!   random walk become random walks of the gyro bias states (density `2 sigma^2 / tau` and
 //!   `K^2`: an approximation, right for times << tau); quantization is not modelled.
-//! * **Priors** ([`FilterPriors`]): fixed, not the truth's: attitude 1e-8 rad and velocity
-//!   1e-6 m/s (known), gyro bias 1 deg/h, `N_g` entries 0.05, accelerometer bias 1 milli-g,
-//!   `N_a` entries 1e-2.
+//! * **Priors** ([`FilterPriors`], from the specification: `[kalman]` in the sweep file): not
+//!   the truth's. By default attitude 1e-8 rad and velocity 1e-6 m/s (known), gyro bias
+//!   1 deg/h, `N_g` entries 0.05, accelerometer bias 1 milli-g, `N_a` entries 1e-2: generous,
+//!   for a sensor of unknown grade. A study of sensors of known grade sets them to that grade.
 //! * **Feedback**: after every update the estimated attitude and velocity errors are fed back
 //!   into the computer (closed loop, the nav states reset to zero); the sensor states are not
 //!   (the compensation is fixed for a pass). At the end of the pass the residual sensor states
@@ -72,6 +73,24 @@
 //!   `b = b^ + (I + N^) b_r`, which is the next pass's estimate, as in PSINS's iterations.
 //!   [`FilterEstimate::std`] maps the posterior covariance through the same composition and
 //!   fogcal's definitions of the quantities (`D_xy = v_xy - v_yx` from both states).
+//!
+//! # Consistency of the filter's std
+//! Measured over 200 seeds (`tests.rs`, a 111-s 19-position sequence at 10 Hz, navigation-grade
+//! truth, ARW 0.002 deg/sqrt(h), VRW 0.01 m/s/sqrt(h), priors 1e-3 on every `N` entry): the
+//! mean NEES of the 24 sensor coefficients is 23.3, inside the 99 % interval [22.8, 25.3] of
+//! its chi-square; per quantity the mean `(error / std)^2` lies between 0.94 and 1.29, except
+//! `v_yz` and `v_zy` of both triads (0.20). Those four share one direction: a common rotation of
+//! both triads about body `x`, which is vertical at the start. It acts as a constant azimuth
+//! error of the navigation frame (the sensed rate and force are both rotated), which gravity
+//! cannot see and only the Earth rate reveals, weakly; its posterior is mostly the prior, and
+//! since the truth is fixed rather than drawn from the prior, the filter's std there exceeds
+//! the spread. With the default priors (50 times wider on `N`) the data alone must determine it
+//! and the filter is overconfident: NEES 119 after one pass and 493 after two, `(error /
+//! std)^2` about 8 (26) in those four and 1.0 to 4.6 elsewhere. The cause is not pinned down;
+//! the feedback of a pass's estimate into the next (whose priors do not shrink) makes it worse.
+//! Under a bias instability of 0.003 deg/h (`tau` 100 s, besides the white noise), which the
+//! filter models only as a random walk of the bias states, the NEES is 23.3 as well: at that
+//! level the white noise dominates the error.
 //!
 //! # The traditional method
 //! Per dwell, the mean raw errors over the IMU steps inside it are compensated with the
@@ -103,7 +122,7 @@ mod record;
 #[cfg(test)]
 mod tests;
 
-pub use filter::FilterPriors;
+pub use crate::model::spec::FilterPriors;
 
 /// The coefficient estimates the computer uses in a pass, one set per method.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -309,12 +328,12 @@ impl SequenceExperiment {
             motion,
             solvers,
             nav: NavParams::new(&site, dt, false),
-            priors: FilterPriors::default(),
+            priors: seq.filter.priors,
         })
     }
 
     /// The same experiment with the filter's priors and measurement noise `priors` instead of
-    /// [`FilterPriors::default`].
+    /// the specification's.
     pub fn with_priors(mut self, priors: FilterPriors) -> Self {
         self.priors = priors;
         self

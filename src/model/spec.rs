@@ -112,6 +112,50 @@ pub struct FilterSpec {
     /// Time between zero-velocity measurements (and filter time updates), s; a whole number
     /// of IMU steps.
     pub measurement_interval_s: f64,
+    /// Priors and measurement noise.
+    pub priors: FilterPriors,
+}
+
+/// The Kalman filter's priors (initial standard deviations of its states) and its zero-velocity
+/// measurement noise. The filter must not know the truth: the defaults are generous where the
+/// truth is unknown (a sensor of unknown grade); a study of sensors of known grade sets them to
+/// that grade (`[kalman]` in the sweep file), which is what keeps the filter's own std
+/// consistent with the Monte Carlo spread (see [`crate::model::sequence_experiment`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterPriors {
+    /// Initial attitude std, rad: the table's orientation is known (reference alignment), so
+    /// only a floor that keeps `P0` positive definite.
+    pub attitude_rad: f64,
+    /// Initial velocity std, m/s: the table is at rest.
+    pub velocity_m_s: f64,
+    /// Gyro bias std, rad/s: 1 deg/h, 30 times the paper's largest bias.
+    pub gyro_bias_rad_s: f64,
+    /// Std of every `N_g` entry: 0.05, twice the paper's 2.3 % scale factors.
+    pub gyro_n: f64,
+    /// Accelerometer bias std, m/s^2: 1 milli-g, 20 times a navigation-grade bias.
+    pub accelerometer_bias_m_s2: f64,
+    /// Std of every `N_a` entry: 1e-2 (10 000 ppm / 2000 arcsec).
+    pub accelerometer_n: f64,
+    /// Zero-velocity measurement std, m/s. The table is still and has no lever arm, so the
+    /// computed velocity *is* the velocity error, without measurement noise; `R` only keeps the
+    /// update well posed. 1e-6 m/s is far below what a navigation-grade VRW (0.01 m/s/sqrt(h) =
+    /// 1.7e-4 m/s/sqrt(s)) adds over one interval, so it neither loses information nor makes
+    /// the filter measurably conservative.
+    pub zupt_m_s: f64,
+}
+
+impl Default for FilterPriors {
+    fn default() -> Self {
+        Self {
+            attitude_rad: 1e-8,
+            velocity_m_s: 1e-6,
+            gyro_bias_rad_s: crate::model::units::deg_per_h_to_rad_per_s(1.0),
+            gyro_n: 0.05,
+            accelerometer_bias_m_s2: 9.80665e-3,
+            accelerometer_n: 1e-2,
+            zupt_m_s: 1e-6,
+        }
+    }
 }
 
 /// One continuous table sequence and its filter: the scheme of systematic calibration, instead

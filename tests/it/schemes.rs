@@ -85,14 +85,22 @@ fn issue_17_the_filter_and_the_dwells_fill_the_tables_of_a_sequence() {
     for q in Quantity::GYRO.iter().chain(&Quantity::ACCELEROMETER) {
         assert!(kalman.iter().any(|r| r.quantity == *q), "{q:?}");
     }
-    // The traditional method on the dwells: least squares and vector (no closed forms off the
-    // standard set), and a runs row per dwell position.
+    // The traditional method on the dwells: the drift solvers the 19 positions allow (the
+    // vector one; no closed forms off the standard set, and the scalar products of six up
+    // vectors do not determine the nine coefficients), and a runs row per dwell position.
     let solvers: std::collections::BTreeSet<Solver> =
         at(1, Method::Traditional).map(|r| r.solver).collect();
-    assert_eq!(
-        solvers.into_iter().collect::<Vec<_>>(),
-        [Solver::LeastSquares, Solver::Vector]
-    );
+    let spec = fogcal::config::Config::from_file(&cfg)
+        .unwrap()
+        .spec(1)
+        .clone();
+    let positions = spec.sequence.as_ref().unwrap().positions();
+    let allowed: std::collections::BTreeSet<Solver> = Solver::FROM_DRIFTS
+        .into_iter()
+        .filter(|&s| fogcal::model::calibration::check_solver(s, &spec.site, &positions).is_ok())
+        .collect();
+    assert!(allowed.contains(&Solver::Vector) && !allowed.contains(&Solver::ClosedForm));
+    assert_eq!(solvers, allowed);
     let dwell_runs = t
         .runs
         .iter()

@@ -156,7 +156,11 @@ pub fn run(args: &PredictArgs) -> Result<ExitCode, PredictCommandError> {
         cfg.points.len(),
         rows.len()
     );
-    let sequences = cfg.points.iter().filter(|p| p.spec.sequence.is_some()).count();
+    let sequences = cfg
+        .points
+        .iter()
+        .filter(|p| p.spec.sequence.is_some())
+        .count();
     if sequences > 0 {
         errln!(
             "fogcal predict: {sequences} grid points run a table sequence: the prediction covers the static scheme; the Kalman filter reports its own std per estimate (estimates.parquet, column filter_std)"

@@ -12,6 +12,7 @@ use crate::model::kalman::{KalmanError, KalmanFilter};
 use crate::model::navigator::{DeltaQuat, NavState};
 use crate::model::noise::NoiseModel;
 use crate::model::site::Site;
+use crate::model::spec::FilterPriors;
 use crate::model::systematic::sensor_jacobian;
 
 /// The navigation states: the 7 of eq. (4) without the two position errors (no measurement sees
@@ -53,45 +54,6 @@ const VELOCITY_ROWS: [usize; 3] = [index::V_N, index::V_UP, index::V_E];
 /// The states of eq. (4) (systematic's order) that the filter keeps, in filter order (the
 /// vertical velocity is not among them).
 const FROM_EQ4: [(usize, usize); 5] = [(0, 0), (1, 1), (2, 2), (3, 3), (4, 6)];
-
-/// The fixed settings of the filter: priors and the measurement noise (the filter must not know
-/// the truth, so they are fixed, generous where the truth is unknown).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FilterPriors {
-    /// Initial attitude std, rad: the table's orientation is known (reference alignment), so
-    /// only a floor that keeps `P0` positive definite.
-    pub attitude_rad: f64,
-    /// Initial velocity std, m/s: the table is at rest.
-    pub velocity_m_s: f64,
-    /// Gyro bias std, rad/s: 1 deg/h, 30 times the paper's largest bias.
-    pub gyro_bias_rad_s: f64,
-    /// Std of every `N_g` entry: 0.05, twice the paper's 2.3 % scale factors.
-    pub gyro_n: f64,
-    /// Accelerometer bias std, m/s^2: 1 milli-g, 20 times a navigation-grade bias.
-    pub accelerometer_bias_m_s2: f64,
-    /// Std of every `N_a` entry: 1e-2 (10 000 ppm / 2000 arcsec).
-    pub accelerometer_n: f64,
-    /// Zero-velocity measurement std, m/s. The table is still and has no lever arm, so the
-    /// computed velocity *is* the velocity error, without measurement noise; `R` only keeps the
-    /// update well posed. 1e-6 m/s is far below what a navigation-grade VRW (0.01 m/s/sqrt(h) =
-    /// 1.7e-4 m/s/sqrt(s)) adds over one interval, so it neither loses information nor makes
-    /// the filter measurably conservative.
-    pub zupt_m_s: f64,
-}
-
-impl Default for FilterPriors {
-    fn default() -> Self {
-        Self {
-            attitude_rad: 1e-8,
-            velocity_m_s: 1e-6,
-            gyro_bias_rad_s: crate::model::units::deg_per_h_to_rad_per_s(1.0),
-            gyro_n: 0.05,
-            accelerometer_bias_m_s2: 9.80665e-3,
-            accelerometer_n: 1e-2,
-            zupt_m_s: 1e-6,
-        }
-    }
-}
 
 /// What the sensor states' Jacobian integrates to over one measurement interval: the moments
 /// `S0 = sum J h` and `M1 = sum s J h` (s the step's midpoint from the interval's start) of the

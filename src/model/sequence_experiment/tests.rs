@@ -31,6 +31,7 @@ fn nineteen_spec(
         ),
         filter: FilterSpec {
             measurement_interval_s: interval_s,
+            priors: FilterPriors::default(),
         },
     });
     spec.methods = Method::SEQUENCE.to_vec();
@@ -483,7 +484,7 @@ fn the_filter_std_agrees_with_the_spread_over_seeds() {
 }
 
 #[test]
-#[ignore = "a report, not a requirement: with the generous default priors the NEES is too large (see the module doc)"]
+#[ignore = "a report, not a requirement: with the generous default priors the filter is overconfident (module doc, \"Consistency\")"]
 fn with_the_default_priors_the_nees_is_reported() {
     for passes in [1, 2] {
         let seeds = 200;

@@ -159,10 +159,10 @@ pub(crate) fn read_footer(path: &Path) -> Result<Footer, TableError> {
     open_footer(path).map(|(footer, _)| footer)
 }
 
-/// Columns fogcal writes that its readers do not need (they follow from others), so that the
-/// tables written before them still read: `unit` (issue 13, from `quantity`). Read, when present,
-/// only for the content checksum.
-const OPTIONAL_COLUMNS: &[&str] = &["unit"];
+/// Columns fogcal writes that the tables written before them lack, so that those still read:
+/// `unit` (issue 13, follows from `quantity`), `filter_std` (issue 17, null but on the Kalman
+/// filter's rows). The checksum covers them when present.
+const OPTIONAL_COLUMNS: &[&str] = &["unit", super::estimates::FILTER_STD_COLUMN];
 
 /// The columns of a file of schema `schema` that its content checksum covers: those of `spec`,
 /// the [`OPTIONAL_COLUMNS`] it has and its sweep-axis columns.
