@@ -40,6 +40,12 @@ pub const PAPER_TOLERANCE_PCT: f64 = 4.8e-10;
 pub struct VerifyReport {
     /// The configuration's name.
     pub config: String,
+    /// The grid point verified (its `sigma_index` in the tables).
+    pub point: usize,
+    /// The grid points of the configuration.
+    pub points: usize,
+    /// The point's value of each sweep axis beyond sigma, as `(column, value)`.
+    pub axes: Vec<(String, String)>,
     /// The solver of the configuration.
     #[serde(with = "named")]
     pub solver: Solver,
@@ -125,19 +131,31 @@ pub enum BuiltInAccelerometers {
 
 /// Run the noiseless chain of `cfg` with its configured solver (no white noise and none of the
 /// configured noise models), and the accelerometers' (see the module doc).
-pub fn verify(cfg: &Config) -> Result<VerifyReport, RunError> {
-    verify_with(cfg, BuiltInAccelerometers::Check)
+/// Grid point `point` (its noise levels do not matter; its other axes do).
+///
+/// # Panics
+/// If `point` is not a grid point of `cfg`.
+pub fn verify(cfg: &Config, point: usize) -> Result<VerifyReport, RunError> {
+    verify_with(cfg, point, BuiltInAccelerometers::Check)
 }
 
 /// [`verify`], with or without the built-in accelerometer case.
 pub fn verify_with(
     cfg: &Config,
+    point: usize,
     built_in: BuiltInAccelerometers,
 ) -> Result<VerifyReport, RunError> {
-    let mut noiseless = cfg.spec(0).clone();
+    let mut noiseless = cfg.spec(point).clone();
     noiseless.noise_model = crate::model::noise::NoiseModel::white();
     let passes = noiseless_passes(&noiseless)?;
     let mut report = report(&cfg.name, &noiseless, &passes);
+    report.point = point;
+    report.points = cfg.points.len();
+    report.axes = cfg
+        .axis_columns(point)
+        .into_iter()
+        .map(|(c, v)| (c, v.to_string()))
+        .collect();
     report.accelerometer = match noiseless.accelerometer {
         Some(truth) => accelerometer_report(TRUTH_CONFIGURED, &truth, &passes),
         None if built_in == BuiltInAccelerometers::Skip => report.accelerometer,
@@ -299,6 +317,9 @@ fn report(name: &str, spec: &ExperimentSpec, passes: &[NoiselessPass]) -> Verify
     });
     VerifyReport {
         config: name.to_string(),
+        point: 0,
+        points: 1,
+        axes: Vec::new(),
         solver: spec.solver,
         methods,
         max_abs_rel_error_pct: max,
@@ -387,6 +408,24 @@ impl VerifyReport {
             "fogcal verify: {} (noiseless), solver {}",
             self.config, self.solver
         );
+        if self.points > 1 {
+            let axes: Vec<String> = self
+                .axes
+                .iter()
+                .map(|(c, v)| format!("{c} = {v}"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "grid point {} of 0..{}{} (--point K verifies another)",
+                self.point,
+                self.points,
+                if axes.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", axes.join(", "))
+                }
+            );
+        }
         write_methods(&mut s, &self.methods, "", (6, 22));
         write_max(
             &mut s,
@@ -487,8 +526,8 @@ mod tests {
         );
         let colored = Config::from_toml(&text, "colored").unwrap();
         assert!(!colored.spec(0).noise_model.is_white());
-        let a = serde_json::to_string(&verify(&plain).unwrap()).unwrap();
-        let b = serde_json::to_string(&verify(&colored).unwrap()).unwrap();
+        let a = serde_json::to_string(&verify(&plain, 0).unwrap()).unwrap();
+        let b = serde_json::to_string(&verify(&colored, 0).unwrap()).unwrap();
         assert_eq!(a, b);
     }
 }

@@ -62,6 +62,16 @@ pub enum Error {
         /// The default.
         default: usize,
     },
+    /// `fogcal verify --point K`: no such grid point.
+    #[error("--point {point}: the sweep {name:?} has {points} grid points, 0 to {last}", last = points - 1)]
+    NoSuchPoint {
+        /// The point asked for.
+        point: usize,
+        /// The sweep's name.
+        name: String,
+        /// Its number of grid points.
+        points: usize,
+    },
     /// `fogcal summary`: the selection does not match the table.
     #[error("{}: {source}", path.display())]
     Summary {

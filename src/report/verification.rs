@@ -7,12 +7,36 @@ use crate::analysis::verify::{self, MethodReport, PAPER_TOLERANCE_PCT, VerifyRep
 use crate::config::Config;
 use crate::model::experiment::RunError;
 
-/// The noiseless verification of `cfg` as blocks.
+/// The noiseless verification of `cfg` as blocks: of its first grid point, and of the first
+/// point of each other scheme (a sweep over `table.scheme` verifies both chains).
 pub(super) fn blocks(cfg: &Config) -> Result<Vec<Block>, RunError> {
-    let report = verify::verify_with(cfg, verify::BuiltInAccelerometers::Skip)?;
+    let mut schemes = Vec::new();
+    let mut blocks = Vec::new();
+    for point in 0..cfg.points.len() {
+        let scheme = cfg.spec(point).scheme();
+        if !schemes.contains(&scheme) {
+            schemes.push(scheme);
+            blocks.extend(point_blocks(cfg, point)?);
+        }
+    }
+    Ok(blocks)
+}
+
+fn point_blocks(cfg: &Config, point: usize) -> Result<Vec<Block>, RunError> {
+    let report = verify::verify_with(cfg, point, verify::BuiltInAccelerometers::Skip)?;
+    let which = if report.points > 1 {
+        let axes: Vec<String> = report
+            .axes
+            .iter()
+            .map(|(c, v)| format!("{c} = {v}"))
+            .collect();
+        format!(" at grid point {point} ({})", axes.join(", "))
+    } else {
+        String::new()
+    };
     let mut blocks = vec![
         Block::Paragraph(format!(
-            "The whole chain run once more without noise on the configuration of this run (solver {}). \
+            "The whole chain run once more without noise on the configuration of this run{which} (solver {}). \
              Largest |relative error| per pass, in %; the paper's bound for its own experiment is {PAPER_TOLERANCE_PCT:e} %.",
             report.solver
         )),

@@ -232,7 +232,7 @@ fn issue_16_gyros_and_accelerometers_recover_together_on_other_truths_latitudes_
             let acc: RawAccelerometer = toml::from_str(accelerometers[i]).unwrap();
             raw.truth.accelerometer = Some(acc);
             let cfg = Config::validate(raw).unwrap();
-            let report = fogcal::analysis::verify::verify(&cfg).unwrap();
+            let report = fogcal::analysis::verify::verify(&cfg, 0).unwrap();
             let what = format!("lat {lat}, {}", alignment.spelling());
             assert_eq!(report.accelerometer.truth, "configuration", "{what}");
             assert_eq!(report.accelerometer.methods.len(), 2, "{what}");

@@ -13,8 +13,8 @@ use fogcal::model::coefficients::Quantity;
 use fogcal::model::spec::Method;
 
 use crate::support::{
-    assert_same_tables, checkpointed_units, fogcal, fogcal_ok, p, smoke_with, table_bytes, tables,
-    tempdir, text,
+    assert_same_tables, checkpointed_units, fogcal, fogcal_ok, fogcal_output, p, smoke_with,
+    table_bytes, tables, tempdir, text,
 };
 
 /// The smoke sweep at one noise level (and with accelerometer errors and their noise), 3 seeds,
@@ -193,4 +193,46 @@ fn issue_17_a_sweep_over_the_scheme_is_the_same_whatever_threads_resume_and_shar
     }
     fogcal_ok(["merge", p(&sharded)]);
     assert_same_tables(&tables(&sharded), &t, "3 shards, merged");
+}
+
+/// Issue 17: `fogcal verify --point K` runs the noiseless chain of a sequence point: with
+/// feedback the filter recovers every gyro and accelerometer coefficient; a point the sweep
+/// does not have is refused by name.
+///
+/// Tolerance 1e-7 % (1e-9 relative). The worst error per pass falls as 8e2, 15, 5e-4, 2e-6,
+/// 3e-9 % (the linearisation error shrinks quadratically with the residual) and then stays at
+/// 1e-9 to 4e-9 %: round-off, since the composition works in `I + N` and the absolute errors
+/// are 1e-15 of 1 (0.17 micro-arcsec), against accelerometer misalignments of 5 to 12 arcsec.
+/// The paper's 4.8e-10 % belongs to its 2.3 % truth; here it lies below the floor.
+#[test]
+fn issue_17_verify_reports_the_filters_noiseless_recovery() {
+    let dir = tempdir();
+    let cfg = schemes_sweep(dir.path());
+    let body = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("iterations = 1", "iterations = 4");
+    std::fs::write(&cfg, body).unwrap();
+    let args = ["verify", p(&cfg), "--point", "1", "--tolerance-pct", "1e-7"];
+    let out = fogcal_ok(args.iter().copied().chain(["--json"]));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["point"], 1);
+    for part in [&report, &report["accelerometer"]] {
+        let worst = part["max_abs_rel_error_pct"]["kalman"].as_f64().unwrap();
+        assert!(worst < 1e-7, "{worst:e} %");
+    }
+    let passes = report["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["method"] == "kalman")
+        .unwrap()["passes"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert_eq!(passes, 5);
+    let text_out = fogcal_ok(args);
+    assert!(text(&text_out.stdout).contains("axis_scheme = \"sequence\""));
+    let missing = fogcal_output(["verify", p(&cfg), "--point", "2"]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(text(&missing.stderr).contains("has 2 grid points, 0 to 1"));
 }

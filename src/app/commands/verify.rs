@@ -21,6 +21,10 @@ pub struct VerifyArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// The grid point to verify, its `sigma_index` in the tables (a sweep with axes has several:
+    /// `fogcal run` prints the grid; noise levels do not matter here, other axes do).
+    #[arg(long, default_value_t = 0)]
+    pub point: usize,
     /// Largest accepted relative error of the last pass, % (a number > 0).
     #[arg(long, default_value_t = PAPER_TOLERANCE_PCT, value_parser = parse_tolerance_pct)]
     pub tolerance_pct: f64,
@@ -65,7 +69,14 @@ pub fn run(args: VerifyArgs) -> Result<ExitCode, Error> {
         raw.identification.solver = s;
     }
     let cfg = Config::validate(raw)?;
-    let report = verify::verify(&cfg)?;
+    if args.point >= cfg.points.len() {
+        return Err(Error::NoSuchPoint {
+            point: args.point,
+            name: cfg.name.clone(),
+            points: cfg.points.len(),
+        });
+    }
+    let report = verify::verify(&cfg, args.point)?;
     if args.json {
         outln!(
             "{}",
