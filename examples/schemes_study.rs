@@ -133,4 +133,60 @@ fn main() {
             values.join(" | ")
         );
     }
+    common_rotation(&rows, last, bi);
+}
+
+/// The one direction a zero-velocity filter hardly sees from a start of known attitude: a
+/// common rotation of both triads about the body axis vertical at the start (`x` for the
+/// 19-position sequence), a constant azimuth error of the navigation frame that gravity cannot
+/// see and only the Earth rate reveals. It moves `v_yz` and `v_zy` of both triads alike, so per
+/// seed the table shows the rms error of `(v_yz + v_zy) / 2` of the gyros, of the
+/// accelerometers, and of their difference (the triads' relative misalignment), in arcsec.
+fn common_rotation(rows: &[EstimateRow], last: u32, bi: f64) {
+    use Quantity::{AccVYz, AccVZy, VYz, VZy};
+    type Key = (String, Method, Solver, u32, u32);
+    let mut parts: BTreeMap<Key, [Option<f64>; 4]> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.pass == last) {
+        if number_axis(r, "axis_bi_deg_per_h").is_some_and(|x| x != bi) {
+            continue;
+        }
+        let Some(slot) = [VYz, VZy, AccVYz, AccVZy]
+            .iter()
+            .position(|&q| q == r.quantity)
+        else {
+            continue;
+        };
+        // Gyro misalignments are in deg in the tables, the accelerometers' in arcsec.
+        let arcsec = if slot < 2 { 3600.0 } else { 1.0 };
+        let scheme = text_axis(r, "axis_scheme").unwrap_or_else(|| "-".into());
+        parts
+            .entry((scheme, r.method, r.solver, r.sigma_index, r.seed))
+            .or_default()[slot] = Some(r.abs_error * arcsec);
+    }
+    type Column = (String, Method, Solver);
+    let mut sums: BTreeMap<Column, ([f64; 3], usize)> = BTreeMap::new();
+    for ((scheme, method, solver, _, _), v) in parts {
+        let [Some(g1), Some(g2), Some(a1), Some(a2)] = v else {
+            continue;
+        };
+        let (g, a) = (0.5 * (g1 + g2), 0.5 * (a1 + a2));
+        let e = sums.entry((scheme, method, solver)).or_default();
+        for (k, x) in [g, a, g - a].into_iter().enumerate() {
+            e.0[k] += x * x;
+        }
+        e.1 += 1;
+    }
+    println!(
+        "\nthe common rotation about body x: rms error over seeds, arcsec\n\n\
+         | scheme, method, solver | gyros (v_yz + v_zy) / 2 | accelerometers (acc_v_yz + acc_v_zy) / 2 | gyros - accelerometers |\n|---|---|---|---|"
+    );
+    for ((scheme, method, solver), (sq, n)) in sums {
+        let rms = sq.map(|x| format!("{:.3e}", (x / n as f64).sqrt()));
+        println!(
+            "| {scheme} {} {} | {} |",
+            method.spelling(),
+            solver.spelling(),
+            rms.join(" | ")
+        );
+    }
 }

@@ -199,11 +199,13 @@ fn issue_17_a_sweep_over_the_scheme_is_the_same_whatever_threads_resume_and_shar
 /// feedback the filter recovers every gyro and accelerometer coefficient; a point the sweep
 /// does not have is refused by name.
 ///
-/// Tolerance 1e-7 % (1e-9 relative). The worst error per pass falls as 8e2, 15, 5e-4, 2e-6,
-/// 3e-9 % (the linearisation error shrinks quadratically with the residual) and then stays at
-/// 1e-9 to 4e-9 %: round-off, since the composition works in `I + N` and the absolute errors
-/// are 1e-15 of 1 (0.17 micro-arcsec), against accelerometer misalignments of 5 to 12 arcsec.
-/// The paper's 4.8e-10 % belongs to its 2.3 % truth; here it lies below the floor.
+/// Tolerance 1e-7 % (1e-9 relative). The worst error per pass falls as 8e2, 15, 5e-4, 2e-7,
+/// 1e-9 % (the linearisation error shrinks quadratically with the residual) and then stays at
+/// 1.4e-9 % (gyros) and 3.5e-9 % (accelerometers): round-off in the computed velocities,
+/// amplified by the weakest direction of this short sequence (92 s; a common rotation of both
+/// triads about body x, which only the Earth rate reveals), in its quantities (`w_ny`,
+/// `acc_v_yz`, `acc_v_zy`). It is the same at 100 Hz, 3 to 4 times smaller with turns at
+/// 9 deg/s (218 s), and 1.6e-11 % on the 750-s sequence of `sweeps/schemes.toml`.
 #[test]
 fn issue_17_verify_reports_the_filters_noiseless_recovery() {
     let dir = tempdir();

@@ -238,9 +238,11 @@ const PASSES: u32 = 5;
 fn noiseless_recovery_of_two_truths() {
     // Tolerance 1e-9 relative: at 20 Hz with a 0.5 s interval the worst error falls from
     // 4e2 (pass 0 of the paper's truth, whose first turns leave 0.04 rad of attitude error) to
-    // 1e-4, 1e-8 and 6e-12 (the floor: round-off of the 0.3 rad/s turn rates against errors of
-    // 1e-5 of them, and the discretisation of Gamma, both relative to the residual of the
-    // pass); the linearisation error shrinks quadratically with the residual.
+    // 1.4, 1e-4, 1e-8 and 6e-12: the linearisation error shrinks quadratically with the
+    // residual, down to a floor of round-off in the computed velocities amplified by the
+    // problem's weakest direction (a common rotation of both triads about body x, vertical at
+    // the start: the worst quantity is acc_v_zy; see tests/it/schemes.rs for the floor against
+    // the sequence's length).
     // The paper's gyro truth (2.3 % scale factors) with a navigation-grade accelerometer triad
     // at 58 deg, and a navigation-grade gyro truth (ppm, 0.01 deg/h, arcsec) with tactical
     // accelerometers at -34 deg: with feedback, every one of the 27 quantities converges to
