@@ -32,7 +32,13 @@ fn every_shipped_sweep_is_valid() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            Config::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let c = Config::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            // ... and builds the chain of every grid point (a valid file whose experiment the
+            // model refuses, such as a default method of the other scheme, fails here).
+            for (k, point) in c.points.iter().enumerate() {
+                crate::model::chain::Chain::new(&point.spec)
+                    .unwrap_or_else(|e| panic!("{}: grid point {k}: {e}", path.display()));
+            }
             n += 1;
         }
     }

@@ -103,7 +103,7 @@ mod tests {
         assert_eq!(NavAxis::spellings(), ["north", "up", "east"]);
         assert_eq!(
             Solver::spellings(),
-            ["closed-form", "least-squares", "vector"]
+            ["closed-form", "filter", "least-squares", "vector"]
         );
     }
 }

@@ -150,7 +150,8 @@ fn issue_13_a_closed_stdout_is_not_a_panic() {
 
 #[test]
 fn issue_13_all_printing_goes_through_the_output_module() {
-    // A `println!` would panic on a closed stdout again: only app/output.rs writes.
+    // A `println!` would panic on a closed stdout again: only app/output.rs writes. Unit-test
+    // files (`tests.rs`) may report numbers: the test harness captures their stdout.
     let mut offenders = Vec::new();
     let mut stack = vec![Path::new(ROOT).join("src")];
     while let Some(dir) = stack.pop() {
@@ -158,7 +159,9 @@ fn issue_13_all_printing_goes_through_the_output_module() {
             let path = e.path();
             if path.is_dir() {
                 stack.push(path);
-            } else if path.extension() == Some(OsStr::new("rs")) && !path.ends_with("app/output.rs")
+            } else if path.extension() == Some(OsStr::new("rs"))
+                && !path.ends_with("app/output.rs")
+                && !path.ends_with("tests.rs")
             {
                 let src = std::fs::read_to_string(&path).unwrap();
                 for (i, l) in src.lines().enumerate() {

@@ -252,8 +252,21 @@ fn parquet_types_are_the_documented_ones() {
             "truth",
             "estimate",
             "abs_error",
-            "rel_error"
+            "rel_error",
+            "filter_std"
         ]
+    );
+    // The filter's own std: Float64, null on the rows of the other methods (issue 17).
+    assert_eq!(s.get("filter_std"), Some(&DataType::Float64));
+    assert_eq!(
+        df.column("filter_std").unwrap().null_count(),
+        df.column("method")
+            .unwrap()
+            .str()
+            .unwrap()
+            .iter()
+            .filter(|m| *m != Some("kalman"))
+            .count()
     );
     // The unit of every row is its quantity's (issue 13).
     let quantity = df.column("quantity").unwrap().str().unwrap().clone();
@@ -779,17 +792,17 @@ fn an_unknown_method_solver_or_quantity_names_file_column_and_value() {
     };
     let runs = dir.path().join("runs.parquet");
     write_runs(&runs, &run_rows(3, &mut Lcg(12))).unwrap();
-    replace_in_row_1(&runs, "method", "kalman");
+    replace_in_row_1(&runs, "method", "kalmann");
     check(
         read_runs(&runs).unwrap_err(),
         "method",
-        "kalman",
+        "kalmann",
         "`traditional`",
     );
 
     let rows = estimate_rows(&mut Lcg(13));
     for (column, value, known) in [
-        ("method", "kalman", "`paper`"),
+        ("method", "kalmann", "`paper`"),
         ("solver", "newton", "`least-squares`"),
         ("quantity", "scale_x", "`dk_x`"),
     ] {
