@@ -10,7 +10,8 @@ Checks, for runs.parquet, estimates.parquet and summary.parquet in DIR:
   pyarrow cannot compare or filter view strings); nulls only in the nullable columns;
 - no NaN or infinity anywhere;
 - the rows are unique and sorted by the table's keys;
-- estimates: rel_error is null exactly where truth == 0, abs_error == estimate - truth and
+- estimates: rel_error is null exactly where truth == 0, filter_std exactly on the rows of
+  method kalman (and > 0), abs_error == estimate - truth and
   rel_error == (estimate - truth) / truth, bit for bit (the values are computed that way in
   f64 and stored as f64);
 - runs: the fit residual columns are null exactly for the traditional method (att_up also
@@ -59,6 +60,7 @@ ESTIMATES = KEYS + [
     ("estimate", F64),
     ("abs_error", F64),
     ("rel_error", OPT_F64),
+    ("filter_std", OPT_F64),
 ]
 
 STATS = ["mean", "std", "sem", "rms", "min", "p05", "median", "p95", "max"]
@@ -100,8 +102,13 @@ def type_ok(kind, t):
 
 def check_schema(name, table, spec):
     names = [n for n, _ in spec]
-    if table.column_names != names:
-        fail(f"{name}: columns {table.column_names}, documented {names}")
+    # The sweep-axis columns (`axis_<name>`, docs/tables.md) follow the documented ones.
+    axes = table.column_names[len(names):]
+    if table.column_names[: len(names)] != names or not all(a.startswith("axis_") for a in axes):
+        fail(f"{name}: columns {table.column_names}, documented {names} then axis_* columns")
+    for a in axes:
+        if table.column(a).null_count:
+            fail(f"{name}.{a}: {table.column(a).null_count} nulls in a sweep-axis column")
     for col, kind in spec:
         if col not in table.column_names:
             continue
@@ -198,6 +205,9 @@ def main(folder):
             fail(f"estimates row {i}: abs_error {a!r} != estimate - truth {e - t!r}")
         if rel is not None and rel != (e - t) / t:
             fail(f"estimates row {i}: rel_error {rel!r} != (estimate - truth) / truth {(e - t) / t!r}")
+        s = r["filter_std"]
+        if (s is not None) != (r["method"] == "kalman") or (s is not None and not s > 0.0):
+            fail(f"estimates row {i}: filter_std {s!r} for method {r['method']}")
         if len(failures) > 20:
             return
 
