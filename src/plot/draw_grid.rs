@@ -114,8 +114,10 @@ fn method_legend<DB: DrawingBackend>(
     methods: &[Method],
 ) -> DrawResult<()> {
     let (w, _) = root.dim_in_pixel();
+    // 200 px per method, flush with the right edge (three methods once a sequence is swept).
+    let first = w as i32 - 20 - 200 * methods.len() as i32;
     for (m, name) in methods.iter().enumerate() {
-        let x = w as i32 - 420 + 200 * m as i32;
+        let x = first + 200 * m as i32;
         let colour = PALETTE[m % PALETTE.len()];
         root.draw(&PathElement::new(
             vec![(x - 14, 22), (x + 14, 22)],

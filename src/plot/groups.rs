@@ -30,7 +30,7 @@ const GROUPS: [Group; 7] = [
     },
     Group {
         stem: "fig4b_misalignment_angles",
-        title: "Misalignment angles v (vector solver)",
+        title: "Misalignment angles v (vector solver, Kalman filter)",
         members: QuantityGroup::MisalignmentAngles,
     },
     Group {

@@ -34,11 +34,16 @@ fn point_blocks(cfg: &Config, point: usize) -> Result<Vec<Block>, RunError> {
     } else {
         String::new()
     };
+    let solvers: Vec<String> = report
+        .methods
+        .iter()
+        .map(|m| format!("{} {}", m.method, m.solver))
+        .collect();
     let mut blocks = vec![
         Block::Paragraph(format!(
-            "The whole chain run once more without noise on the configuration of this run{which} (solver {}). \
+            "The whole chain run once more without noise on the configuration of this run{which} (method and solver: {}). \
              Largest |relative error| per pass, in %; the paper's bound for its own experiment is {PAPER_TOLERANCE_PCT:e} %.",
-            report.solver
+            solvers.join(", ")
         )),
         worst_per_pass(&report.methods),
     ];
