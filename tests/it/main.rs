@@ -17,6 +17,7 @@ mod config_fuzz;
 mod edges;
 mod first_use;
 mod lanes;
+mod large_tables;
 mod layering;
 mod plot_axes;
 mod predict;
