@@ -210,53 +210,47 @@ fn noiseless_passes(spec: &ExperimentSpec) -> Result<Vec<NoiselessPass>, RunErro
             .collect(),
         accelerometer,
     };
+    let pass_of = |pass: u32, of: &dyn Fn(Method) -> MethodEstimates| NoiselessPass {
+        pass,
+        methods: spec.methods.iter().map(|&m| of(m)).collect(),
+    };
     Ok(match Chain::new(&spec)?.run_unit(&unit)? {
         UnitOutcome::Static(passes) => passes
             .iter()
-            .map(|p| NoiselessPass {
-                pass: p.pass,
-                methods: spec
-                    .methods
-                    .iter()
-                    .map(|&m| {
-                        let est = p
-                            .method(m)
-                            .estimate(spec.solver)
-                            .expect("configured solver is evaluated");
-                        of_estimate(m, est, p.accelerometer_estimate(m).copied())
-                    })
-                    .collect(),
+            .map(|p| {
+                pass_of(p.pass, &|m| {
+                    let est = p
+                        .method(m)
+                        .estimate(spec.solver)
+                        .expect("configured solver is evaluated");
+                    of_estimate(m, est, p.accelerometer_estimate(m).copied())
+                })
             })
             .collect(),
         UnitOutcome::Sequence(passes) => passes
             .iter()
-            .map(|p| NoiselessPass {
-                pass: p.pass,
-                methods: spec
-                    .methods
-                    .iter()
-                    .map(|&m| match m {
-                        Method::Kalman => MethodEstimates {
-                            method: m,
-                            solver: Solver::Filter,
-                            gyro: Quantity::GYRO
-                                .iter()
-                                .map(|&q| (q, p.kalman.gyro.value(q)))
-                                .collect(),
-                            accelerometer: spec.accelerometer.map(|_| p.kalman.accelerometer),
-                        },
-                        _ => {
-                            let t = &p.traditional;
-                            let est = t
-                                .estimates
-                                .iter()
-                                .find(|e| e.solver == spec.solver)
-                                .or_else(|| t.estimates.iter().find(|e| e.solver == Solver::Vector))
-                                .expect("the vector solver runs on the dwell positions");
-                            of_estimate(m, est, spec.accelerometer.map(|_| t.accelerometer))
-                        }
-                    })
-                    .collect(),
+            .map(|p| {
+                pass_of(p.pass, &|m| match m {
+                    Method::Kalman => MethodEstimates {
+                        method: m,
+                        solver: Solver::Filter,
+                        gyro: Quantity::GYRO
+                            .iter()
+                            .map(|&q| (q, p.kalman.gyro.value(q)))
+                            .collect(),
+                        accelerometer: spec.accelerometer.map(|_| p.kalman.accelerometer),
+                    },
+                    _ => {
+                        let t = &p.traditional;
+                        let est = t
+                            .estimates
+                            .iter()
+                            .find(|e| e.solver == spec.solver)
+                            .or_else(|| t.estimates.iter().find(|e| e.solver == Solver::Vector))
+                            .expect("the vector solver runs on the dwell positions");
+                        of_estimate(m, est, spec.accelerometer.map(|_| t.accelerometer))
+                    }
+                })
             })
             .collect(),
     })

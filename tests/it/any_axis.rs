@@ -3,16 +3,13 @@
 //! the same tables whatever the threads, a rerun, a resume after SIGKILL or a 3-shard merge;
 //! bad axes are refused before anything is written, naming the axis and the key.
 
-use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
-use std::process::Stdio;
-use std::time::{Duration, Instant};
 
 use fogcal::config::AxisValue;
 
 use crate::support::{
-    Tables, assert_same_tables, checkpointed_units, fogcal, fogcal_ok, p, smoke_with, table_bytes,
-    tables, tempdir, text,
+    Tables, assert_same_tables, checkpointed_units, fogcal, fogcal_ok,
+    kill_after_two_checkpointed_units, p, smoke_with, table_bytes, tables, tempdir, text,
 };
 
 /// The smoke sweep at one noise level and 2 seeds, with `edits` and an `axis` appended.
@@ -271,35 +268,8 @@ fn issue_14_a_grid_over_non_noise_keys_is_the_same_whatever_threads_resume_and_s
     let killed = dir.path().join("killed");
     // Batches of 2 units: the kill comes after a few, which finished out of plan order (the
     // longest first), so that the resume merges overlapping batches.
-    let mut child = fogcal()
-        .env("FOGCAL_CHECKPOINT_UNITS", "2")
-        .args([
-            "run",
-            p(&cfg),
-            "--out",
-            p(&killed),
-            "--quiet",
-            "--threads",
-            "1",
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while checkpointed_units(&killed) < 2 && child.try_wait().unwrap().is_none() {
-        assert!(start.elapsed() < Duration::from_secs(300), "no checkpoint");
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    child.kill().unwrap();
-    let status = child.wait().unwrap();
-    let cut_short = !killed.join("manifest.json").exists();
-    if cut_short {
-        assert_eq!(status.signal(), Some(9));
+    if kill_after_two_checkpointed_units(&cfg, &killed, 2) {
         assert!(checkpointed_units(&killed) < 12);
-    } else {
-        eprintln!("the run finished before the kill; the resume reruns nothing");
     }
     run(&killed, &["--resume", "--threads", "2"]);
     // Every value bit for bit, and the files byte for byte: the merged tables' row groups have a

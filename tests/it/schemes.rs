@@ -3,17 +3,14 @@
 //! `runs` rows, and the tables are the same whatever the threads, a resume after SIGKILL or a
 //! 3-shard merge; every tool reads them.
 
-use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
-use std::time::{Duration, Instant};
 
 use fogcal::model::calibration::Solver;
 use fogcal::model::coefficients::Quantity;
 use fogcal::model::spec::Method;
 
 use crate::support::{
-    assert_same_tables, checkpointed_units, fogcal, fogcal_ok, fogcal_output, p, smoke_with,
+    assert_same_tables, fogcal_ok, fogcal_output, kill_after_two_checkpointed_units, p, smoke_with,
     table_bytes, tables, tempdir, text,
 };
 
@@ -155,34 +152,7 @@ fn issue_17_a_sweep_over_the_scheme_is_the_same_whatever_threads_resume_and_shar
 
     // SIGKILL once some units are checkpointed (one per batch), then --resume.
     let killed = dir.path().join("killed");
-    let mut child = fogcal()
-        .env("FOGCAL_CHECKPOINT_UNITS", "1")
-        .args([
-            "run",
-            p(&cfg),
-            "--out",
-            p(&killed),
-            "--quiet",
-            "--threads",
-            "1",
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while checkpointed_units(&killed) < 2 && child.try_wait().unwrap().is_none() {
-        assert!(start.elapsed() < Duration::from_secs(300), "no checkpoint");
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    child.kill().unwrap();
-    let status = child.wait().unwrap();
-    if !killed.join("manifest.json").exists() {
-        assert_eq!(status.signal(), Some(9));
-    } else {
-        eprintln!("the run finished before the kill; the resume reruns nothing");
-    }
+    kill_after_two_checkpointed_units(&cfg, &killed, 1);
     run(&killed, &["--resume", "--threads", "2"]);
     assert_same_tables(&tables(&killed), &t, "a resume after SIGKILL");
     assert_eq!(table_bytes(&killed), reference, "a resume after SIGKILL");

@@ -295,3 +295,40 @@ pub fn manifest(dir: &Path) -> serde_json::Value {
     let bytes = std::fs::read(dir.join("manifest.json")).expect("manifest.json exists");
     serde_json::from_slice(&bytes).expect("manifest.json is JSON")
 }
+
+/// Starts `fogcal run SWEEP --out OUT --quiet --threads 1` with checkpoint batches of
+/// `units_per_batch` units, SIGKILLs it once 2 units are checkpointed, and says whether the kill
+/// cut the run short (no manifest; then its exit was the signal). A run that finished first is
+/// reported on stderr: a resume then reruns nothing.
+pub fn kill_after_two_checkpointed_units(sweep: &Path, out: &Path, units_per_batch: u32) -> bool {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = fogcal()
+        .env("FOGCAL_CHECKPOINT_UNITS", units_per_batch.to_string())
+        .arg("run")
+        .arg(sweep)
+        .arg("--out")
+        .arg(out)
+        .args(["--quiet", "--threads", "1"])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while checkpointed_units(out) < 2 && child.try_wait().unwrap().is_none() {
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(300),
+            "no checkpoint"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    let cut_short = !out.join("manifest.json").exists();
+    if cut_short {
+        assert_eq!(status.signal(), Some(9));
+    } else {
+        eprintln!("the run finished before the kill; the resume reruns nothing");
+    }
+    cut_short
+}
