@@ -397,12 +397,20 @@ impl VerifyReport {
     pub fn to_text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "fogcal verify: {} (noiseless), solver {}",
-            self.config, self.solver
-        );
-        if self.points > 1 {
+        // A sequence point's methods run other solvers than the configured one: name each.
+        let solvers = if self.methods.iter().all(|m| m.solver == self.solver) {
+            format!("solver {}", self.solver)
+        } else {
+            let each: Vec<String> = self
+                .methods
+                .iter()
+                .map(|m| format!("{} {}", m.method, m.solver))
+                .collect();
+            format!("method and solver: {}", each.join(", "))
+        };
+        let _ = writeln!(s, "fogcal verify: {} (noiseless), {solvers}", self.config);
+        // Noise levels alone do not change a noiseless run: name the point only for other axes.
+        if !self.axes.is_empty() {
             let axes: Vec<String> = self
                 .axes
                 .iter()
@@ -410,14 +418,10 @@ impl VerifyReport {
                 .collect();
             let _ = writeln!(
                 s,
-                "grid point {} of 0..{}{} (--point K verifies another)",
+                "grid point {} of 0..{}: {} (--point K verifies another)",
                 self.point,
                 self.points,
-                if axes.is_empty() {
-                    String::new()
-                } else {
-                    format!(": {}", axes.join(", "))
-                }
+                axes.join(", ")
             );
         }
         write_methods(&mut s, &self.methods, "", (6, 22));

@@ -24,7 +24,7 @@ pub(super) fn blocks(cfg: &Config) -> Result<Vec<Block>, RunError> {
 
 fn point_blocks(cfg: &Config, point: usize) -> Result<Vec<Block>, RunError> {
     let report = verify::verify_with(cfg, point, verify::BuiltInAccelerometers::Skip)?;
-    let which = if report.points > 1 {
+    let which = if !report.axes.is_empty() {
         let axes: Vec<String> = report
             .axes
             .iter()
