@@ -9,7 +9,7 @@
 
 use super::error::{ConfigError, err, finite, positive};
 use super::raw::{NINETEEN_POSITION, RawKalman, RawSequence, RawSequenceStep, RawTable};
-use super::validate::orientation;
+use super::validate::{orientation, samples, samples_or};
 use crate::model::accelerometer::STANDARD_GRAVITY_M_S2;
 use crate::model::spec::{FilterPriors, FilterSpec, Scheme, SequenceSpec};
 use crate::model::table_sequence::{
@@ -41,27 +41,12 @@ pub(crate) fn sequence(
         return Ok(None);
     };
     let filter = filter(kalman.cloned().unwrap_or_default(), rate_hz)?;
-    let duration = sequence.duration_s();
-    let steps = duration * rate_hz;
-    if steps > super::MAX_SAMPLES {
-        return Err(err(
-            "table.sequence",
-            format!("{duration} s"),
-            format!(
-                "{steps:.3e} samples at {rate_hz} Hz is more than {:e}",
-                super::MAX_SAMPLES
-            ),
-        ));
-    }
-    if (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) {
-        return Err(err(
-            "table.sequence",
-            format!("{duration} s"),
-            format!(
-                "must last a whole number of samples at imu.rate_hz = {rate_hz} (it is {steps} samples): adjust a dwell"
-            ),
-        ));
-    }
+    samples_or(
+        "table.sequence",
+        sequence.duration_s(),
+        rate_hz,
+        ": adjust a dwell",
+    )?;
     if table.scheme() == Scheme::Static {
         return Ok(None);
     }
@@ -71,14 +56,11 @@ pub(crate) fn sequence(
 fn filter(k: RawKalman, rate_hz: f64) -> Result<FilterSpec, ConfigError> {
     let key = "kalman.measurement_interval_s";
     let t = positive(key, k.measurement_interval_s)?;
-    let n = t * rate_hz;
-    if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() < 1.0 {
+    if samples(key, t, rate_hz)? == 0 {
         return Err(err(
             key,
             t,
-            format!(
-                "must be a whole number (>= 1) of samples at imu.rate_hz = {rate_hz} (it is {n} samples)"
-            ),
+            format!("must be at least one sample at imu.rate_hz = {rate_hz}"),
         ));
     }
     Ok(FilterSpec {

@@ -426,7 +426,17 @@ pub(crate) fn timing(imu: &RawImu, r: &RawRun) -> Result<Timing, ConfigError> {
 }
 
 /// The samples of an interval of `seconds` at `rate_hz`: a whole number, not too many.
-fn samples(key: &str, seconds: f64, rate_hz: f64) -> Result<usize, ConfigError> {
+pub(crate) fn samples(key: &str, seconds: f64, rate_hz: f64) -> Result<usize, ConfigError> {
+    samples_or(key, seconds, rate_hz, "")
+}
+
+/// [`samples`], with `advice` (what to change) after the reason where the count is not whole.
+pub(crate) fn samples_or(
+    key: &str,
+    seconds: f64,
+    rate_hz: f64,
+    advice: &str,
+) -> Result<usize, ConfigError> {
     let n = seconds * rate_hz;
     if n > MAX_SAMPLES {
         return Err(err(
@@ -441,7 +451,7 @@ fn samples(key: &str, seconds: f64, rate_hz: f64) -> Result<usize, ConfigError> 
             key,
             seconds,
             format!(
-                "must be a whole number of samples at imu.rate_hz = {rate_hz} (it is {n} samples)"
+                "must be a whole number of samples at imu.rate_hz = {rate_hz} (it is {n} samples){advice}"
             ),
         ));
     }
