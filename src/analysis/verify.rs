@@ -129,9 +129,9 @@ pub enum BuiltInAccelerometers {
     Skip,
 }
 
-/// Run the noiseless chain of `cfg` with its configured solver (no white noise and none of the
-/// configured noise models), and the accelerometers' (see the module doc).
-/// Grid point `point` (its noise levels do not matter; its other axes do).
+/// Run the noiseless chain of grid point `point` of `cfg` with its configured solver (no white
+/// noise and none of the configured noise models: the point's noise level does not matter, its
+/// other axes do), and the accelerometers' (see the module doc).
 ///
 /// # Panics
 /// If `point` is not a grid point of `cfg`.
@@ -148,14 +148,7 @@ pub fn verify_with(
     let mut noiseless = cfg.spec(point).clone();
     noiseless.noise_model = crate::model::noise::NoiseModel::white();
     let passes = noiseless_passes(&noiseless)?;
-    let mut report = report(&cfg.name, &noiseless, &passes);
-    report.point = point;
-    report.points = cfg.points.len();
-    report.axes = cfg
-        .axis_columns(point)
-        .into_iter()
-        .map(|(c, v)| (c, v.to_string()))
-        .collect();
+    let mut report = report(cfg, point, &noiseless, &passes);
     report.accelerometer = match noiseless.accelerometer {
         Some(truth) => accelerometer_report(TRUTH_CONFIGURED, &truth, &passes),
         None if built_in == BuiltInAccelerometers::Skip => report.accelerometer,
@@ -297,9 +290,14 @@ fn method_reports(
     (methods, max)
 }
 
-/// The report of the noiseless `passes` of `spec` (the gyro quantities; the accelerometer part
-/// empty, [`verify`] fills it).
-fn report(name: &str, spec: &ExperimentSpec, passes: &[NoiselessPass]) -> VerifyReport {
+/// The report of the noiseless `passes` of `spec`, grid point `point` of `cfg` (the gyro
+/// quantities; the accelerometer part empty, [`verify`] fills it).
+fn report(
+    cfg: &Config,
+    point: usize,
+    spec: &ExperimentSpec,
+    passes: &[NoiselessPass],
+) -> VerifyReport {
     let truth = &spec.truth;
     let (methods, max) = method_reports(passes, |m| {
         Some(
@@ -310,10 +308,14 @@ fn report(name: &str, spec: &ExperimentSpec, passes: &[NoiselessPass]) -> Verify
         )
     });
     VerifyReport {
-        config: name.to_string(),
-        point: 0,
-        points: 1,
-        axes: Vec::new(),
+        config: cfg.name.clone(),
+        point,
+        points: cfg.points.len(),
+        axes: cfg
+            .axis_columns(point)
+            .into_iter()
+            .map(|(c, v)| (c, v.to_string()))
+            .collect(),
         solver: spec.solver,
         methods,
         max_abs_rel_error_pct: max,
