@@ -3,19 +3,25 @@
 //!
 //! Units are in key order ([`crate::engine::plan::units`]: grid point, then seed), each
 //! checkpoint batch holds its units in that order and each unit's rows sorted
-//! ([`crate::store::records::rows`]). Batches whose units do not interleave with any other's are
-//! concatenated in the order of their units: no sort keys, which keeps polars' merge streaming
-//! and the memory flat in the size of the sweep. Batches whose unit ranges overlap (units that
-//! finished out of plan order on either side of a batch's write) are first merged with each
-//! other into one scratch pair: their rows read, stably sorted by (`sigma_index`, `seed`) in
-//! fogcal's own code (polars' sort, built at opt-level 0 in release, took 11 s for the soak's
-//! 250 000 rows) and written again; the memory of that step is bounded by the group's rows.
+//! ([`crate::store::records::rows`]). When no two batches' unit ranges interleave (one thread,
+//! or shards), the tables are the batches concatenated in the order of their units: no sort
+//! keys, which keeps polars' merge streaming and the memory flat in the size of the sweep. When
+//! some do (units that finished out of plan order on either side of a batch's write, as soon as
+//! two threads run), the merge sorts every batch's rows by the unit key (`sigma_index`, `seed`),
+//! stably, in the same streaming query that writes the table: each unit's rows keep their
+//! order, and since a unit is in one batch only, the rows come out in the same order, and the
+//! file in the same bytes, whatever the batches. That sort holds the table's rows in memory
+//! (the fogcal-side sort it replaced did too, and decoded and wrote every row twice more:
+//! 1.6 s of the soak's 3.5 s of tables).
 
 use std::path::{Path, PathBuf};
 
 use crate::store::checkpoint::Batch;
-use crate::store::run_dir::{self, CheckpointFiles, RunDir};
+use crate::store::run_dir::{self, RunDir};
 use crate::store::tables::{self, PredictedRow, TableError};
+
+/// The unit key: the sort that puts interleaved batches' rows in unit order.
+const UNIT_KEY: &[&str] = &["sigma_index", "seed"];
 
 /// Writes the tables of the run in `dir` from the checkpoint `batches` (complete, disjoint, in
 /// any order). With no batch (every unit failed) the tables are written without rows, so that
@@ -27,79 +33,37 @@ pub fn write_run_tables(
     predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
     let scratch = dir.checkpoints();
-    let empty = dir.empty_checkpoint();
-    let mut sorted = Vec::new();
-    let files = if batches.is_empty() {
+    if batches.is_empty() {
+        let empty = dir.empty_checkpoint();
         tables::write_runs(&empty.runs, &[])?;
         tables::write_estimates(&empty.estimates, &[])?;
-        vec![empty.clone()]
-    } else {
-        in_unit_order(batches, &scratch, &mut sorted)?
-    };
-    let (runs, estimates): (Vec<PathBuf>, Vec<PathBuf>) =
-        files.into_iter().map(|f| (f.runs, f.estimates)).unzip();
-    let written = write_tables(&runs, &estimates, dir, &scratch, predictions);
-    for f in sorted.iter().chain([&empty]) {
-        let _ = std::fs::remove_file(&f.runs);
-        let _ = std::fs::remove_file(&f.estimates);
+        let written = write_tables(
+            std::slice::from_ref(&empty.runs),
+            std::slice::from_ref(&empty.estimates),
+            dir,
+            &scratch,
+            predictions,
+        );
+        let _ = std::fs::remove_file(&empty.runs);
+        let _ = std::fs::remove_file(&empty.estimates);
+        return written;
     }
-    written
+    let (order, interleaved) = in_unit_order(batches);
+    let runs: Vec<PathBuf> = order.iter().map(|b| b.files.runs.clone()).collect();
+    let estimates: Vec<PathBuf> = order.iter().map(|b| b.files.estimates.clone()).collect();
+    let sort_by = if interleaved { UNIT_KEY } else { &[] };
+    write_sorted_tables(&runs, &estimates, dir, &scratch, predictions, sort_by)
 }
 
-/// Files whose concatenation, in the order returned, holds the rows of `batches` in unit order:
-/// each group of batches with overlapping unit ranges merged (sorted by unit) into a pair of
-/// scratch files (listed in `sorted`, for removal), every other batch as it is.
-fn in_unit_order(
-    batches: &[Batch],
-    scratch: &Path,
-    sorted: &mut Vec<CheckpointFiles>,
-) -> Result<Vec<CheckpointFiles>, TableError> {
-    let range = |b: &Batch| {
-        let key = |u: &crate::model::experiment::UnitNoise| (u.sigma_index, u.seed);
-        (key(&b.units[0]), key(&b.units[b.units.len() - 1]))
-    };
+/// The batches in the order of their first units, and whether any two of them interleave (a
+/// batch starts before the one before it ends).
+fn in_unit_order(batches: &[Batch]) -> (Vec<&Batch>, bool) {
+    let key = |u: &crate::model::experiment::UnitNoise| (u.sigma_index, u.seed);
+    let range = |b: &Batch| (key(&b.units[0]), key(&b.units[b.units.len() - 1]));
     let mut order: Vec<&Batch> = batches.iter().collect();
     order.sort_by_key(|b| range(b));
-    let mut groups: Vec<Vec<&Batch>> = Vec::new();
-    let mut group_end = None;
-    for b in order {
-        let (first, last) = range(b);
-        match (groups.last_mut(), group_end) {
-            (Some(group), Some(end)) if first <= end => {
-                group.push(b);
-                group_end = Some(last.max(end));
-            }
-            _ => {
-                groups.push(vec![b]);
-                group_end = Some(last);
-            }
-        }
-    }
-    let mut files = Vec::with_capacity(groups.len());
-    for group in groups {
-        if let [single] = group[..] {
-            files.push(single.files.clone());
-            continue;
-        }
-        let merged = run_dir::sorted_group_files(scratch, sorted.len());
-        sorted.push(merged.clone());
-        // Stable sorts: each unit's rows keep their order (the tables' keys within the unit).
-        let mut runs = Vec::new();
-        for b in &group {
-            runs.extend(tables::read_runs(&b.files.runs)?);
-        }
-        runs.sort_by_key(|r| (r.sigma_index, r.seed));
-        tables::write_runs(&merged.runs, &runs)?;
-        drop(runs);
-        let mut estimates = Vec::new();
-        for b in &group {
-            estimates.extend(tables::read_estimates(&b.files.estimates)?);
-        }
-        estimates.sort_by_key(|r| (r.sigma_index, r.seed));
-        tables::write_estimates(&merged.estimates, &estimates)?;
-        files.push(merged);
-    }
-    Ok(files)
+    let interleaved = order.windows(2).any(|w| range(w[1]).0 <= range(w[0]).1);
+    (order, interleaved)
 }
 
 /// Writes `runs.parquet`, `estimates.parquet` and `summary.parquet` into `out` from the partial
@@ -112,14 +76,27 @@ pub fn write_tables(
     scratch: &Path,
     predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
-    merge_in_stages(runs_in, &out.runs(), scratch, "runs")?;
-    merge_in_stages(est_in, &out.estimates(), scratch, "estimates")?;
+    write_sorted_tables(runs_in, est_in, out, scratch, predictions, &[])
+}
+
+/// [`write_tables`], the rows sorted (stably) by the columns `sort_by` (none: concatenated).
+fn write_sorted_tables(
+    runs_in: &[PathBuf],
+    est_in: &[PathBuf],
+    out: &RunDir,
+    scratch: &Path,
+    predictions: &[PredictedRow],
+    sort_by: &[&str],
+) -> Result<(), TableError> {
+    merge_in_stages(runs_in, &out.runs(), scratch, "runs", sort_by)?;
+    merge_in_stages(est_in, &out.estimates(), scratch, "estimates", sort_by)?;
     // write_summary goes through polars' in-memory ParquetWriter, which stores the string columns
     // as Utf8View (pyarrow's `string_view`, which pyarrow cannot compare or filter: `filters=`
     // on `method` fails); the streaming sink of merge_parquet stores LargeUtf8, as for runs and
     // estimates. So the summary is written next to the checkpoints and copied through it.
     let summary_tmp = run_dir::summary_scratch_file(scratch);
-    tables::write_summary_with_predictions(&out.estimates(), &summary_tmp, predictions)?;
+    // merge_parquet has just verified the estimates' content checksum.
+    tables::write_summary_of_verified(&out.estimates(), &summary_tmp, predictions)?;
     let copied = tables::merge_parquet(std::slice::from_ref(&summary_tmp), &out.summary(), &[]);
     let _ = std::fs::remove_file(&summary_tmp);
     copied
@@ -129,24 +106,27 @@ pub fn write_tables(
 /// files; merging at most this many at a time keeps the peak flat in the size of the sweep.
 const MERGE_FAN_IN: usize = 16;
 
-/// Concatenate `inputs` (in order) into `output`, through intermediate files in `scratch` when
-/// there are more than [`MERGE_FAN_IN`] of them.
+/// Concatenate `inputs` (in order; sorted stably by `sort_by` if any) into `output`, through
+/// intermediate files in `scratch` when there are more than [`MERGE_FAN_IN`] of them. Sorting
+/// each stage, then the stages, gives the rows of one sort of all the inputs: the sort is
+/// stable and the stages keep the inputs' order.
 fn merge_in_stages(
     inputs: &[PathBuf],
     output: &Path,
     scratch: &Path,
     table: &str,
+    sort_by: &[&str],
 ) -> Result<(), TableError> {
     if inputs.len() <= MERGE_FAN_IN {
-        return tables::merge_parquet(inputs, output, &[]);
+        return tables::merge_parquet(inputs, output, sort_by);
     }
     let mut stage = Vec::new();
     for (i, chunk) in inputs.chunks(MERGE_FAN_IN).enumerate() {
         let path = run_dir::merge_stage_file(scratch, table, inputs.len(), i);
-        tables::merge_parquet(chunk, &path, &[])?;
+        tables::merge_parquet(chunk, &path, sort_by)?;
         stage.push(path);
     }
-    let result = merge_in_stages(&stage, output, scratch, table);
+    let result = merge_in_stages(&stage, output, scratch, table, sort_by);
     for p in &stage {
         let _ = std::fs::remove_file(p);
     }
@@ -196,7 +176,7 @@ mod tests {
             expected.extend(rows);
         }
         let out = dir.path().join("runs.parquet");
-        merge_in_stages(&inputs, &out, dir.path(), "runs").unwrap();
+        merge_in_stages(&inputs, &out, dir.path(), "runs", &[]).unwrap();
         assert_eq!(tables::read_runs(&out).unwrap(), expected);
         // The intermediate files are gone.
         let left: Vec<_> = std::fs::read_dir(dir.path())
@@ -205,5 +185,48 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().starts_with("merge-"))
             .collect();
         assert!(left.is_empty());
+    }
+
+    /// A checkpoint batch of the units `seeds` (grid point 0), two rows each, written to disk.
+    fn batch(dir: &RunDir, index: u32, seeds: &[u32]) -> (Batch, Vec<RunRow>) {
+        let files = dir.batch(index);
+        let rows: Vec<RunRow> = seeds.iter().flat_map(|&s| [row(s, 1), row(s, 2)]).collect();
+        tables::write_runs(&files.runs, &rows).unwrap();
+        tables::write_estimates(&files.estimates, &[]).unwrap();
+        let units = seeds
+            .iter()
+            .map(|&seed| crate::model::experiment::UnitNoise {
+                sigma_index: 0,
+                sigma_rad_s: 1e-7,
+                seed,
+            })
+            .collect();
+        let name = run_dir::CheckpointName::Batch(index);
+        (Batch { name, files, units }, rows)
+    }
+
+    #[test]
+    fn interleaved_batches_give_the_rows_in_unit_order_and_the_same_bytes_as_ordered_ones() {
+        let tmp = tempfile::tempdir().unwrap();
+        let write = |name: &str, layout: &[&[u32]]| {
+            let dir = RunDir::new(tmp.path().join(name));
+            std::fs::create_dir_all(dir.checkpoints()).unwrap();
+            let batches: Vec<Batch> = layout
+                .iter()
+                .enumerate()
+                .map(|(i, seeds)| batch(&dir, i as u32, seeds).0)
+                .collect();
+            let (_, interleaved) = in_unit_order(&batches);
+            write_run_tables(&dir, &batches, &[]).unwrap();
+            (interleaved, std::fs::read(dir.runs()).unwrap(), dir)
+        };
+        // Seeds 0..6 finished out of order across three batches, written in any order.
+        let (interleaved, bytes, dir) = write("mixed", &[&[3, 5], &[0, 1, 4], &[2]]);
+        assert!(interleaved);
+        let expected: Vec<RunRow> = (0..6).flat_map(|s| [row(s, 1), row(s, 2)]).collect();
+        assert_eq!(tables::read_runs(&dir.runs()).unwrap(), expected);
+        let (interleaved, ordered, _) = write("ordered", &[&[0, 1, 2], &[3, 4, 5]]);
+        assert!(!interleaved);
+        assert_eq!(bytes, ordered);
     }
 }

@@ -293,16 +293,6 @@ pub fn merge_stage_file(scratch: &Path, table: &str, inputs: usize, index: usize
     scratch.join(format!("merge-{table}-{inputs}-{index:05}.parquet"))
 }
 
-/// The pair of files into which the `index`-th group of overlapping checkpoint batches is merged
-/// in unit order, in the scratch folder `scratch` (removed once the tables are written; the
-/// names are no checkpoint's, see [`checkpoint_file`]).
-pub fn sorted_group_files(scratch: &Path, index: usize) -> CheckpointFiles {
-    CheckpointFiles {
-        runs: scratch.join(format!("sorted-{index:06}.runs-part.parquet")),
-        estimates: scratch.join(format!("sorted-{index:06}.estimates-part.parquet")),
-    }
-}
-
 /// Where the summary is computed before it is copied into place (see
 /// [`crate::store::assemble::write_tables`]), in the scratch folder `scratch`.
 pub fn summary_scratch_file(scratch: &Path) -> PathBuf {

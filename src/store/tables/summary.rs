@@ -299,14 +299,47 @@ pub fn write_summary_with_predictions(
     output: &Path,
     predictions: &[super::PredictedRow],
 ) -> Result<(), TableError> {
-    let rows = compute_summary(estimates, output)?;
+    summarise(estimates, output, predictions, Verify::Content)
+}
+
+/// [`write_summary_with_predictions`] of an `estimates` file whose content checksum the caller
+/// has just verified ([`super::merge_parquet`] verifies what it writes): its schema is checked,
+/// its rows are not decoded a second time for the checksum.
+pub fn write_summary_of_verified(
+    estimates: &Path,
+    output: &Path,
+    predictions: &[super::PredictedRow],
+) -> Result<(), TableError> {
+    summarise(estimates, output, predictions, Verify::SchemaOnly)
+}
+
+/// How much of the `estimates` file [`summarise`] checks before it groups the rows.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Verify {
+    /// Schema and content checksum.
+    Content,
+    /// Schema only (the content was verified by the caller).
+    SchemaOnly,
+}
+
+fn summarise(
+    estimates: &Path,
+    output: &Path,
+    predictions: &[super::PredictedRow],
+    verify: Verify,
+) -> Result<(), TableError> {
+    let rows = compute_summary(estimates, output, verify)?;
     let mut df = summary_frame(output, &rows)?;
     super::predicted::insert_prediction_columns(output, &mut df, &rows, predictions)?;
     write_frame(output, &mut df)
 }
 
-fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, TableError> {
-    let axes = checked_axes(estimates)?;
+fn compute_summary(
+    estimates: &Path,
+    output: &Path,
+    verify: Verify,
+) -> Result<Vec<SummaryRow>, TableError> {
+    let axes = checked_axes(estimates, verify)?;
     let agg = aggregate(estimates, output, &axes)?;
     let mut rows = rows_of_aggregate(estimates, &agg)?;
     rows.sort_by(SummaryRow::key_cmp);
@@ -314,14 +347,16 @@ fn compute_summary(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, T
     Ok(rows)
 }
 
-/// Checks the schema and the content checksum of an `estimates` file (the lazy scan of
-/// [`aggregate`] sees neither); its sweep-axis columns.
-fn checked_axes(estimates: &Path) -> Result<Vec<String>, TableError> {
+/// Checks the schema and (with [`Verify::Content`]) the content checksum of an `estimates` file
+/// (the lazy scan of [`aggregate`] sees neither); its sweep-axis columns.
+fn checked_axes(estimates: &Path, verify: Verify) -> Result<Vec<String>, TableError> {
     let footer = read_footer(estimates)?;
     validate_schema(estimates, "estimates", &footer.schema, ESTIMATES_SPEC)?;
-    let columns = checksum_columns(&footer.schema, ESTIMATES_SPEC);
-    let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
-    verify_streaming(estimates, &columns)?;
+    if verify == Verify::Content {
+        let columns = checksum_columns(&footer.schema, ESTIMATES_SPEC);
+        let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
+        verify_streaming(estimates, &columns)?;
+    }
     Ok(axis_names(&footer.schema))
 }
 
