@@ -7,7 +7,8 @@ use polars::prelude::*;
 
 use super::TableError;
 use super::frame::{
-    ColumnSpec, Columns, Kind, axis_columns, column_of, frame, read_axes, read_frame, write_frame,
+    ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
+    write_frame,
 };
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
@@ -91,6 +92,17 @@ pub(crate) const SPEC: &[ColumnSpec] = &[
 pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableError> {
     write_frame(path, &mut estimates_frame(path, rows)?)
 }
+
+/// The Float64 columns of `estimates`, in the order of [`estimates_frame`].
+pub(crate) const ESTIMATES_FLOATS: &FloatColumns<EstimateRow> = &[
+    ("sigma_rad_s", |r| Some(r.sigma_rad_s)),
+    ("arw_rad_sqrt_s", |r| Some(r.arw_rad_sqrt_s)),
+    ("truth", |r| Some(r.truth)),
+    ("estimate", |r| Some(r.estimate)),
+    ("abs_error", |r| Some(r.abs_error)),
+    ("rel_error", |r| r.rel_error),
+    (FILTER_STD_COLUMN, |r| r.filter_std),
+];
 
 /// `rows` as the columns of an `estimates` file (`path` names it in errors), not yet checked
 /// finite.

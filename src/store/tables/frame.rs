@@ -441,6 +441,52 @@ pub(crate) fn content_checksum(df: &DataFrame) -> PolarsResult<u64> {
     Ok(state.into_iter().map(finish).fold(0, u64::wrapping_add))
 }
 
+/// The float columns of a row type, in its frame's order: name and value (`None` = null).
+pub(crate) type FloatColumns<R> = [(&'static str, fn(&R) -> Option<f64>)];
+
+/// [`check_finite`] on rows before they become a frame (no polars frame per unit: building one
+/// cost more than simulating a short unit): the same error for the same rows, found in the same
+/// order, column by column as the frame would hold them (`floats`, then the numeric sweep axes
+/// of `axes`), row by row.
+pub(crate) fn check_rows_finite<R>(
+    path: &Path,
+    rows: &[R],
+    floats: &FloatColumns<R>,
+    axes: impl Fn(&R) -> &[(String, AxisValue)],
+) -> Result<(), TableError> {
+    let non_finite = |column: &str, row: usize, value: f64| TableError::NonFinite {
+        path: path.to_path_buf(),
+        column: column.to_string(),
+        row,
+        value,
+    };
+    for (name, value) in floats {
+        if let Some((row, x)) = rows
+            .iter()
+            .enumerate()
+            .find_map(|(i, r)| value(r).filter(|x| !x.is_finite()).map(|x| (i, x)))
+        {
+            return Err(non_finite(name, row, x));
+        }
+    }
+    let Some(first) = rows.first() else {
+        return Ok(());
+    };
+    for (a, (name, _)) in axes(first).iter().enumerate() {
+        if let Some((row, x)) = rows
+            .iter()
+            .enumerate()
+            .find_map(|(i, r)| match axes(r)[a].1 {
+                AxisValue::Number(x) if !x.is_finite() => Some((i, x)),
+                _ => None,
+            })
+        {
+            return Err(non_finite(name, row, x));
+        }
+    }
+    Ok(())
+}
+
 /// Errors on the first NaN or infinity in a Float64 column.
 pub(crate) fn check_finite(path: &Path, df: &DataFrame) -> Result<(), TableError> {
     for c in df.columns() {

@@ -1,6 +1,7 @@
 //! Partial tables of several units in one pair of files: a checkpoint batch.
 //!
-//! Each unit's rows are checked finite as soon as the unit finishes ([`UnitPart::new`]), so that
+//! Each unit's rows are checked finite as soon as the unit finishes ([`UnitPart::new`], on the
+//! rows themselves: a polars frame per unit cost more than a short unit's simulation), so that
 //! a unit with a NaN or an infinity fails alone instead of its batch; the part keeps the rows
 //! (a few hundred bytes each: polars frames of a few rows cost far more), and [`write_parts`]
 //! concatenates the parts in the order given and writes the `runs` file, then the `estimates`
@@ -9,9 +10,9 @@
 use std::path::Path;
 
 use super::TableError;
-use super::estimates::{EstimateRow, estimates_frame};
-use super::frame::{check_finite, write_frame};
-use super::runs::{RunRow, runs_frame};
+use super::estimates::{ESTIMATES_FLOATS, EstimateRow, estimates_frame};
+use super::frame::{check_rows_finite, write_frame};
+use super::runs::{RUNS_FLOATS, RunRow, runs_frame};
 
 /// The rows of one unit in both tables, every float finite.
 #[derive(Debug, Clone)]
@@ -30,12 +31,9 @@ impl UnitPart {
         runs: Vec<RunRow>,
         estimates: Vec<EstimateRow>,
     ) -> Result<Self, TableError> {
-        // The writer's own check, on the unit's rows alone.
-        check_finite(runs_path, &runs_frame(runs_path, &runs)?)?;
-        check_finite(
-            estimates_path,
-            &estimates_frame(estimates_path, &estimates)?,
-        )?;
+        // The writer's own check, on the unit's rows alone (write_frame checks the batch again).
+        check_rows_finite(runs_path, &runs, RUNS_FLOATS, |r| &r.axes)?;
+        check_rows_finite(estimates_path, &estimates, ESTIMATES_FLOATS, |r| &r.axes)?;
         Ok(Self { runs, estimates })
     }
 }

@@ -7,7 +7,8 @@ use polars::prelude::*;
 
 use super::TableError;
 use super::frame::{
-    ColumnSpec, Columns, Kind, axis_columns, column_of, frame, read_axes, read_frame, write_frame,
+    ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
+    write_frame,
 };
 use crate::model::names::Named;
 use crate::model::spec::Method;
@@ -85,6 +86,23 @@ const SPEC: &[ColumnSpec] = &[
 pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
     write_frame(path, &mut runs_frame(path, rows)?)
 }
+
+/// The Float64 columns of `runs`, in the order of [`runs_frame`].
+pub(crate) const RUNS_FLOATS: &FloatColumns<RunRow> = &[
+    ("sigma_rad_s", |r| Some(r.sigma_rad_s)),
+    ("arw_rad_sqrt_s", |r| Some(r.arw_rad_sqrt_s)),
+    ("drift_n_rad_s", |r| Some(r.drift_n_rad_s)),
+    ("drift_up_rad_s", |r| Some(r.drift_up_rad_s)),
+    ("drift_e_rad_s", |r| Some(r.drift_e_rad_s)),
+    ("s_d", |r| Some(r.s_d)),
+    ("fit_rms_dv_e_m_s", |r| r.fit_rms_dv_e_m_s),
+    ("fit_rms_att_n_rad", |r| r.fit_rms_att_n_rad),
+    ("fit_rms_dv_n_m_s", |r| r.fit_rms_dv_n_m_s),
+    ("fit_rms_att_e_rad", |r| r.fit_rms_att_e_rad),
+    ("fit_rms_dr_n_m", |r| r.fit_rms_dr_n_m),
+    ("fit_rms_dr_e_m", |r| r.fit_rms_dr_e_m),
+    ("fit_rms_att_up_rad", |r| r.fit_rms_att_up_rad),
+];
 
 /// `rows` as the columns of a `runs` file (`path` names it in errors), not yet checked finite.
 pub(crate) fn runs_frame(path: &Path, rows: &[RunRow]) -> Result<DataFrame, TableError> {

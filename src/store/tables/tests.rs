@@ -315,6 +315,74 @@ fn writers_reject_non_finite_values() {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
 
+/// Issue 18: a unit's rows are checked finite without a polars frame; the check must find what
+/// the frame's check finds (same column, row and value, the first in the frame's order) and
+/// cover every Float64 column of both tables, sweep axes included.
+#[test]
+fn the_rows_check_finds_what_the_frames_check_finds() {
+    let p = Path::new("unit.parquet");
+    let axis = |x: f64| {
+        vec![(
+            "axis_latitude_deg".to_string(),
+            crate::config::AxisValue::Number(x),
+        )]
+    };
+    let frame_floats = |df: &DataFrame| -> Vec<String> {
+        df.columns()
+            .iter()
+            .filter(|c| c.dtype() == &DataType::Float64 && !c.name().starts_with("axis_"))
+            .map(|c| c.name().to_string())
+            .collect()
+    };
+    let names =
+        |f: &frame::FloatColumns<RunRow>| f.iter().map(|(n, _)| n.to_string()).collect::<Vec<_>>();
+    let runs = run_rows(4, &mut Lcg(7));
+    let df = runs::runs_frame(p, &runs).unwrap();
+    assert_eq!(names(runs::RUNS_FLOATS), frame_floats(&df));
+    let est = estimate_rows(&mut Lcg(8));
+    let df = estimates::estimates_frame(p, &est).unwrap();
+    let est_names: Vec<String> = estimates::ESTIMATES_FLOATS
+        .iter()
+        .map(|(n, _)| n.to_string())
+        .collect();
+    assert_eq!(est_names, frame_floats(&df));
+
+    let same = |runs: &[RunRow]| {
+        let by_rows = frame::check_rows_finite(p, runs, runs::RUNS_FLOATS, |r| &r.axes);
+        let by_frame = frame::check_finite(p, &runs::runs_frame(p, runs).unwrap());
+        assert_eq!(format!("{by_rows:?}"), format!("{by_frame:?}"));
+        by_rows
+    };
+    let mut rows = run_rows(4, &mut Lcg(7));
+    rows.iter_mut().for_each(|r| r.axes = axis(58.0));
+    assert!(same(&rows).is_ok());
+    // Two bad values: the frame's column order decides which is reported.
+    rows[3].drift_n_rad_s = f64::NAN;
+    rows[1].fit_rms_dr_e_m = Some(f64::NEG_INFINITY);
+    assert!(matches!(
+        same(&rows),
+        Err(TableError::NonFinite { row: 3, .. })
+    ));
+    rows[3].drift_n_rad_s = 0.0;
+    assert!(matches!(
+        same(&rows),
+        Err(TableError::NonFinite { row: 1, .. })
+    ));
+    rows[1].fit_rms_dr_e_m = None;
+    rows[2].axes = axis(f64::INFINITY);
+    assert!(
+        matches!(same(&rows), Err(TableError::NonFinite { row: 2, ref column, .. }) if column == "axis_latitude_deg")
+    );
+
+    let mut est = estimate_rows(&mut Lcg(8));
+    est[5].filter_std = Some(f64::NAN);
+    est[6].abs_error = f64::INFINITY;
+    let by_rows = frame::check_rows_finite(p, &est, estimates::ESTIMATES_FLOATS, |r| &r.axes);
+    let by_frame = frame::check_finite(p, &estimates::estimates_frame(p, &est).unwrap());
+    assert_eq!(format!("{by_rows:?}"), format!("{by_frame:?}"));
+    assert!(matches!(by_rows, Err(TableError::NonFinite { row: 6, .. })));
+}
+
 /// Issue 18: the bytes of a merged table depend on its rows alone, not on how they were split
 /// into partial files (checkpoint batches and shards differ from run to run): 300 000 rows (more
 /// than one row group) merged from one file and from 7 files of uneven sizes.
