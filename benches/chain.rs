@@ -2,7 +2,8 @@
 //! one orientation run (600 s at 100 Hz, simulation + identification), 2, 4 and 8 orientation runs
 //! stepped together in vector lanes (what a sweep task runs at each width; eight lanes run as two
 //! AVX2 halves on CPUs without AVX-512F), and a small whole sweep on 1 and 2 threads at the CPU's
-//! widest width. Throughput is reported in IMU steps per second.
+//! widest width, and the predicted spread of one grid point (issue 15: the adjoint pass of every
+//! orientation and pass, on one thread). Throughput is reported in IMU steps per second.
 
 use std::hint::black_box;
 use std::sync::atomic::AtomicBool;
@@ -14,6 +15,7 @@ use fogcal::model::experiment::{Estimates, Experiment, Scratch, UnitNoise};
 use fogcal::model::lanes::Width;
 use fogcal::model::navigator::{self, NavParams, NavState};
 use fogcal::model::polyfit::ChebyshevFit;
+use fogcal::model::prediction::{Plan, covariance};
 use fogcal::model::sequence_experiment::{SequenceEstimates, SequenceExperiment};
 use fogcal::model::spec::{FilterSpec, Method, SequenceSpec};
 use fogcal::model::table_sequence::{TableSequence, TurnProfile};
@@ -161,12 +163,51 @@ fn sequence_pass(c: &mut Criterion) {
     g.finish();
 }
 
+/// The prediction of one grid point of the paper's experiment (600 s at 100 Hz, 12 orientations,
+/// the first pass and one feedback pass): every orientation's sums (the backward pass through the
+/// linearised chain of each pass), the feedback's propagation and the predictions of one noise
+/// level, on one thread. The noiseless chain (`Plan::new`) is built once, outside. Throughput in
+/// adjoint steps (orientations x passes x samples).
+fn prediction(c: &mut Criterion) {
+    let mut raw: RawConfig = toml::from_str(PAPER_TOML).unwrap();
+    raw.noise.sigma_rad_s = Some(RawGrid::List(vec![1e-7]));
+    raw.identification.iterations = 1;
+    let cfg = Config::validate(raw).unwrap();
+    let spec = cfg.spec(0);
+    let plan = Plan::new(spec).unwrap();
+    let taus = covariance::correlation_times(&[spec.noise_model]);
+    let steps =
+        plan.orientation_count() as u64 * u64::from(plan.passes()) * spec.autonomous_samples as u64;
+    let mut g = c.benchmark_group("prediction");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(steps));
+    g.bench_function("paper_600s_100Hz", |b| {
+        b.iter(|| {
+            let sums: Vec<_> = (0..plan.orientation_count())
+                .map(|k| plan.orientation_sums(k, &taus).unwrap())
+                .collect();
+            let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
+            plan.predict(
+                &sums,
+                &plan.propagation(&gains),
+                &plan.traditional_basis(&taus),
+                plan.alignment_basis(&taus).as_ref(),
+                1e-7,
+                &spec.noise_model,
+            )
+            .unwrap()
+        })
+    });
+    g.finish();
+}
+
 criterion_group!(
     benches,
     navigator_step,
     fit,
     orientation_run,
     small_sweep,
-    sequence_pass
+    sequence_pass,
+    prediction
 );
 criterion_main!(benches);
