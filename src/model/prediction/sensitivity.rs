@@ -57,7 +57,7 @@
 //!
 //! Frames and signs as in [`crate::model::navigator`] and [`crate::model::output_errors`].
 
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, SMatrix, Vector3};
+use nalgebra::{Matrix2x3, Matrix3, SMatrix, Vector3};
 
 use crate::model::alignment::{self, Alignment};
 use crate::model::coefficients::GyroErrors;
@@ -67,9 +67,6 @@ use crate::model::polyfit::{ChebyshevFit, FitError};
 use crate::model::site::{EAST, NORTH, Site, UP};
 use crate::model::spec::{ExperimentSpec, Method};
 use crate::model::turntable::Orientation;
-
-/// Number of states of the tangent-linear navigator: attitude (3), velocities (2), positions (2).
-const STATE: usize = 7;
 
 /// With sensor alignment, the weight of each alignment sample (all alike: the alignment uses
 /// their mean) and their number; `None` with reference alignment.
@@ -124,7 +121,8 @@ pub struct LinearChain {
     /// Per-sample weights of the means of the fitted polynomial and of its derivative.
     value_weights: Vec<f64>,
     derivative_weights: Vec<f64>,
-    a_full: SMatrix<f64, 7, 7>,
+    /// The constant parts of the drifts' weights on the output errors.
+    outputs: OutputWeights,
     steps: usize,
     alignment: Alignment,
     alignment_steps: usize,
@@ -143,7 +141,7 @@ impl LinearChain {
             nav: NavParams::new(&spec.site, spec.dt(), spec.yaw_reset),
             value_weights: fit.sample_value_weights().to_vec(),
             derivative_weights: fit.sample_derivative_weights().to_vec(),
-            a_full: error_model::full(&spec.site),
+            outputs: OutputWeights::new(&error_model::full(&spec.site), spec.yaw_reset),
             steps,
             alignment: spec.alignment,
             alignment_steps: spec.alignment_samples,
@@ -220,110 +218,111 @@ impl LinearChain {
         }
         Ok(passes.iter().map(|p| p.alignment(self)).collect())
     }
+}
 
-    /// `dF / dX_i = wd_i e_f - wv_i A^T e_f` per drift axis (columns), for the components of
-    /// `F` that are drifts: north `F_1`, east `F_3`, and up `F_6` without yaw reset.
-    fn output_weight(&self, i: usize) -> SMatrix<f64, 7, 3> {
-        let (outputs, c): (&[(usize, usize)], usize) = if self.nav.yaw_reset {
+/// Output rows (of `X = (v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`) of the attitude errors
+/// `eps` in navigation-axis order (north, up, east), of the velocities `(v_n, v_e)` and of the
+/// positions `(r_n, r_e)`: the output map `dX = O ds` is `eps = J_l(eps)^-1 dphi` on the first
+/// and the identity on the state's own velocities and positions.
+const EPS_OUTPUTS: [usize; 3] = [1, 6, 3];
+const VELOCITY_OUTPUTS: [usize; 2] = [2, 0];
+const POSITION_OUTPUTS: [usize; 2] = [4, 5];
+
+/// The weights of the identified drifts on the output errors of sample `i`,
+/// `G_i = dF / dX_i = wd_i E - wv_i A` (7 outputs x 3 drift axes, navigation axes), for the
+/// components of `F` that are drifts: north `F_1`, east `F_3`, and up `F_6` without yaw reset.
+/// `E` picks the drift's own component of `X` and `A` holds the error model's rows of those
+/// components (columns 0..6 with yaw reset: the reduced model). Both are constant: they are
+/// stored once per chain, by the blocks of outputs that [`Adjoint::observe`] maps to the state
+/// (`E` is nonzero on the attitude outputs only).
+#[derive(Debug, Clone)]
+struct OutputWeights {
+    /// `E` on the attitude outputs (rows north, up, east).
+    direct: Matrix3<f64>,
+    /// `A` on the attitude outputs, the velocities and the positions.
+    eps: Matrix3<f64>,
+    velocity: Matrix2x3<f64>,
+    position: Matrix2x3<f64>,
+}
+
+impl OutputWeights {
+    fn new(a_full: &SMatrix<f64, 7, 7>, yaw_reset: bool) -> Self {
+        let (outputs, c): (&[(usize, usize)], usize) = if yaw_reset {
             (&[(1, NORTH), (3, EAST)], 6)
         } else {
             (&[(1, NORTH), (3, EAST), (6, UP)], 7)
         };
-        let mut g = SMatrix::<f64, 7, 3>::zeros();
+        let (mut e, mut a) = (SMatrix::<f64, 7, 3>::zeros(), SMatrix::<f64, 7, 3>::zeros());
         for &(f, axis) in outputs {
+            e[(f, axis)] = 1.0;
             for j in 0..c {
-                let direct = if j == f {
-                    self.derivative_weights[i]
-                } else {
-                    0.0
-                };
-                g[(j, axis)] = direct - self.value_weights[i] * self.a_full[(f, j)];
+                a[(j, axis)] = a_full[(f, j)];
             }
         }
-        g
+        Self {
+            direct: Matrix3::from_fn(|r, c| e[(EPS_OUTPUTS[r], c)]),
+            eps: Matrix3::from_fn(|r, c| a[(EPS_OUTPUTS[r], c)]),
+            velocity: Matrix2x3::from_fn(|r, c| a[(VELOCITY_OUTPUTS[r], c)]),
+            position: Matrix2x3::from_fn(|r, c| a[(POSITION_OUTPUTS[r], c)]),
+        }
     }
+}
 
-    /// The Jacobians of one navigator step from `old` to `new` with the residual drift `dn`:
-    /// `ds' = Phi ds + Gamma ddn`.
-    fn step_jacobian(
-        &self,
-        old: &NavState,
-        new: &NavState,
-        dn: &Vector3<f64>,
-    ) -> (SMatrix<f64, STATE, STATE>, SMatrix<f64, STATE, 3>) {
-        let p = &self.nav;
-        let h = p.dt;
-        let k = 1.0 / p.radius;
-        let tk = p.tan_lat * k;
-        let i3 = Matrix3::identity();
-        let w_en = Vector3::new(old.v_e * k, old.v_e * tk, -old.v_n * k);
-        let a = -(p.u + w_en) * h;
-        let b = (p.u + dn) * h;
-        let q_nav = navigator::DeltaQuat::from_rotation_vector(&a);
-        let q_body = navigator::DeltaQuat::from_rotation_vector(&b);
-        let q_pre = q_nav.mul(&old.attitude.mul(&q_body));
-        let r_nav = i3 + q_nav.matrix_minus_identity();
-        let r_pre = i3 + q_pre.matrix_minus_identity();
-        let r_new = i3 + new.attitude.matrix_minus_identity();
-        let (ka, kb) = (a.cross_matrix(), b.cross_matrix());
-        let j_l = i3 + ka * 0.5 + ka * ka / 6.0;
-        let j_r = i3 - kb * 0.5 + kb * kb / 6.0;
-        let t = if p.yaw_reset {
-            // The reset turns about Up by alpha, R_up = R_new R_pre^T, then holds v_up at zero.
-            let w = 1.0 + new.attitude.s;
-            let v = new.attitude.v;
-            let mut proj = i3;
-            proj[(UP, NORTH)] = v[EAST] / w;
-            proj[(UP, UP)] = 0.0;
-            proj[(UP, EAST)] = -v[NORTH] / w;
-            proj * r_new * r_pre.transpose()
-        } else {
-            i3
-        };
-        // d w_en / d (v_n, v_e).
-        let d_w = nalgebra::Matrix3x2::new(0.0, k, 0.0, tk, -k, 0.0);
-        let a_pp = t * r_nav;
-        let a_pv = -(t * j_l * d_w) * h;
-        let b_p = t * r_pre * j_r * h;
-        // Horizontal rows of d((E - I) e_up) = dphi x (E e_up).
-        let tilt = |r: &Matrix3<f64>| -> Matrix2x3<f64> {
-            let c = r.column(UP);
-            Matrix2x3::new(0.0, c[EAST], -c[UP], c[UP], -c[NORTH], 0.0)
-        };
-        let (h0, h1) = (
-            tilt(&(i3 + old.attitude.matrix_minus_identity())),
-            tilt(&r_new),
-        );
-        let half_g_h = 0.5 * p.gravity * h;
-        let w_up = 2.0 * p.u[UP] + old.v_e * tk;
-        let v = Matrix2::new(0.0, -(w_up + old.v_e * tk), w_up, old.v_n * tk);
-        let k_p = (h0 + h1 * a_pp) * half_g_h;
-        let k_v = Matrix2::identity() + h1 * a_pv * half_g_h + v * h;
-        let k_d = h1 * b_p * half_g_h;
-        let mut phi = SMatrix::<f64, STATE, STATE>::zeros();
-        phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&a_pp);
-        phi.fixed_view_mut::<3, 2>(0, 3).copy_from(&a_pv);
-        phi.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_p);
-        phi.fixed_view_mut::<2, 2>(3, 3).copy_from(&k_v);
-        phi.fixed_view_mut::<2, 3>(5, 0)
-            .copy_from(&(k_p * (0.5 * h)));
-        phi.fixed_view_mut::<2, 2>(5, 3)
-            .copy_from(&((Matrix2::identity() + k_v) * (0.5 * h)));
-        phi.fixed_view_mut::<2, 2>(5, 5)
-            .copy_from(&Matrix2::identity());
-        let mut gamma = SMatrix::<f64, STATE, 3>::zeros();
-        gamma.fixed_view_mut::<3, 3>(0, 0).copy_from(&b_p);
-        gamma.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_d);
-        gamma
-            .fixed_view_mut::<2, 3>(5, 0)
-            .copy_from(&(k_d * (0.5 * h)));
-        (phi, gamma)
+/// The adjoint state `Lambda` (7 x 3: rows the state `(dphi, dv_n, dv_e, dr_n, dr_e)`, columns
+/// the navigation axes of the identified drift) by its blocks of rows.
+#[derive(Debug, Clone, Copy)]
+struct Adjoint {
+    /// Rows `dphi` (north, up, east).
+    attitude: Matrix3<f64>,
+    /// Rows `(dv_n, dv_e)`.
+    velocity: Matrix2x3<f64>,
+    /// Rows `(dr_n, dr_e)`.
+    position: Matrix2x3<f64>,
+}
+
+impl Adjoint {
+    /// `Lambda += O^T G_i` for the state `x` of sample `i` (`O` the output map, see
+    /// [`EPS_OUTPUTS`]), without forming `O`: `J^T G_eps` on the attitude rows, the output
+    /// weights themselves on the velocities and positions.
+    #[inline(always)]
+    fn observe(&mut self, chain: &LinearChain, x: &NavState, i: usize) {
+        let w = &chain.outputs;
+        let (wv, wd) = (chain.value_weights[i], chain.derivative_weights[i]);
+        let j_inv = left_jacobian_inverse(&x.attitude.rotation_vector());
+        self.attitude += j_inv.tr_mul(&(w.direct * wd - w.eps * wv));
+        self.velocity -= w.velocity * wv;
+        self.position -= w.position * wv;
     }
 }
 
 /// The backward (adjoint) pass of the paper method's chain in one orientation and pass: the
-/// noiseless trajectory, and the adjoint state `Lambda_i` (rows: state, columns: the navigation
-/// axes of the identified drift), stepped from `i = N` down to 0.
+/// noiseless trajectory, and the adjoint state `Lambda_i`, stepped from `i = N` down to 0.
+///
+/// # The adjoint step
+/// `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)` and `d d^n / d dn(i) = (Gamma_i^T
+/// Lambda_i)^T` with `Phi`, `Gamma` the step's Jacobians (the module doc). They are sparse in
+/// blocks: with `a_pp = T R_nav`, `a_pv = -h T J_l D_w` (`D_w = d w_en / d(v_n, v_e)`),
+/// `b_p = h T R_pre J_r`, `H0`, `H1` the tilt maps of `E e_up` before and after the step
+/// (2 x 3), `c = g h / 2` and `V` the Coriolis and transport terms,
+///
+/// ```text
+/// Phi = [ a_pp                 a_pv                      0 ]    Gamma = [ b_p         ]
+///       [ k_p                  k_v                       0 ]            [ k_d         ]
+///       [ k_p h/2              (I + k_v) h/2             I ]            [ k_d h/2     ]
+/// k_p = c (H0 + H1 a_pp),      k_v = I + c H1 a_pv + h V,  k_d = c H1 b_p.
+/// ```
+///
+/// Every product with `Lambda = (L_p; L_v; L_r)` goes through the same two blocks,
+/// `S = L_v + L_r h/2` and `P = L_p + c H1^T S`:
+///
+/// ```text
+/// L_p' = a_pp^T P + c H0^T S,   L_v' = a_pv^T P + S + h V^T S + L_r h/2,   L_r' = L_r,
+/// Gamma^T Lambda = b_p^T P,
+/// ```
+///
+/// and with the yaw reset's `T = Pr R_new R_pre^T` the three `T^T P` share
+/// `Z = R_new^T Pr^T P`: `T^T P = R_pre Z` and `R_pre^T T^T P = Z`. So `Phi` and `Gamma` are
+/// never formed (the dense ones are the tests' reference).
 struct PassAdjoint {
     /// Body noise -> residual drift in navigation axes, `C_t (I + N^)^-1`.
     gain: Matrix3<f64>,
@@ -333,8 +332,15 @@ struct PassAdjoint {
     up_from_gyros: Matrix3<f64>,
     /// The residual drift of the noiseless record, navigation axes.
     dn0: Vector3<f64>,
+    /// The body turn of every step, `q(h (u + dn0))`, and `h J_r` of its rotation vector: the
+    /// residual drift is the same on every step.
+    q_body: navigator::DeltaQuat,
+    j_r_h: Matrix3<f64>,
     states: Vec<NavState>,
-    lambda: SMatrix<f64, STATE, 3>,
+    /// `E` of the state after the next step to take (`R(q)` of `states[i]` before step `i`):
+    /// each step's `E` before is the next step's after.
+    e_after: Matrix3<f64>,
+    lambda: Adjoint,
 }
 
 impl PassAdjoint {
@@ -361,25 +367,89 @@ impl PassAdjoint {
         } else {
             Matrix3::zeros()
         };
-        let lambda = observe(&states[chain.steps]) * chain.output_weight(chain.steps);
+        let h = chain.nav.dt;
+        let b = (chain.nav.u + dn0) * h;
+        let kb = b.cross_matrix();
+        let j_r = Matrix3::identity() - kb * 0.5 + kb * kb / 6.0;
+        let last = states[chain.steps];
+        let mut lambda = Adjoint {
+            attitude: Matrix3::zeros(),
+            velocity: Matrix2x3::zeros(),
+            position: Matrix2x3::zeros(),
+        };
+        lambda.observe(chain, &last, chain.steps);
         Ok(Self {
             gain: c_t * comp.inverse(),
             back: (Matrix3::identity() + used.n_matrix()) * c_t.transpose(),
             up_from_gyros,
             dn0,
+            q_body: navigator::DeltaQuat::from_rotation_vector(&b),
+            j_r_h: j_r * h,
+            e_after: rotation(&last.attitude),
             states,
             lambda,
         })
     }
 
     /// `M(i)` of sample `i` (called for `i = N, N-1, ..., 1` in turn); steps the adjoint to
-    /// `i - 1`.
+    /// `i - 1` (see the type's doc for the blocks).
     fn step(&mut self, chain: &LinearChain, i: usize) -> Matrix3<f64> {
-        let (phi, gamma) = chain.step_jacobian(&self.states[i - 1], &self.states[i], &self.dn0);
-        // d d^n / d dn(i): rows navigation axes of the drift, columns of the input.
-        let y = (gamma.transpose() * self.lambda).transpose();
-        self.lambda = phi.transpose() * self.lambda
-            + observe(&self.states[i - 1]) * chain.output_weight(i - 1);
+        let p = &chain.nav;
+        let h = p.dt;
+        let k = 1.0 / p.radius;
+        let tk = p.tan_lat * k;
+        let old = &self.states[i - 1];
+        let w_en = Vector3::new(old.v_e * k, old.v_e * tk, -old.v_n * k);
+        let a = -(p.u + w_en) * h;
+        let q_nav = navigator::DeltaQuat::from_rotation_vector(&a);
+        let q_pre = q_nav.mul(&old.attitude.mul(&self.q_body));
+        let r_nav = rotation(&q_nav);
+        let r_pre = rotation(&q_pre);
+        let (e_before, e_after) = (rotation(&old.attitude), self.e_after);
+        let c = 0.5 * p.gravity * h;
+        let l = &self.lambda;
+        let s = l.velocity + l.position * (0.5 * h);
+        let pm = l.attitude + tilt_transpose_times(&e_after, &s) * c;
+        // Q = T^T P, Z = R_pre^T Q.
+        let (q, z) = if p.yaw_reset {
+            // The reset's projection `Pr` (identity but for its Up row, which holds the
+            // quaternion's v_up at zero) on the left of T, transposed.
+            let w = 1.0 + self.states[i].attitude.s;
+            let v = self.states[i].attitude.v;
+            let mut pr = pm;
+            let up = pm.row(UP).into_owned();
+            pr.set_row(UP, &nalgebra::RowVector3::zeros());
+            let mut north = pr.row_mut(NORTH);
+            north += up * (v[EAST] / w);
+            let mut east = pr.row_mut(EAST);
+            east -= up * (v[NORTH] / w);
+            let z = e_after.tr_mul(&pr);
+            (r_pre * z, z)
+        } else {
+            (pm, r_pre.tr_mul(&pm))
+        };
+        // d d^n / d dn(i) = (b_p^T P)^T: rows navigation axes of the drift, columns of the input.
+        let y = z.tr_mul(&self.j_r_h);
+        // a_pv^T P = -h D_w^T J_l^T Q, with J_l D_w by its two columns (d / d v_n, d / d v_e).
+        let ka = a.cross_matrix();
+        let j_l = Matrix3::identity() + ka * 0.5 + ka * ka / 6.0;
+        let d_vn = j_l.column(EAST) * -k;
+        let d_ve = j_l.column(NORTH) * k + j_l.column(UP) * tk;
+        let a_pv_p = Matrix2x3::from_rows(&[(d_vn.transpose() * q), (d_ve.transpose() * q)]) * -h;
+        // V^T S, V = [[0, -(w_up + v_e tk)], [w_up, v_n tk]].
+        let w_up = 2.0 * p.u[UP] + old.v_e * tk;
+        let v_s = Matrix2x3::from_rows(&[
+            s.row(1) * w_up,
+            s.row(0) * -(w_up + old.v_e * tk) + s.row(1) * (old.v_n * tk),
+        ]);
+        let position = l.position;
+        self.lambda = Adjoint {
+            attitude: r_nav.tr_mul(&q) + tilt_transpose_times(&e_before, &s) * c,
+            velocity: a_pv_p + s + v_s * h + position * (0.5 * h),
+            position,
+        };
+        self.lambda.observe(chain, old, i - 1);
+        self.e_after = e_before;
         self.back * (y + self.up_from_gyros) * self.gain
     }
 
@@ -397,28 +467,45 @@ impl PassAdjoint {
         grad[EAST] = dn / r2;
         // The initial attitude perturbation is a rotation about Up: d F / d alpha is the
         // adjoint's row of phi_up at i = 0.
-        let d_nav_d_alpha = self.lambda.row(1).transpose();
+        let d_nav_d_alpha = self.lambda.attitude.row(UP).transpose();
         let m =
             self.back * d_nav_d_alpha * grad.transpose() * self.gain / chain.alignment_steps as f64;
         Some((m, chain.alignment_steps))
     }
 }
 
-/// `O^T` of the output map `dX = O ds`: rows = state, columns = the seven output errors
-/// `(v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`.
-fn observe(x: &NavState) -> SMatrix<f64, STATE, 7> {
-    let j_inv = left_jacobian_inverse(&x.attitude.rotation_vector());
-    let mut o = SMatrix::<f64, 7, STATE>::zeros();
-    o[(0, 4)] = 1.0;
-    o[(2, 3)] = 1.0;
-    o[(4, 5)] = 1.0;
-    o[(5, 6)] = 1.0;
-    for (row, axis) in [(1, NORTH), (3, EAST), (6, UP)] {
-        for j in 0..3 {
-            o[(row, j)] = j_inv[(axis, j)];
-        }
-    }
-    o.transpose()
+/// `R(q) = I + 2 w [v x] + 2 [v x]^2`, written out (`[v x]^2 = v v^T - |v|^2 I`).
+#[inline(always)]
+fn rotation(q: &navigator::DeltaQuat) -> Matrix3<f64> {
+    let w2 = 2.0 * (1.0 + q.s);
+    let [x, y, z] = [q.v.x, q.v.y, q.v.z];
+    let (xx, yy, zz) = (2.0 * x * x, 2.0 * y * y, 2.0 * z * z);
+    let (xy, xz, yz) = (2.0 * x * y, 2.0 * x * z, 2.0 * y * z);
+    Matrix3::new(
+        1.0 - yy - zz,
+        xy - w2 * z,
+        xz + w2 * y,
+        xy + w2 * z,
+        1.0 - xx - zz,
+        yz - w2 * x,
+        xz - w2 * y,
+        yz + w2 * x,
+        1.0 - xx - yy,
+    )
+}
+
+/// `H^T S` for the tilt map `H` of `E` (the horizontal rows of `d((E - I) e_up) = dphi x (E
+/// e_up)`, 2 x 3) and a 2 x 3 `S`, without forming `H`: with `c = E e_up`,
+/// `H = [[0, c_e, -c_up], [c_up, -c_n, 0]]` (rows north, east).
+#[inline(always)]
+fn tilt_transpose_times(e: &Matrix3<f64>, s: &Matrix2x3<f64>) -> Matrix3<f64> {
+    let col = e.column(UP);
+    let (n, e_row) = (s.row(0), s.row(1));
+    let mut out = Matrix3::zeros();
+    out.set_row(NORTH, &(e_row * col[UP]));
+    out.set_row(UP, &(n * col[EAST] - e_row * col[NORTH]));
+    out.set_row(EAST, &(n * -col[UP]));
+    out
 }
 
 /// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
@@ -693,6 +780,180 @@ pub(crate) mod tests {
             m
         });
         (out, alignment)
+    }
+
+    /// The dense Jacobians of one navigator step and the dense output map, written as the
+    /// module doc states them: the reference of the blocks.
+    mod dense {
+        use super::super::*;
+        use nalgebra::Matrix2;
+
+        const STATE: usize = 7;
+        /// `dF / dX_i = wd_i e_f - wv_i A^T e_f` per drift axis (columns), for the components of
+        /// `F` that are drifts: north `F_1`, east `F_3`, and up `F_6` without yaw reset.
+        pub(super) fn output_weight(chain: &LinearChain, i: usize) -> SMatrix<f64, 7, 3> {
+            let (outputs, c): (&[(usize, usize)], usize) = if chain.nav.yaw_reset {
+                (&[(1, NORTH), (3, EAST)], 6)
+            } else {
+                (&[(1, NORTH), (3, EAST), (6, UP)], 7)
+            };
+            let a_full = error_model::full(&chain.site);
+            let mut g = SMatrix::<f64, 7, 3>::zeros();
+            for &(f, axis) in outputs {
+                for j in 0..c {
+                    let direct = if j == f {
+                        chain.derivative_weights[i]
+                    } else {
+                        0.0
+                    };
+                    g[(j, axis)] = direct - chain.value_weights[i] * a_full[(f, j)];
+                }
+            }
+            g
+        }
+
+        /// The Jacobians of one navigator step from `old` to `new` with the residual drift `dn`:
+        /// `ds' = Phi ds + Gamma ddn`.
+        pub(super) fn step_jacobian(
+            chain: &LinearChain,
+            old: &NavState,
+            new: &NavState,
+            dn: &Vector3<f64>,
+        ) -> (SMatrix<f64, STATE, STATE>, SMatrix<f64, STATE, 3>) {
+            let p = &chain.nav;
+            let h = p.dt;
+            let k = 1.0 / p.radius;
+            let tk = p.tan_lat * k;
+            let i3 = Matrix3::identity();
+            let w_en = Vector3::new(old.v_e * k, old.v_e * tk, -old.v_n * k);
+            let a = -(p.u + w_en) * h;
+            let b = (p.u + dn) * h;
+            let q_nav = navigator::DeltaQuat::from_rotation_vector(&a);
+            let q_body = navigator::DeltaQuat::from_rotation_vector(&b);
+            let q_pre = q_nav.mul(&old.attitude.mul(&q_body));
+            let r_nav = i3 + q_nav.matrix_minus_identity();
+            let r_pre = i3 + q_pre.matrix_minus_identity();
+            let r_new = i3 + new.attitude.matrix_minus_identity();
+            let (ka, kb) = (a.cross_matrix(), b.cross_matrix());
+            let j_l = i3 + ka * 0.5 + ka * ka / 6.0;
+            let j_r = i3 - kb * 0.5 + kb * kb / 6.0;
+            let t = if p.yaw_reset {
+                // The reset turns about Up by alpha, R_up = R_new R_pre^T, then holds v_up at zero.
+                let w = 1.0 + new.attitude.s;
+                let v = new.attitude.v;
+                let mut proj = i3;
+                proj[(UP, NORTH)] = v[EAST] / w;
+                proj[(UP, UP)] = 0.0;
+                proj[(UP, EAST)] = -v[NORTH] / w;
+                proj * r_new * r_pre.transpose()
+            } else {
+                i3
+            };
+            // d w_en / d (v_n, v_e).
+            let d_w = nalgebra::Matrix3x2::new(0.0, k, 0.0, tk, -k, 0.0);
+            let a_pp = t * r_nav;
+            let a_pv = -(t * j_l * d_w) * h;
+            let b_p = t * r_pre * j_r * h;
+            // Horizontal rows of d((E - I) e_up) = dphi x (E e_up).
+            let tilt = |r: &Matrix3<f64>| -> Matrix2x3<f64> {
+                let c = r.column(UP);
+                Matrix2x3::new(0.0, c[EAST], -c[UP], c[UP], -c[NORTH], 0.0)
+            };
+            let (h0, h1) = (
+                tilt(&(i3 + old.attitude.matrix_minus_identity())),
+                tilt(&r_new),
+            );
+            let half_g_h = 0.5 * p.gravity * h;
+            let w_up = 2.0 * p.u[UP] + old.v_e * tk;
+            let v = Matrix2::new(0.0, -(w_up + old.v_e * tk), w_up, old.v_n * tk);
+            let k_p = (h0 + h1 * a_pp) * half_g_h;
+            let k_v = Matrix2::identity() + h1 * a_pv * half_g_h + v * h;
+            let k_d = h1 * b_p * half_g_h;
+            let mut phi = SMatrix::<f64, STATE, STATE>::zeros();
+            phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&a_pp);
+            phi.fixed_view_mut::<3, 2>(0, 3).copy_from(&a_pv);
+            phi.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_p);
+            phi.fixed_view_mut::<2, 2>(3, 3).copy_from(&k_v);
+            phi.fixed_view_mut::<2, 3>(5, 0)
+                .copy_from(&(k_p * (0.5 * h)));
+            phi.fixed_view_mut::<2, 2>(5, 3)
+                .copy_from(&((Matrix2::identity() + k_v) * (0.5 * h)));
+            phi.fixed_view_mut::<2, 2>(5, 5)
+                .copy_from(&Matrix2::identity());
+            let mut gamma = SMatrix::<f64, STATE, 3>::zeros();
+            gamma.fixed_view_mut::<3, 3>(0, 0).copy_from(&b_p);
+            gamma.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_d);
+            gamma
+                .fixed_view_mut::<2, 3>(5, 0)
+                .copy_from(&(k_d * (0.5 * h)));
+            (phi, gamma)
+        }
+
+        /// `O^T` of the output map `dX = O ds`: rows = state, columns = the seven output errors
+        /// `(v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`.
+        pub(super) fn observe(x: &NavState) -> SMatrix<f64, STATE, 7> {
+            let j_inv = left_jacobian_inverse(&x.attitude.rotation_vector());
+            let mut o = SMatrix::<f64, 7, STATE>::zeros();
+            o[(0, 4)] = 1.0;
+            o[(2, 3)] = 1.0;
+            o[(4, 5)] = 1.0;
+            o[(5, 6)] = 1.0;
+            for (row, axis) in [(1, NORTH), (3, EAST), (6, UP)] {
+                for j in 0..3 {
+                    o[(row, j)] = j_inv[(axis, j)];
+                }
+            }
+            o.transpose()
+        }
+    }
+    /// The weights of `M(i)` by the dense Jacobians `Phi`, `Gamma` and the dense output map,
+    /// `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)`, as the module doc writes the step (and
+    /// as the prediction computed it before the blocks): the reference of [`PassAdjoint`].
+    fn dense_weights(chain: &LinearChain, k: usize, used: &GyroErrors) -> Vec<Matrix3<f64>> {
+        let adjoint = PassAdjoint::new(chain, k, used).unwrap();
+        let states = &adjoint.states;
+        let n = chain.steps;
+        let mut lambda = dense::observe(&states[n]) * dense::output_weight(chain, n);
+        let mut out = vec![Matrix3::zeros(); n];
+        for i in (1..=n).rev() {
+            let (phi, gamma) =
+                dense::step_jacobian(chain, &states[i - 1], &states[i], &adjoint.dn0);
+            let y = (gamma.transpose() * lambda).transpose();
+            lambda = phi.transpose() * lambda
+                + dense::observe(&states[i - 1]) * dense::output_weight(chain, i - 1);
+            out[i - 1] = adjoint.back * (y + adjoint.up_from_gyros) * adjoint.gain;
+        }
+        out
+    }
+
+    #[test]
+    fn the_adjoint_by_blocks_is_the_dense_adjoint() {
+        // Every sample's weight, in every mode, far from rest (first pass) and near it: the
+        // blocks only reorder the arithmetic.
+        for (yaw_reset, alignment) in [
+            (true, Alignment::Reference),
+            (false, Alignment::Reference),
+            (true, Alignment::Sensors),
+            (false, Alignment::Sensors),
+        ] {
+            let spec = short_spec(yaw_reset, alignment);
+            let chain = LinearChain::new(&spec).unwrap();
+            for (used, k) in [(GyroErrors::zero(), 1), (near_truth(&spec), 6)] {
+                let w = chain.weights(Method::Paper, k, &used).unwrap();
+                let dense = dense_weights(&chain, k, &used);
+                let scale = dense.iter().map(|m| m.abs().max()).fold(0.0, f64::max);
+                let worst = dense
+                    .iter()
+                    .zip(&w.autonomous)
+                    .map(|(a, b)| (a - b).abs().max())
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst <= 1e-13 * scale,
+                    "yaw_reset {yaw_reset}, {alignment:?}, k {k}: {:e}",
+                    worst / scale
+                );
+            }
+        }
     }
 
     #[test]
