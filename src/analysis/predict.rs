@@ -8,13 +8,15 @@
 //!
 //! Grid points that differ only in their noise (white level, noise model, seeds) share their
 //! linearised chain: it is computed once per distinct experiment and serves all of them. The
-//! expensive part (one backward pass per pass and orientation) runs on rayon's pool.
+//! expensive part (one backward pass per pass and orientation) runs in batches of orientations,
+//! one per vector lane at the CPU's widest width, on rayon's pool.
 
 use crate::config::AxisValue;
 use rayon::prelude::*;
 
 use crate::config::Config;
 use crate::model::coefficients::Quantity;
+use crate::model::lanes::Width;
 use crate::model::names::Named;
 use crate::model::noise::NoiseModel;
 use crate::model::prediction::covariance::correlation_times;
@@ -114,11 +116,13 @@ fn predict_group(
         .map(|&i| cfg.points[i].spec.noise_model)
         .collect();
     let taus = correlation_times(&models);
-    let sums = (0..plan.orientation_count())
+    let batches = plan
+        .orientation_batches(Width::detect())
         .into_par_iter()
-        .map(|k| plan.orientation_sums(k, &taus))
+        .map(|ks| plan.batch_sums(ks, &taus))
         .collect::<Result<Vec<_>, _>>()
         .map_err(err(first))?;
+    let sums: Vec<_> = batches.into_iter().flatten().collect();
     let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
     let propagation = plan.propagation(&gains);
     let traditional = plan.traditional_basis(&taus);

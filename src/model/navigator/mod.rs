@@ -41,7 +41,7 @@
 //! The computer corrects the gyro outputs with an estimate `(N^, C^)` of the coefficients by the
 //! exact inverse of eq. (1): `omega_c = (I + N^)^-1 (omega - C^)` ([`Compensation`]).
 
-mod lanes;
+pub(crate) mod lanes;
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -398,6 +398,12 @@ impl<V: Lanes> NavLanes<V> {
     #[inline(always)]
     pub fn state(&self, l: usize) -> NavState {
         NavState::from_lanes(&lanes::unpack(&self.state, l))
+    }
+
+    /// Every lane's attitude error, as the small parts of its quaternion ([`DeltaQuat`]).
+    #[inline(always)]
+    pub(crate) fn attitudes(&self) -> lanes::Quat<V> {
+        self.state.q
     }
 
     /// The horizontal velocities (north, east), m/s, and position errors (north, east), m.

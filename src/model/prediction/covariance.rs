@@ -25,8 +25,10 @@
 //! the sums of one weight sequence for unit parameters, so that one pass over the weights serves
 //! every noise level and noise model of a sweep.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
+use super::matrix::{self, M3};
+use crate::model::lanes::Lanes;
 use crate::model::noise::NoiseModel;
 
 /// The noise-model-independent sums of one weight sequence (see the module doc).
@@ -80,19 +82,6 @@ impl CovarianceBasis {
             sums.push(std::slice::from_ref(m));
         }
         sums.finish().pop().expect("one pair")
-    }
-
-    fn zero(dt: f64, taus: &[(usize, f64)]) -> Self {
-        Self {
-            dt,
-            white: [[Matrix3::zeros(); 3]; 3],
-            walk: [Matrix3::zeros(); 3],
-            steps: [Matrix3::zeros(); 3],
-            markov: taus
-                .iter()
-                .map(|&(a, t)| (a, t, Matrix3::zeros()))
-                .collect(),
-        }
     }
 
     /// `Cov(sum_i M(i) n(i))` for white noise of per-sample std `sigma_rad_s` and the processes
@@ -151,33 +140,21 @@ impl CovarianceBasis {
 /// the two sequences' tail sums and differences, and the Gauss-Markov sum is
 /// `sum_i a(i) h_b(i)^T + h_a(i) b(i)^T - a(i) b(i)^T` with `h(i) = phi h(i+1) + m(i)` (the
 /// kernel `phi^abs(i-j)` is symmetric, so the backward recursion gives the same sums).
+///
+/// One lane of [`LaneSums`], which the prediction's backward pass fills for several
+/// orientations at once.
 #[derive(Debug, Clone)]
 pub struct PairSums {
-    count: usize,
-    phis: Vec<f64>,
-    taus: Vec<(usize, f64)>,
-    /// Per sequence: the tail sums (column `a`: `T_a`).
-    tails: Vec<Matrix3<f64>>,
-    /// Per sequence: the previous (later) sample, `M(i + 1)`.
-    previous: Vec<Matrix3<f64>>,
-    /// Per sequence and correlation time: `h(i)`.
-    markov: Vec<Vec<Vector3<f64>>>,
-    pairs: Vec<CovarianceBasis>,
+    sums: LaneSums<f64>,
+    samples: Vec<M3<f64>>,
 }
 
 impl PairSums {
     /// Sums for `count` sequences.
     pub fn new(count: usize, dt: f64, taus: &[(usize, f64)]) -> Self {
         Self {
-            count,
-            phis: taus.iter().map(|&(_, t)| (-dt / t).exp()).collect(),
-            taus: taus.to_vec(),
-            tails: vec![Matrix3::zeros(); count],
-            previous: vec![Matrix3::zeros(); count],
-            markov: vec![vec![Vector3::zeros(); taus.len()]; count],
-            pairs: (0..count * (count + 1) / 2)
-                .map(|_| CovarianceBasis::zero(dt, taus))
-                .collect(),
+            sums: LaneSums::new(count, dt, taus),
+            samples: vec![matrix::zeros(); count],
         }
     }
 
@@ -190,52 +167,240 @@ impl PairSums {
 
     /// Sample `i` of every sequence, `m[r] = M_r(i)`, for `i = N, N-1, ..., 1` in turn.
     pub fn push(&mut self, m: &[Matrix3<f64>]) {
-        assert_eq!(m.len(), self.count, "one weight per sequence");
-        let mut diff = Vec::with_capacity(self.count);
-        for (r, mr) in m.iter().enumerate() {
-            self.tails[r] += mr;
-            diff.push(self.previous[r] - mr);
+        assert_eq!(m.len(), self.samples.len(), "one weight per sequence");
+        for (x, m) in self.samples.iter_mut().zip(m) {
+            *x = matrix::splat(m);
+        }
+        self.sums.push(&self.samples);
+    }
+
+    /// The sums of every pair, in [`Self::pair_index`] order.
+    pub fn finish(self) -> Vec<CovarianceBasis> {
+        let (mut pairs, _) = self.sums.finish();
+        pairs.swap_remove(0)
+    }
+}
+
+/// [`PairSums`] in vector lanes: lane `l` holds the sums of its own sequences (one orientation
+/// per lane in the backward pass), with the same operations in every lane as one
+/// [`PairSums`]. The sums of a sequence with itself are symmetric (`W_ab = W_ba^T`, the walk,
+/// quantization and Gauss-Markov sums): of those, one triangle is accumulated and mirrored in
+/// [`Self::finish`] (the products commute, so the mirror has the bits of the full sum).
+#[derive(Debug, Clone)]
+pub(crate) struct LaneSums<V: Lanes> {
+    dt: f64,
+    taus: Vec<(usize, f64)>,
+    phis: Vec<V>,
+    /// Per sequence: the tail sums (column `a`: `T_a`).
+    tails: Vec<M3<V>>,
+    /// Per sequence: the previous (later) sample, `M(i + 1)`, and the difference `M(i + 1) -
+    /// M(i)`.
+    previous: Vec<M3<V>>,
+    diff: Vec<M3<V>>,
+    /// Per sequence and correlation time: `h(i)`.
+    markov: Vec<Vec<[V; 3]>>,
+    pairs: Vec<LanePair<V>>,
+}
+
+/// The sums of one pair `(r, s)` in lanes.
+#[derive(Debug, Clone)]
+struct LanePair<V: Lanes> {
+    /// `r == s`: only the upper triangle is accumulated.
+    same: bool,
+    /// `sum_i a_a(i)_c b_b(i)_d` at `[3 a + c][3 b + d]` (the column-major vectors of the
+    /// weights).
+    white: [[V; 9]; 9],
+    /// Per axis `a`: `sum_m T_ra(m) T_sa(m)^T`, `sum_j D_ra(j) D_sa(j)^T`.
+    walk: [M3<V>; 3],
+    steps: [M3<V>; 3],
+    /// Per correlation time.
+    markov: Vec<M3<V>>,
+}
+
+impl<V: Lanes> LaneSums<V> {
+    /// Sums for `count` sequences per lane.
+    pub(crate) fn new(count: usize, dt: f64, taus: &[(usize, f64)]) -> Self {
+        let mut pairs = Vec::with_capacity(count * (count + 1) / 2);
+        for r in 0..count {
+            for s in r..count {
+                pairs.push(LanePair {
+                    same: r == s,
+                    white: [[V::splat(0.0); 9]; 9],
+                    walk: [matrix::zeros(); 3],
+                    steps: [matrix::zeros(); 3],
+                    markov: vec![matrix::zeros(); taus.len()],
+                });
+            }
+        }
+        Self {
+            dt,
+            taus: taus.to_vec(),
+            phis: taus
+                .iter()
+                .map(|&(_, t)| V::splat((-dt / t).exp()))
+                .collect(),
+            tails: vec![matrix::zeros(); count],
+            previous: vec![matrix::zeros(); count],
+            diff: vec![matrix::zeros(); count],
+            markov: vec![vec![[V::splat(0.0); 3]; taus.len()]; count],
+            pairs,
+        }
+    }
+
+    /// Sample `i` of every sequence, `m[r] = M_r(i)`, for `i = N, N-1, ..., 1` in turn.
+    #[inline(always)]
+    pub(crate) fn push(&mut self, m: &[M3<V>]) {
+        let count = self.tails.len();
+        for (r, mr) in m.iter().enumerate().take(count) {
+            self.tails[r] = matrix::add(&self.tails[r], mr);
+            self.diff[r] = matrix::sub(&self.previous[r], mr);
             self.previous[r] = *mr;
             for (t, &(a, _)) in self.taus.iter().enumerate() {
-                self.markov[r][t] = self.markov[r][t] * self.phis[t] + mr.column(a);
+                let h = &mut self.markov[r][t];
+                for c in 0..3 {
+                    h[c] = h[c] * self.phis[t] + mr[c][a];
+                }
             }
         }
         let mut index = 0;
-        for r in 0..self.count {
-            for s in r..self.count {
+        for r in 0..count {
+            for s in r..count {
                 let p = &mut self.pairs[index];
                 index += 1;
-                for a in 0..3 {
-                    for b in 0..3 {
-                        p.white[a][b] += m[r].column(a) * m[s].column(b).transpose();
-                    }
-                    p.walk[a] += self.tails[r].column(a) * self.tails[s].column(a).transpose();
-                    p.steps[a] += diff[r].column(a) * diff[s].column(a).transpose();
-                }
-                for (t, &(a, _)) in self.taus.iter().enumerate() {
-                    let (ma, mb) = (m[r].column(a), m[s].column(a));
-                    let (ha, hb) = (&self.markov[r][t], &self.markov[s][t]);
-                    p.markov[t].2 +=
-                        ma * hb.transpose() + ha * mb.transpose() - ma * mb.transpose();
+                let (ms, mr) = ((&m[r], &m[s]), (&self.tails[r], &self.tails[s]));
+                let (d, h) = (
+                    (&self.diff[r], &self.diff[s]),
+                    (&self.markov[r], &self.markov[s]),
+                );
+                // The same sequence twice: the upper triangles (a constant, so that each case
+                // compiles to straight-line code).
+                if p.same {
+                    p.push::<true>(ms, mr, d, h, &self.taus);
+                } else {
+                    p.push::<false>(ms, mr, d, h, &self.taus);
                 }
             }
         }
     }
 
-    /// The sums of every pair, in [`Self::pair_index`] order.
-    pub fn finish(mut self) -> Vec<CovarianceBasis> {
+    /// Per lane: the sums of every pair, in [`PairSums::pair_index`] order, and each
+    /// sequence's total `sum_i M(i)`.
+    pub(crate) fn finish(mut self) -> (Vec<Vec<CovarianceBasis>>, Vec<Vec<Matrix3<f64>>>) {
         // The first difference, M(1) - M(0) with M(0) = 0.
+        let count = self.tails.len();
         let mut index = 0;
-        for r in 0..self.count {
-            for s in r..self.count {
+        for r in 0..count {
+            for s in r..count {
+                let p = &mut self.pairs[index];
                 for a in 0..3 {
-                    self.pairs[index].steps[a] +=
-                        self.previous[r].column(a) * self.previous[s].column(a).transpose();
+                    outer_column(
+                        &mut p.steps[a],
+                        &self.previous[r],
+                        &self.previous[s],
+                        a,
+                        p.same,
+                    );
                 }
                 index += 1;
             }
         }
-        self.pairs
+        let pairs = (0..V::N)
+            .map(|l| {
+                self.pairs
+                    .iter()
+                    .map(|p| {
+                        // The entry [j][k] of a pair's sum, from the triangle where it is kept.
+                        let sym =
+                            |j: usize, k: usize| if p.same && k < j { (k, j) } else { (j, k) };
+                        let at3 = |m: &M3<V>, c: usize, d: usize| {
+                            let (c, d) = sym(c, d);
+                            m[c][d].lane(l)
+                        };
+                        CovarianceBasis {
+                            dt: self.dt,
+                            white: std::array::from_fn(|a| {
+                                std::array::from_fn(|b| {
+                                    Matrix3::from_fn(|c, d| {
+                                        let (j, k) = sym(3 * a + c, 3 * b + d);
+                                        p.white[j][k].lane(l)
+                                    })
+                                })
+                            }),
+                            walk: p.walk.map(|m| Matrix3::from_fn(|c, d| at3(&m, c, d))),
+                            steps: p.steps.map(|m| Matrix3::from_fn(|c, d| at3(&m, c, d))),
+                            markov: self
+                                .taus
+                                .iter()
+                                .zip(&p.markov)
+                                .map(|(&(a, t), m)| (a, t, Matrix3::from_fn(|c, d| at3(m, c, d))))
+                                .collect(),
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let totals = (0..V::N)
+            .map(|l| self.tails.iter().map(|t| matrix::lane(t, l)).collect())
+            .collect();
+        (pairs, totals)
+    }
+}
+
+impl<V: Lanes> LanePair<V> {
+    /// One sample of the pair: the weights `m`, tail sums `t`, differences `d` and Gauss-Markov
+    /// recursions `h` of the two sequences; only the upper triangles if `UPPER`.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn push<const UPPER: bool>(
+        &mut self,
+        m: (&M3<V>, &M3<V>),
+        t: (&M3<V>, &M3<V>),
+        d: (&M3<V>, &M3<V>),
+        h: (&Vec<[V; 3]>, &Vec<[V; 3]>),
+        taus: &[(usize, f64)],
+    ) {
+        // The column-major vectors of the two weights.
+        let (x, y) = (column_major(m.0), column_major(m.1));
+        for (j, row) in self.white.iter_mut().enumerate() {
+            let first = if UPPER { j } else { 0 };
+            for (k, w) in row.iter_mut().enumerate().skip(first) {
+                *w = *w + x[j] * y[k];
+            }
+        }
+        for a in 0..3 {
+            outer_column(&mut self.walk[a], t.0, t.1, a, UPPER);
+            outer_column(&mut self.steps[a], d.0, d.1, a, UPPER);
+        }
+        for (tau, &(a, _)) in taus.iter().enumerate() {
+            let (ha, hb) = (&h.0[tau], &h.1[tau]);
+            let sum = &mut self.markov[tau];
+            for c in 0..3 {
+                let first = if UPPER { c } else { 0 };
+                for e in first..3 {
+                    let (ma, mb) = (m.0[c][a], m.1[e][a]);
+                    sum[c][e] = sum[c][e] + ((ma * hb[e] + ha[c] * mb) - ma * mb);
+                }
+            }
+        }
+    }
+}
+
+/// `vec(M)`, column by column: `x[3 a + c] = M[c][a]`.
+#[inline(always)]
+fn column_major<V: Lanes>(m: &M3<V>) -> [V; 9] {
+    [
+        m[0][0], m[1][0], m[2][0], m[0][1], m[1][1], m[2][1], m[0][2], m[1][2], m[2][2],
+    ]
+}
+
+/// `sum += x_a y_a^T` for the columns `a` of `x` and `y` (the upper triangle if `upper`).
+#[inline(always)]
+fn outer_column<V: Lanes>(sum: &mut M3<V>, x: &M3<V>, y: &M3<V>, a: usize, upper: bool) {
+    for c in 0..3 {
+        let first = if upper { c } else { 0 };
+        for d in first..3 {
+            sum[c][d] = sum[c][d] + x[c][a] * y[d][a];
+        }
     }
 }
 

@@ -36,7 +36,10 @@
 //! terms of second order in the noise (the nonlinearity of large noise).
 
 pub mod covariance;
+mod matrix;
 pub mod sensitivity;
+
+use std::ops::Range;
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -44,6 +47,7 @@ use crate::model::bound::{self, CramerRao};
 use crate::model::calibration::{self, CalibrationError, Solver};
 use crate::model::coefficients::{GyroErrors, Quantity};
 use crate::model::experiment::{Experiment, PassOutcome, RunError, UnitNoise};
+use crate::model::lanes::Width;
 use crate::model::navigator::{Compensation, SingularCompensation};
 use crate::model::noise::NoiseModel;
 use crate::model::polyfit::FitError;
@@ -280,28 +284,58 @@ impl Plan {
         k: usize,
         taus: &[(usize, f64)],
     ) -> Result<OrientationSums, PredictError> {
+        Ok(self.batch_sums(k..k + 1, taus)?.swap_remove(0))
+    }
+
+    /// [`Self::orientation_sums`] of the orientations `ks` (at most 8, e.g. a batch of
+    /// [`Self::orientation_batches`]), stepped together one per vector lane: the same sums as
+    /// one at a time, bit for bit, in a fraction of the time.
+    ///
+    /// # Panics
+    /// If `ks` is empty or holds more than 8 orientations.
+    pub fn batch_sums(
+        &self,
+        ks: Range<usize>,
+        taus: &[(usize, f64)],
+    ) -> Result<Vec<OrientationSums>, PredictError> {
         let used: Vec<GyroErrors> = self.noiseless.iter().map(|p| p.used.paper).collect();
-        let mut sums = PairSums::new(used.len(), self.spec.dt(), taus);
-        let mut gains = vec![Matrix3::zeros(); used.len()];
-        let alignment = self
+        let sums = self
             .chain
-            .paper_weights_backward(k, &used, |m| {
-                sums.push(m);
-                for (g, m) in gains.iter_mut().zip(m) {
-                    *g += m;
+            .paper_sums(ks, &used, taus)
+            .map_err(|f| Self::compensation_error(f.pass, f.orientation)(f.source))?;
+        Ok(sums
+            .into_iter()
+            .map(|s| {
+                let mut gains = s.autonomous;
+                for (g, a) in gains.iter_mut().zip(&s.alignment) {
+                    if let Some((m, count)) = a {
+                        *g += m * *count as f64;
+                    }
+                }
+                OrientationSums {
+                    pairs: s.pairs,
+                    gains,
+                    alignment: s.alignment.into_iter().map(|a| a.map(|(m, _)| m)).collect(),
                 }
             })
-            .map_err(Self::compensation_error(0, k))?;
-        for (g, a) in gains.iter_mut().zip(&alignment) {
-            if let Some((m, count)) = a {
-                *g += m * *count as f64;
-            }
+            .collect())
+    }
+
+    /// The orientations in batches for [`Self::batch_sums`] at `width` lanes: as many as the
+    /// width holds, then the rest in the widest batches that fit (8, 4, 2, 1; as the sweep
+    /// batches its orientation runs).
+    pub fn orientation_batches(&self, width: Width) -> Vec<Range<usize>> {
+        let (mut k, end) = (0, self.orientation_count());
+        let mut out = Vec::new();
+        while k < end {
+            let lanes = [8, 4, 2, 1]
+                .into_iter()
+                .find(|&n| n <= width.lanes() && n <= end - k)
+                .expect("1 fits");
+            out.push(k..k + lanes);
+            k += lanes;
         }
-        Ok(OrientationSums {
-            pairs: sums.finish(),
-            gains,
-            alignment: alignment.into_iter().map(|a| a.map(|(m, _)| m)).collect(),
-        })
+        out
     }
 
     /// The sums of the mean of a record, `I / N` on every sample: the traditional method's
@@ -647,6 +681,36 @@ mod tests {
             let what = format!("yaw_reset {yaw_reset}, {alignment:?}, {model:?}: {worst:?}");
             assert!(worst[0] < first, "{what}");
             assert!(worst[1..].iter().all(|w| *w < 1e-7), "{what}");
+        }
+    }
+
+    #[test]
+    fn orientations_in_lanes_have_the_sums_of_one_at_a_time() {
+        // Bit for bit, at every width and for a batch with lanes to spare, in every mode and
+        // with every noise process's sums (the Gauss-Markov ones included).
+        for (yaw_reset, alignment) in [(true, Alignment::Reference), (false, Alignment::Sensors)] {
+            let mut spec = short_spec(yaw_reset, alignment);
+            spec.noise_model = colored(1.0);
+            spec.iterations = 2;
+            let plan = Plan::new(&spec).unwrap();
+            let taus = covariance::correlation_times(&[spec.noise_model]);
+            assert!(!taus.is_empty());
+            let single: Vec<_> = (0..plan.orientation_count())
+                .map(|k| plan.orientation_sums(k, &taus).unwrap())
+                .collect();
+            for width in Width::ALL {
+                let batches = plan.orientation_batches(width);
+                assert!(batches.iter().all(|b| b.len() <= width.lanes()));
+                let lanes: Vec<_> = batches
+                    .into_iter()
+                    .flat_map(|ks| plan.batch_sums(ks, &taus).unwrap())
+                    .collect();
+                assert_eq!(
+                    lanes, single,
+                    "{width:?}, yaw_reset {yaw_reset}, {alignment:?}"
+                );
+            }
+            assert_eq!(plan.batch_sums(2..5, &taus).unwrap(), single[2..5]);
         }
     }
 

@@ -57,16 +57,24 @@
 //!
 //! Frames and signs as in [`crate::model::navigator`] and [`crate::model::output_errors`].
 
+mod adjoint;
+
+use std::ops::Range;
+
 use nalgebra::{Matrix2x3, Matrix3, SMatrix, Vector3};
 
-use crate::model::alignment::{self, Alignment};
+use crate::model::alignment::Alignment;
 use crate::model::coefficients::GyroErrors;
 use crate::model::error_model;
-use crate::model::navigator::{self, Compensation, NavParams, NavState, SingularCompensation};
+use crate::model::lanes;
+use crate::model::navigator::{NavParams, SingularCompensation};
 use crate::model::polyfit::{ChebyshevFit, FitError};
+use crate::model::prediction::covariance::CovarianceBasis;
 use crate::model::site::{EAST, NORTH, Site, UP};
 use crate::model::spec::{ExperimentSpec, Method};
 use crate::model::turntable::Orientation;
+
+use adjoint::PassSetup;
 
 /// With sensor alignment, the weight of each alignment sample (all alike: the alignment uses
 /// their mean) and their number; `None` with reference alignment.
@@ -184,40 +192,92 @@ impl LinearChain {
         k: usize,
         used: &GyroErrors,
     ) -> Result<DriftWeights, SingularCompensation> {
-        let mut back = PassAdjoint::new(self, k, used)?;
-        let mut autonomous = vec![Matrix3::zeros(); self.steps];
-        for i in (1..=self.steps).rev() {
-            autonomous[i - 1] = back.step(self, i);
-        }
+        let setup = vec![vec![PassSetup::new(self, k, used)?]];
+        let mut collect = adjoint::Collect(Vec::with_capacity(self.steps));
+        let up = adjoint::backward::<f64, _>(self, &setup, &mut collect);
+        let mut autonomous = collect.0;
+        autonomous.reverse();
         Ok(DriftWeights {
             autonomous,
-            alignment: back.alignment(self),
+            alignment: setup[0][0].alignment(self, &up[0][0]),
         })
     }
 
-    /// The paper method's weights of orientation `k` in every pass at once (`used[p]` is the
-    /// estimate in use in pass `p`), handed sample by sample, from the last to the first, to
-    /// `sink([M_0(i), M_1(i), ...])` without being stored; returns each pass's alignment
-    /// weights.
-    pub fn paper_weights_backward(
+    /// The paper method's covariance sums of orientations `ks` (0-based, at most 8) in every pass
+    /// (`used[p]` is the estimate in use in pass `p`), without storing the weights: one backward
+    /// pass of every pass, the orientations stepped together one per vector lane (the same
+    /// results as one at a time, bit for bit). `taus` are the bias-instability correlation times
+    /// the sums serve ([`crate::model::prediction::covariance::correlation_times`]).
+    ///
+    /// # Panics
+    /// If `ks` is empty or holds more than 8 orientations.
+    pub fn paper_sums(
         &self,
-        k: usize,
+        ks: Range<usize>,
         used: &[GyroErrors],
-        mut sink: impl FnMut(&[Matrix3<f64>]),
-    ) -> Result<Vec<AlignmentWeights>, SingularCompensation> {
-        let mut passes = used
+        taus: &[(usize, f64)],
+    ) -> Result<Vec<PaperSums>, CompensationFailure> {
+        let count = ks.len();
+        let lanes = [1, 2, 4, 8]
+            .into_iter()
+            .find(|&n| n >= count && count > 0)
+            .expect("1 to 8 orientations");
+        // Lanes beyond the orientations repeat the last one (their sums are dropped).
+        let setups = used
             .iter()
-            .map(|u| PassAdjoint::new(self, k, u))
+            .enumerate()
+            .map(|(pass, u)| {
+                (0..lanes)
+                    .map(|l| {
+                        let k = ks.start + l.min(count - 1);
+                        PassSetup::new(self, k, u).map_err(|source| CompensationFailure {
+                            pass: pass as u32,
+                            orientation: k,
+                            source,
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+            })
             .collect::<Result<Vec<_>, _>>()?;
-        let mut m = vec![Matrix3::zeros(); passes.len()];
-        for i in (1..=self.steps).rev() {
-            for (mp, pass) in m.iter_mut().zip(&mut passes) {
-                *mp = pass.step(self, i);
-            }
-            sink(&m);
-        }
-        Ok(passes.iter().map(|p| p.alignment(self)).collect())
+        let kernel = adjoint::SumsKernel {
+            chain: self,
+            setups: &setups,
+            taus,
+        };
+        let mut out = lanes::dispatch(lanes, kernel);
+        out.truncate(count);
+        Ok(out
+            .into_iter()
+            .map(|o| PaperSums {
+                pairs: o.pairs,
+                autonomous: o.totals,
+                alignment: o.alignment,
+            })
+            .collect())
     }
+}
+
+/// The paper method's sums of one orientation over every pass ([`LinearChain::paper_sums`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperSums {
+    /// The covariance sums of the autonomous weights of every pair of passes
+    /// ([`crate::model::prediction::covariance::PairSums::pair_index`] order).
+    pub pairs: Vec<CovarianceBasis>,
+    /// Per pass, `sum_i M(i)` over the autonomous samples.
+    pub autonomous: Vec<Matrix3<f64>>,
+    /// Per pass, the alignment weights.
+    pub alignment: Vec<AlignmentWeights>,
+}
+
+/// An estimate in use cannot compensate the gyros of an orientation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompensationFailure {
+    /// The pass of the estimate.
+    pub pass: u32,
+    /// The orientation, 0-based.
+    pub orientation: usize,
+    /// The failure.
+    pub source: SingularCompensation,
 }
 
 /// Output rows (of `X = (v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`) of the attitude errors
@@ -268,270 +328,18 @@ impl OutputWeights {
     }
 }
 
-/// The adjoint state `Lambda` (7 x 3: rows the state `(dphi, dv_n, dv_e, dr_n, dr_e)`, columns
-/// the navigation axes of the identified drift) by its blocks of rows.
-#[derive(Debug, Clone, Copy)]
-struct Adjoint {
-    /// Rows `dphi` (north, up, east).
-    attitude: Matrix3<f64>,
-    /// Rows `(dv_n, dv_e)`.
-    velocity: Matrix2x3<f64>,
-    /// Rows `(dr_n, dr_e)`.
-    position: Matrix2x3<f64>,
-}
-
-impl Adjoint {
-    /// `Lambda += O^T G_i` for the state `x` of sample `i` (`O` the output map, see
-    /// [`EPS_OUTPUTS`]), without forming `O`: `J^T G_eps` on the attitude rows, the output
-    /// weights themselves on the velocities and positions.
-    #[inline(always)]
-    fn observe(&mut self, chain: &LinearChain, x: &NavState, i: usize) {
-        let w = &chain.outputs;
-        let (wv, wd) = (chain.value_weights[i], chain.derivative_weights[i]);
-        let j_inv = left_jacobian_inverse(&x.attitude.rotation_vector());
-        self.attitude += j_inv.tr_mul(&(w.direct * wd - w.eps * wv));
-        self.velocity -= w.velocity * wv;
-        self.position -= w.position * wv;
-    }
-}
-
-/// The backward (adjoint) pass of the paper method's chain in one orientation and pass: the
-/// noiseless trajectory, and the adjoint state `Lambda_i`, stepped from `i = N` down to 0.
-///
-/// # The adjoint step
-/// `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)` and `d d^n / d dn(i) = (Gamma_i^T
-/// Lambda_i)^T` with `Phi`, `Gamma` the step's Jacobians (the module doc). They are sparse in
-/// blocks: with `a_pp = T R_nav`, `a_pv = -h T J_l D_w` (`D_w = d w_en / d(v_n, v_e)`),
-/// `b_p = h T R_pre J_r`, `H0`, `H1` the tilt maps of `E e_up` before and after the step
-/// (2 x 3), `c = g h / 2` and `V` the Coriolis and transport terms,
-///
-/// ```text
-/// Phi = [ a_pp                 a_pv                      0 ]    Gamma = [ b_p         ]
-///       [ k_p                  k_v                       0 ]            [ k_d         ]
-///       [ k_p h/2              (I + k_v) h/2             I ]            [ k_d h/2     ]
-/// k_p = c (H0 + H1 a_pp),      k_v = I + c H1 a_pv + h V,  k_d = c H1 b_p.
-/// ```
-///
-/// Every product with `Lambda = (L_p; L_v; L_r)` goes through the same two blocks,
-/// `S = L_v + L_r h/2` and `P = L_p + c H1^T S`:
-///
-/// ```text
-/// L_p' = a_pp^T P + c H0^T S,   L_v' = a_pv^T P + S + h V^T S + L_r h/2,   L_r' = L_r,
-/// Gamma^T Lambda = b_p^T P,
-/// ```
-///
-/// and with the yaw reset's `T = Pr R_new R_pre^T` the three `T^T P` share
-/// `Z = R_new^T Pr^T P`: `T^T P = R_pre Z` and `R_pre^T T^T P = Z`. So `Phi` and `Gamma` are
-/// never formed (the dense ones are the tests' reference).
-struct PassAdjoint {
-    /// Body noise -> residual drift in navigation axes, `C_t (I + N^)^-1`.
-    gain: Matrix3<f64>,
-    /// Navigation drift -> total body drift, `(I + N^) C_t^T`.
-    back: Matrix3<f64>,
-    /// The up drift from the gyros (yaw reset): `e_up e_up^T / N`, else zero.
-    up_from_gyros: Matrix3<f64>,
-    /// The residual drift of the noiseless record, navigation axes.
-    dn0: Vector3<f64>,
-    /// The body turn of every step, `q(h (u + dn0))`, and `h J_r` of its rotation vector: the
-    /// residual drift is the same on every step.
-    q_body: navigator::DeltaQuat,
-    j_r_h: Matrix3<f64>,
-    states: Vec<NavState>,
-    /// `E` of the state after the next step to take (`R(q)` of `states[i]` before step `i`):
-    /// each step's `E` before is the next step's after.
-    e_after: Matrix3<f64>,
-    lambda: Adjoint,
-}
-
-impl PassAdjoint {
-    fn new(chain: &LinearChain, k: usize, used: &GyroErrors) -> Result<Self, SingularCompensation> {
-        let o = &chain.orientations[k];
-        let omega_k = o.earth_rate_body(&chain.site);
-        let comp = Compensation::new(used, &omega_k)?;
-        let c_t = o.c_b_n;
-        let dn0 = c_t * comp.residual(&chain.truth.systematic_error(&omega_k));
-        let eps0 = match chain.alignment {
-            Alignment::Sensors => alignment::coarse_alignment_error(&chain.site, &dn0),
-            Alignment::Reference => Vector3::zeros(),
-        };
-        let mut states = Vec::with_capacity(chain.steps + 1);
-        let mut x = NavState::at_rest(eps0);
-        states.push(x);
-        for _ in 0..chain.steps {
-            navigator::step(&chain.nav, &mut x, &dn0);
-            states.push(x);
-        }
-        let up_from_gyros = if chain.nav.yaw_reset {
-            let e_up = Vector3::ith(UP, 1.0);
-            e_up * e_up.transpose() / chain.steps as f64
-        } else {
-            Matrix3::zeros()
-        };
-        let h = chain.nav.dt;
-        let b = (chain.nav.u + dn0) * h;
-        let kb = b.cross_matrix();
-        let j_r = Matrix3::identity() - kb * 0.5 + kb * kb / 6.0;
-        let last = states[chain.steps];
-        let mut lambda = Adjoint {
-            attitude: Matrix3::zeros(),
-            velocity: Matrix2x3::zeros(),
-            position: Matrix2x3::zeros(),
-        };
-        lambda.observe(chain, &last, chain.steps);
-        Ok(Self {
-            gain: c_t * comp.inverse(),
-            back: (Matrix3::identity() + used.n_matrix()) * c_t.transpose(),
-            up_from_gyros,
-            dn0,
-            q_body: navigator::DeltaQuat::from_rotation_vector(&b),
-            j_r_h: j_r * h,
-            e_after: rotation(&last.attitude),
-            states,
-            lambda,
-        })
-    }
-
-    /// `M(i)` of sample `i` (called for `i = N, N-1, ..., 1` in turn); steps the adjoint to
-    /// `i - 1` (see the type's doc for the blocks).
-    fn step(&mut self, chain: &LinearChain, i: usize) -> Matrix3<f64> {
-        let p = &chain.nav;
-        let h = p.dt;
-        let k = 1.0 / p.radius;
-        let tk = p.tan_lat * k;
-        let old = &self.states[i - 1];
-        let w_en = Vector3::new(old.v_e * k, old.v_e * tk, -old.v_n * k);
-        let a = -(p.u + w_en) * h;
-        let q_nav = navigator::DeltaQuat::from_rotation_vector(&a);
-        let q_pre = q_nav.mul(&old.attitude.mul(&self.q_body));
-        let r_nav = rotation(&q_nav);
-        let r_pre = rotation(&q_pre);
-        let (e_before, e_after) = (rotation(&old.attitude), self.e_after);
-        let c = 0.5 * p.gravity * h;
-        let l = &self.lambda;
-        let s = l.velocity + l.position * (0.5 * h);
-        let pm = l.attitude + tilt_transpose_times(&e_after, &s) * c;
-        // Q = T^T P, Z = R_pre^T Q.
-        let (q, z) = if p.yaw_reset {
-            // The reset's projection `Pr` (identity but for its Up row, which holds the
-            // quaternion's v_up at zero) on the left of T, transposed.
-            let w = 1.0 + self.states[i].attitude.s;
-            let v = self.states[i].attitude.v;
-            let mut pr = pm;
-            let up = pm.row(UP).into_owned();
-            pr.set_row(UP, &nalgebra::RowVector3::zeros());
-            let mut north = pr.row_mut(NORTH);
-            north += up * (v[EAST] / w);
-            let mut east = pr.row_mut(EAST);
-            east -= up * (v[NORTH] / w);
-            let z = e_after.tr_mul(&pr);
-            (r_pre * z, z)
-        } else {
-            (pm, r_pre.tr_mul(&pm))
-        };
-        // d d^n / d dn(i) = (b_p^T P)^T: rows navigation axes of the drift, columns of the input.
-        let y = z.tr_mul(&self.j_r_h);
-        // a_pv^T P = -h D_w^T J_l^T Q, with J_l D_w by its two columns (d / d v_n, d / d v_e).
-        let ka = a.cross_matrix();
-        let j_l = Matrix3::identity() + ka * 0.5 + ka * ka / 6.0;
-        let d_vn = j_l.column(EAST) * -k;
-        let d_ve = j_l.column(NORTH) * k + j_l.column(UP) * tk;
-        let a_pv_p = Matrix2x3::from_rows(&[(d_vn.transpose() * q), (d_ve.transpose() * q)]) * -h;
-        // V^T S, V = [[0, -(w_up + v_e tk)], [w_up, v_n tk]].
-        let w_up = 2.0 * p.u[UP] + old.v_e * tk;
-        let v_s = Matrix2x3::from_rows(&[
-            s.row(1) * w_up,
-            s.row(0) * -(w_up + old.v_e * tk) + s.row(1) * (old.v_n * tk),
-        ]);
-        let position = l.position;
-        self.lambda = Adjoint {
-            attitude: r_nav.tr_mul(&q) + tilt_transpose_times(&e_before, &s) * c,
-            velocity: a_pv_p + s + v_s * h + position * (0.5 * h),
-            position,
-        };
-        self.lambda.observe(chain, old, i - 1);
-        self.e_after = e_before;
-        self.back * (y + self.up_from_gyros) * self.gain
-    }
-
-    /// With sensor alignment, the weight of each alignment sample (once every sample is
-    /// stepped).
-    fn alignment(&self, chain: &LinearChain) -> Option<(Matrix3<f64>, usize)> {
-        if chain.alignment != Alignment::Sensors {
-            return None;
-        }
-        // alpha = atan2(d_e, U_n + d_n) of the mean residual drift over the alignment.
-        let (dn, de) = (chain.site.u_north() + self.dn0[NORTH], self.dn0[EAST]);
-        let r2 = dn * dn + de * de;
-        let mut grad = Vector3::zeros();
-        grad[NORTH] = -de / r2;
-        grad[EAST] = dn / r2;
-        // The initial attitude perturbation is a rotation about Up: d F / d alpha is the
-        // adjoint's row of phi_up at i = 0.
-        let d_nav_d_alpha = self.lambda.attitude.row(UP).transpose();
-        let m =
-            self.back * d_nav_d_alpha * grad.transpose() * self.gain / chain.alignment_steps as f64;
-        Some((m, chain.alignment_steps))
-    }
-}
-
-/// `R(q) = I + 2 w [v x] + 2 [v x]^2`, written out (`[v x]^2 = v v^T - |v|^2 I`).
-#[inline(always)]
-fn rotation(q: &navigator::DeltaQuat) -> Matrix3<f64> {
-    let w2 = 2.0 * (1.0 + q.s);
-    let [x, y, z] = [q.v.x, q.v.y, q.v.z];
-    let (xx, yy, zz) = (2.0 * x * x, 2.0 * y * y, 2.0 * z * z);
-    let (xy, xz, yz) = (2.0 * x * y, 2.0 * x * z, 2.0 * y * z);
-    Matrix3::new(
-        1.0 - yy - zz,
-        xy - w2 * z,
-        xz + w2 * y,
-        xy + w2 * z,
-        1.0 - xx - zz,
-        yz - w2 * x,
-        xz - w2 * y,
-        yz + w2 * x,
-        1.0 - xx - yy,
-    )
-}
-
-/// `H^T S` for the tilt map `H` of `E` (the horizontal rows of `d((E - I) e_up) = dphi x (E
-/// e_up)`, 2 x 3) and a 2 x 3 `S`, without forming `H`: with `c = E e_up`,
-/// `H = [[0, c_e, -c_up], [c_up, -c_n, 0]]` (rows north, east).
-#[inline(always)]
-fn tilt_transpose_times(e: &Matrix3<f64>, s: &Matrix2x3<f64>) -> Matrix3<f64> {
-    let col = e.column(UP);
-    let (n, e_row) = (s.row(0), s.row(1));
-    let mut out = Matrix3::zeros();
-    out.set_row(NORTH, &(e_row * col[UP]));
-    out.set_row(UP, &(n * col[EAST] - e_row * col[NORTH]));
-    out.set_row(EAST, &(n * -col[UP]));
-    out
-}
-
-/// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
-/// `J_l^-1 dphi`.
-fn left_jacobian_inverse(eps: &Vector3<f64>) -> Matrix3<f64> {
-    let k = eps.cross_matrix();
-    let t2 = eps.norm_squared();
-    let coef = if t2 < 1e-8 {
-        1.0 / 12.0 + t2 / 720.0
-    } else {
-        let t = t2.sqrt();
-        1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
-    };
-    Matrix3::identity() - k * 0.5 + k * k * coef
-}
-
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::model::alignment;
     use crate::model::coefficients::Misalignment;
     use crate::model::experiment::{Estimates, Experiment, Scratch, UnitNoise};
     use crate::model::identification;
     use crate::model::imu::GyroRecord;
+    use crate::model::navigator::{self, Compensation, NavState};
     use crate::model::noise::NoiseModel;
     use crate::model::output_errors;
-    use crate::model::prediction::covariance::{self, CovarianceBasis};
+    use crate::model::prediction::covariance;
     use crate::model::spec::test_spec;
     use crate::model::streams::{Phase, StreamKey};
 
@@ -786,6 +594,7 @@ pub(crate) mod tests {
     /// module doc states them: the reference of the blocks.
     mod dense {
         use super::super::*;
+        use crate::model::navigator::{self, NavState};
         use nalgebra::Matrix2;
 
         const STATE: usize = 7;
@@ -889,6 +698,20 @@ pub(crate) mod tests {
             (phi, gamma)
         }
 
+        /// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
+        /// `J_l^-1 dphi`.
+        fn left_jacobian_inverse(eps: &Vector3<f64>) -> Matrix3<f64> {
+            let k = eps.cross_matrix();
+            let t2 = eps.norm_squared();
+            let coef = if t2 < 1e-8 {
+                1.0 / 12.0 + t2 / 720.0
+            } else {
+                let t = t2.sqrt();
+                1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
+            };
+            Matrix3::identity() - k * 0.5 + k * k * coef
+        }
+
         /// `O^T` of the output map `dX = O ds`: rows = state, columns = the seven output errors
         /// `(v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`.
         pub(super) fn observe(x: &NavState) -> SMatrix<f64, STATE, 7> {
@@ -908,20 +731,29 @@ pub(crate) mod tests {
     }
     /// The weights of `M(i)` by the dense Jacobians `Phi`, `Gamma` and the dense output map,
     /// `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)`, as the module doc writes the step (and
-    /// as the prediction computed it before the blocks): the reference of [`PassAdjoint`].
+    /// as the prediction computed it before the blocks): the reference of the blocks
+    /// ([`adjoint`]).
     fn dense_weights(chain: &LinearChain, k: usize, used: &GyroErrors) -> Vec<Matrix3<f64>> {
-        let adjoint = PassAdjoint::new(chain, k, used).unwrap();
-        let states = &adjoint.states;
+        let setup = PassSetup::new(chain, k, used).unwrap();
         let n = chain.steps;
+        let mut states = vec![NavState::at_rest(setup.eps0)];
+        for i in 0..n {
+            let mut x = states[i];
+            navigator::step(&chain.nav, &mut x, &setup.dn0);
+            states.push(x);
+        }
+        let mut up_from_gyros = Matrix3::zeros();
+        if chain.nav.yaw_reset {
+            up_from_gyros[(UP, UP)] = 1.0 / n as f64;
+        }
         let mut lambda = dense::observe(&states[n]) * dense::output_weight(chain, n);
         let mut out = vec![Matrix3::zeros(); n];
         for i in (1..=n).rev() {
-            let (phi, gamma) =
-                dense::step_jacobian(chain, &states[i - 1], &states[i], &adjoint.dn0);
+            let (phi, gamma) = dense::step_jacobian(chain, &states[i - 1], &states[i], &setup.dn0);
             let y = (gamma.transpose() * lambda).transpose();
             lambda = phi.transpose() * lambda
                 + dense::observe(&states[i - 1]) * dense::output_weight(chain, i - 1);
-            out[i - 1] = adjoint.back * (y + adjoint.up_from_gyros) * adjoint.gain;
+            out[i - 1] = setup.back * (y + up_from_gyros) * setup.gain;
         }
         out
     }
