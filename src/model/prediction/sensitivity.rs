@@ -57,19 +57,24 @@
 //!
 //! Frames and signs as in [`crate::model::navigator`] and [`crate::model::output_errors`].
 
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, SMatrix, Vector3};
+mod adjoint;
 
-use crate::model::alignment::{self, Alignment};
+use std::ops::Range;
+
+use nalgebra::{Matrix2x3, Matrix3, SMatrix, Vector3};
+
+use crate::model::alignment::Alignment;
 use crate::model::coefficients::GyroErrors;
 use crate::model::error_model;
-use crate::model::navigator::{self, Compensation, NavParams, NavState, SingularCompensation};
+use crate::model::lanes;
+use crate::model::navigator::{NavParams, SingularCompensation};
 use crate::model::polyfit::{ChebyshevFit, FitError};
+use crate::model::prediction::covariance::CovarianceBasis;
 use crate::model::site::{EAST, NORTH, Site, UP};
 use crate::model::spec::{ExperimentSpec, Method};
 use crate::model::turntable::Orientation;
 
-/// Number of states of the tangent-linear navigator: attitude (3), velocities (2), positions (2).
-const STATE: usize = 7;
+use adjoint::PassSetup;
 
 /// With sensor alignment, the weight of each alignment sample (all alike: the alignment uses
 /// their mean) and their number; `None` with reference alignment.
@@ -124,7 +129,8 @@ pub struct LinearChain {
     /// Per-sample weights of the means of the fitted polynomial and of its derivative.
     value_weights: Vec<f64>,
     derivative_weights: Vec<f64>,
-    a_full: SMatrix<f64, 7, 7>,
+    /// The constant parts of the drifts' weights on the output errors.
+    outputs: OutputWeights,
     steps: usize,
     alignment: Alignment,
     alignment_steps: usize,
@@ -143,7 +149,7 @@ impl LinearChain {
             nav: NavParams::new(&spec.site, spec.dt(), spec.yaw_reset),
             value_weights: fit.sample_value_weights().to_vec(),
             derivative_weights: fit.sample_derivative_weights().to_vec(),
-            a_full: error_model::full(&spec.site),
+            outputs: OutputWeights::new(&error_model::full(&spec.site), spec.yaw_reset),
             steps,
             alignment: spec.alignment,
             alignment_steps: spec.alignment_samples,
@@ -186,265 +192,154 @@ impl LinearChain {
         k: usize,
         used: &GyroErrors,
     ) -> Result<DriftWeights, SingularCompensation> {
-        let mut back = PassAdjoint::new(self, k, used)?;
-        let mut autonomous = vec![Matrix3::zeros(); self.steps];
-        for i in (1..=self.steps).rev() {
-            autonomous[i - 1] = back.step(self, i);
-        }
+        let setup = vec![vec![PassSetup::new(self, k, used)?]];
+        let mut collect = adjoint::Collect(Vec::with_capacity(self.steps));
+        let up = adjoint::backward::<f64, _>(self, &setup, &mut collect);
+        let mut autonomous = collect.0;
+        autonomous.reverse();
         Ok(DriftWeights {
             autonomous,
-            alignment: back.alignment(self),
+            alignment: setup[0][0].alignment(self, &up[0][0]),
         })
     }
 
-    /// The paper method's weights of orientation `k` in every pass at once (`used[p]` is the
-    /// estimate in use in pass `p`), handed sample by sample, from the last to the first, to
-    /// `sink([M_0(i), M_1(i), ...])` without being stored; returns each pass's alignment
-    /// weights.
-    pub fn paper_weights_backward(
+    /// The paper method's covariance sums of orientations `ks` (0-based, at most 8) in every pass
+    /// (`used[p]` is the estimate in use in pass `p`), without storing the weights: one backward
+    /// pass of every pass, the orientations stepped together one per vector lane (the same
+    /// results as one at a time, bit for bit). `taus` are the bias-instability correlation times
+    /// the sums serve ([`crate::model::prediction::covariance::correlation_times`]).
+    ///
+    /// # Panics
+    /// If `ks` is empty or holds more than 8 orientations.
+    pub fn paper_sums(
         &self,
-        k: usize,
+        ks: Range<usize>,
         used: &[GyroErrors],
-        mut sink: impl FnMut(&[Matrix3<f64>]),
-    ) -> Result<Vec<AlignmentWeights>, SingularCompensation> {
-        let mut passes = used
+        taus: &[(usize, f64)],
+    ) -> Result<Vec<PaperSums>, CompensationFailure> {
+        let count = ks.len();
+        let lanes = [1, 2, 4, 8]
+            .into_iter()
+            .find(|&n| n >= count && count > 0)
+            .expect("1 to 8 orientations");
+        // Lanes beyond the orientations repeat the last one (their sums are dropped).
+        let setups = used
             .iter()
-            .map(|u| PassAdjoint::new(self, k, u))
+            .enumerate()
+            .map(|(pass, u)| {
+                (0..lanes)
+                    .map(|l| {
+                        let k = ks.start + l.min(count - 1);
+                        PassSetup::new(self, k, u).map_err(|source| CompensationFailure {
+                            pass: pass as u32,
+                            orientation: k,
+                            source,
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+            })
             .collect::<Result<Vec<_>, _>>()?;
-        let mut m = vec![Matrix3::zeros(); passes.len()];
-        for i in (1..=self.steps).rev() {
-            for (mp, pass) in m.iter_mut().zip(&mut passes) {
-                *mp = pass.step(self, i);
-            }
-            sink(&m);
-        }
-        Ok(passes.iter().map(|p| p.alignment(self)).collect())
+        let kernel = adjoint::SumsKernel {
+            chain: self,
+            setups: &setups,
+            taus,
+        };
+        let mut out = lanes::dispatch(lanes, kernel);
+        out.truncate(count);
+        Ok(out
+            .into_iter()
+            .map(|o| PaperSums {
+                pairs: o.pairs,
+                autonomous: o.totals,
+                alignment: o.alignment,
+            })
+            .collect())
     }
+}
 
-    /// `dF / dX_i = wd_i e_f - wv_i A^T e_f` per drift axis (columns), for the components of
-    /// `F` that are drifts: north `F_1`, east `F_3`, and up `F_6` without yaw reset.
-    fn output_weight(&self, i: usize) -> SMatrix<f64, 7, 3> {
-        let (outputs, c): (&[(usize, usize)], usize) = if self.nav.yaw_reset {
+/// The paper method's sums of one orientation over every pass ([`LinearChain::paper_sums`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PaperSums {
+    /// The covariance sums of the autonomous weights of every pair of passes
+    /// ([`crate::model::prediction::covariance::PairSums::pair_index`] order).
+    pub pairs: Vec<CovarianceBasis>,
+    /// Per pass, `sum_i M(i)` over the autonomous samples.
+    pub autonomous: Vec<Matrix3<f64>>,
+    /// Per pass, the alignment weights.
+    pub alignment: Vec<AlignmentWeights>,
+}
+
+/// An estimate in use cannot compensate the gyros of an orientation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompensationFailure {
+    /// The pass of the estimate.
+    pub pass: u32,
+    /// The orientation, 0-based.
+    pub orientation: usize,
+    /// The failure.
+    pub source: SingularCompensation,
+}
+
+/// Output rows (of `X = (v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`) of the attitude errors
+/// `eps` in navigation-axis order (north, up, east), of the velocities `(v_n, v_e)` and of the
+/// positions `(r_n, r_e)`: the output map `dX = O ds` is `eps = J_l(eps)^-1 dphi` on the first
+/// and the identity on the state's own velocities and positions.
+const EPS_OUTPUTS: [usize; 3] = [1, 6, 3];
+const VELOCITY_OUTPUTS: [usize; 2] = [2, 0];
+const POSITION_OUTPUTS: [usize; 2] = [4, 5];
+
+/// The weights of the identified drifts on the output errors of sample `i`,
+/// `G_i = dF / dX_i = wd_i E - wv_i A` (7 outputs x 3 drift axes, navigation axes), for the
+/// components of `F` that are drifts: north `F_1`, east `F_3`, and up `F_6` without yaw reset.
+/// `E` picks the drift's own component of `X` and `A` holds the error model's rows of those
+/// components (columns 0..6 with yaw reset: the reduced model). Both are constant: they are
+/// stored once per chain, by the blocks of outputs that [`Adjoint::observe`] maps to the state
+/// (`E` is nonzero on the attitude outputs only).
+#[derive(Debug, Clone)]
+struct OutputWeights {
+    /// `E` on the attitude outputs (rows north, up, east).
+    direct: Matrix3<f64>,
+    /// `A` on the attitude outputs, the velocities and the positions.
+    eps: Matrix3<f64>,
+    velocity: Matrix2x3<f64>,
+    position: Matrix2x3<f64>,
+}
+
+impl OutputWeights {
+    fn new(a_full: &SMatrix<f64, 7, 7>, yaw_reset: bool) -> Self {
+        let (outputs, c): (&[(usize, usize)], usize) = if yaw_reset {
             (&[(1, NORTH), (3, EAST)], 6)
         } else {
             (&[(1, NORTH), (3, EAST), (6, UP)], 7)
         };
-        let mut g = SMatrix::<f64, 7, 3>::zeros();
+        let (mut e, mut a) = (SMatrix::<f64, 7, 3>::zeros(), SMatrix::<f64, 7, 3>::zeros());
         for &(f, axis) in outputs {
+            e[(f, axis)] = 1.0;
             for j in 0..c {
-                let direct = if j == f {
-                    self.derivative_weights[i]
-                } else {
-                    0.0
-                };
-                g[(j, axis)] = direct - self.value_weights[i] * self.a_full[(f, j)];
+                a[(j, axis)] = a_full[(f, j)];
             }
         }
-        g
-    }
-
-    /// The Jacobians of one navigator step from `old` to `new` with the residual drift `dn`:
-    /// `ds' = Phi ds + Gamma ddn`.
-    fn step_jacobian(
-        &self,
-        old: &NavState,
-        new: &NavState,
-        dn: &Vector3<f64>,
-    ) -> (SMatrix<f64, STATE, STATE>, SMatrix<f64, STATE, 3>) {
-        let p = &self.nav;
-        let h = p.dt;
-        let k = 1.0 / p.radius;
-        let tk = p.tan_lat * k;
-        let i3 = Matrix3::identity();
-        let w_en = Vector3::new(old.v_e * k, old.v_e * tk, -old.v_n * k);
-        let a = -(p.u + w_en) * h;
-        let b = (p.u + dn) * h;
-        let q_nav = navigator::DeltaQuat::from_rotation_vector(&a);
-        let q_body = navigator::DeltaQuat::from_rotation_vector(&b);
-        let q_pre = q_nav.mul(&old.attitude.mul(&q_body));
-        let r_nav = i3 + q_nav.matrix_minus_identity();
-        let r_pre = i3 + q_pre.matrix_minus_identity();
-        let r_new = i3 + new.attitude.matrix_minus_identity();
-        let (ka, kb) = (a.cross_matrix(), b.cross_matrix());
-        let j_l = i3 + ka * 0.5 + ka * ka / 6.0;
-        let j_r = i3 - kb * 0.5 + kb * kb / 6.0;
-        let t = if p.yaw_reset {
-            // The reset turns about Up by alpha, R_up = R_new R_pre^T, then holds v_up at zero.
-            let w = 1.0 + new.attitude.s;
-            let v = new.attitude.v;
-            let mut proj = i3;
-            proj[(UP, NORTH)] = v[EAST] / w;
-            proj[(UP, UP)] = 0.0;
-            proj[(UP, EAST)] = -v[NORTH] / w;
-            proj * r_new * r_pre.transpose()
-        } else {
-            i3
-        };
-        // d w_en / d (v_n, v_e).
-        let d_w = nalgebra::Matrix3x2::new(0.0, k, 0.0, tk, -k, 0.0);
-        let a_pp = t * r_nav;
-        let a_pv = -(t * j_l * d_w) * h;
-        let b_p = t * r_pre * j_r * h;
-        // Horizontal rows of d((E - I) e_up) = dphi x (E e_up).
-        let tilt = |r: &Matrix3<f64>| -> Matrix2x3<f64> {
-            let c = r.column(UP);
-            Matrix2x3::new(0.0, c[EAST], -c[UP], c[UP], -c[NORTH], 0.0)
-        };
-        let (h0, h1) = (
-            tilt(&(i3 + old.attitude.matrix_minus_identity())),
-            tilt(&r_new),
-        );
-        let half_g_h = 0.5 * p.gravity * h;
-        let w_up = 2.0 * p.u[UP] + old.v_e * tk;
-        let v = Matrix2::new(0.0, -(w_up + old.v_e * tk), w_up, old.v_n * tk);
-        let k_p = (h0 + h1 * a_pp) * half_g_h;
-        let k_v = Matrix2::identity() + h1 * a_pv * half_g_h + v * h;
-        let k_d = h1 * b_p * half_g_h;
-        let mut phi = SMatrix::<f64, STATE, STATE>::zeros();
-        phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&a_pp);
-        phi.fixed_view_mut::<3, 2>(0, 3).copy_from(&a_pv);
-        phi.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_p);
-        phi.fixed_view_mut::<2, 2>(3, 3).copy_from(&k_v);
-        phi.fixed_view_mut::<2, 3>(5, 0)
-            .copy_from(&(k_p * (0.5 * h)));
-        phi.fixed_view_mut::<2, 2>(5, 3)
-            .copy_from(&((Matrix2::identity() + k_v) * (0.5 * h)));
-        phi.fixed_view_mut::<2, 2>(5, 5)
-            .copy_from(&Matrix2::identity());
-        let mut gamma = SMatrix::<f64, STATE, 3>::zeros();
-        gamma.fixed_view_mut::<3, 3>(0, 0).copy_from(&b_p);
-        gamma.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_d);
-        gamma
-            .fixed_view_mut::<2, 3>(5, 0)
-            .copy_from(&(k_d * (0.5 * h)));
-        (phi, gamma)
-    }
-}
-
-/// The backward (adjoint) pass of the paper method's chain in one orientation and pass: the
-/// noiseless trajectory, and the adjoint state `Lambda_i` (rows: state, columns: the navigation
-/// axes of the identified drift), stepped from `i = N` down to 0.
-struct PassAdjoint {
-    /// Body noise -> residual drift in navigation axes, `C_t (I + N^)^-1`.
-    gain: Matrix3<f64>,
-    /// Navigation drift -> total body drift, `(I + N^) C_t^T`.
-    back: Matrix3<f64>,
-    /// The up drift from the gyros (yaw reset): `e_up e_up^T / N`, else zero.
-    up_from_gyros: Matrix3<f64>,
-    /// The residual drift of the noiseless record, navigation axes.
-    dn0: Vector3<f64>,
-    states: Vec<NavState>,
-    lambda: SMatrix<f64, STATE, 3>,
-}
-
-impl PassAdjoint {
-    fn new(chain: &LinearChain, k: usize, used: &GyroErrors) -> Result<Self, SingularCompensation> {
-        let o = &chain.orientations[k];
-        let omega_k = o.earth_rate_body(&chain.site);
-        let comp = Compensation::new(used, &omega_k)?;
-        let c_t = o.c_b_n;
-        let dn0 = c_t * comp.residual(&chain.truth.systematic_error(&omega_k));
-        let eps0 = match chain.alignment {
-            Alignment::Sensors => alignment::coarse_alignment_error(&chain.site, &dn0),
-            Alignment::Reference => Vector3::zeros(),
-        };
-        let mut states = Vec::with_capacity(chain.steps + 1);
-        let mut x = NavState::at_rest(eps0);
-        states.push(x);
-        for _ in 0..chain.steps {
-            navigator::step(&chain.nav, &mut x, &dn0);
-            states.push(x);
-        }
-        let up_from_gyros = if chain.nav.yaw_reset {
-            let e_up = Vector3::ith(UP, 1.0);
-            e_up * e_up.transpose() / chain.steps as f64
-        } else {
-            Matrix3::zeros()
-        };
-        let lambda = observe(&states[chain.steps]) * chain.output_weight(chain.steps);
-        Ok(Self {
-            gain: c_t * comp.inverse(),
-            back: (Matrix3::identity() + used.n_matrix()) * c_t.transpose(),
-            up_from_gyros,
-            dn0,
-            states,
-            lambda,
-        })
-    }
-
-    /// `M(i)` of sample `i` (called for `i = N, N-1, ..., 1` in turn); steps the adjoint to
-    /// `i - 1`.
-    fn step(&mut self, chain: &LinearChain, i: usize) -> Matrix3<f64> {
-        let (phi, gamma) = chain.step_jacobian(&self.states[i - 1], &self.states[i], &self.dn0);
-        // d d^n / d dn(i): rows navigation axes of the drift, columns of the input.
-        let y = (gamma.transpose() * self.lambda).transpose();
-        self.lambda = phi.transpose() * self.lambda
-            + observe(&self.states[i - 1]) * chain.output_weight(i - 1);
-        self.back * (y + self.up_from_gyros) * self.gain
-    }
-
-    /// With sensor alignment, the weight of each alignment sample (once every sample is
-    /// stepped).
-    fn alignment(&self, chain: &LinearChain) -> Option<(Matrix3<f64>, usize)> {
-        if chain.alignment != Alignment::Sensors {
-            return None;
-        }
-        // alpha = atan2(d_e, U_n + d_n) of the mean residual drift over the alignment.
-        let (dn, de) = (chain.site.u_north() + self.dn0[NORTH], self.dn0[EAST]);
-        let r2 = dn * dn + de * de;
-        let mut grad = Vector3::zeros();
-        grad[NORTH] = -de / r2;
-        grad[EAST] = dn / r2;
-        // The initial attitude perturbation is a rotation about Up: d F / d alpha is the
-        // adjoint's row of phi_up at i = 0.
-        let d_nav_d_alpha = self.lambda.row(1).transpose();
-        let m =
-            self.back * d_nav_d_alpha * grad.transpose() * self.gain / chain.alignment_steps as f64;
-        Some((m, chain.alignment_steps))
-    }
-}
-
-/// `O^T` of the output map `dX = O ds`: rows = state, columns = the seven output errors
-/// `(v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`.
-fn observe(x: &NavState) -> SMatrix<f64, STATE, 7> {
-    let j_inv = left_jacobian_inverse(&x.attitude.rotation_vector());
-    let mut o = SMatrix::<f64, 7, STATE>::zeros();
-    o[(0, 4)] = 1.0;
-    o[(2, 3)] = 1.0;
-    o[(4, 5)] = 1.0;
-    o[(5, 6)] = 1.0;
-    for (row, axis) in [(1, NORTH), (3, EAST), (6, UP)] {
-        for j in 0..3 {
-            o[(row, j)] = j_inv[(axis, j)];
+        Self {
+            direct: Matrix3::from_fn(|r, c| e[(EPS_OUTPUTS[r], c)]),
+            eps: Matrix3::from_fn(|r, c| a[(EPS_OUTPUTS[r], c)]),
+            velocity: Matrix2x3::from_fn(|r, c| a[(VELOCITY_OUTPUTS[r], c)]),
+            position: Matrix2x3::from_fn(|r, c| a[(POSITION_OUTPUTS[r], c)]),
         }
     }
-    o.transpose()
-}
-
-/// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
-/// `J_l^-1 dphi`.
-fn left_jacobian_inverse(eps: &Vector3<f64>) -> Matrix3<f64> {
-    let k = eps.cross_matrix();
-    let t2 = eps.norm_squared();
-    let coef = if t2 < 1e-8 {
-        1.0 / 12.0 + t2 / 720.0
-    } else {
-        let t = t2.sqrt();
-        1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
-    };
-    Matrix3::identity() - k * 0.5 + k * k * coef
 }
 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::model::alignment;
     use crate::model::coefficients::Misalignment;
     use crate::model::experiment::{Estimates, Experiment, Scratch, UnitNoise};
     use crate::model::identification;
     use crate::model::imu::GyroRecord;
+    use crate::model::navigator::{self, Compensation, NavState};
     use crate::model::noise::NoiseModel;
     use crate::model::output_errors;
-    use crate::model::prediction::covariance::{self, CovarianceBasis};
+    use crate::model::prediction::covariance;
     use crate::model::spec::test_spec;
     use crate::model::streams::{Phase, StreamKey};
 
@@ -693,6 +588,204 @@ pub(crate) mod tests {
             m
         });
         (out, alignment)
+    }
+
+    /// The dense Jacobians of one navigator step and the dense output map, written as the
+    /// module doc states them: the reference of the blocks.
+    mod dense {
+        use super::super::*;
+        use crate::model::navigator::{self, NavState};
+        use nalgebra::Matrix2;
+
+        const STATE: usize = 7;
+        /// `dF / dX_i = wd_i e_f - wv_i A^T e_f` per drift axis (columns), for the components of
+        /// `F` that are drifts: north `F_1`, east `F_3`, and up `F_6` without yaw reset.
+        pub(super) fn output_weight(chain: &LinearChain, i: usize) -> SMatrix<f64, 7, 3> {
+            let (outputs, c): (&[(usize, usize)], usize) = if chain.nav.yaw_reset {
+                (&[(1, NORTH), (3, EAST)], 6)
+            } else {
+                (&[(1, NORTH), (3, EAST), (6, UP)], 7)
+            };
+            let a_full = error_model::full(&chain.site);
+            let mut g = SMatrix::<f64, 7, 3>::zeros();
+            for &(f, axis) in outputs {
+                for j in 0..c {
+                    let direct = if j == f {
+                        chain.derivative_weights[i]
+                    } else {
+                        0.0
+                    };
+                    g[(j, axis)] = direct - chain.value_weights[i] * a_full[(f, j)];
+                }
+            }
+            g
+        }
+
+        /// The Jacobians of one navigator step from `old` to `new` with the residual drift `dn`:
+        /// `ds' = Phi ds + Gamma ddn`.
+        pub(super) fn step_jacobian(
+            chain: &LinearChain,
+            old: &NavState,
+            new: &NavState,
+            dn: &Vector3<f64>,
+        ) -> (SMatrix<f64, STATE, STATE>, SMatrix<f64, STATE, 3>) {
+            let p = &chain.nav;
+            let h = p.dt;
+            let k = 1.0 / p.radius;
+            let tk = p.tan_lat * k;
+            let i3 = Matrix3::identity();
+            let w_en = Vector3::new(old.v_e * k, old.v_e * tk, -old.v_n * k);
+            let a = -(p.u + w_en) * h;
+            let b = (p.u + dn) * h;
+            let q_nav = navigator::DeltaQuat::from_rotation_vector(&a);
+            let q_body = navigator::DeltaQuat::from_rotation_vector(&b);
+            let q_pre = q_nav.mul(&old.attitude.mul(&q_body));
+            let r_nav = i3 + q_nav.matrix_minus_identity();
+            let r_pre = i3 + q_pre.matrix_minus_identity();
+            let r_new = i3 + new.attitude.matrix_minus_identity();
+            let (ka, kb) = (a.cross_matrix(), b.cross_matrix());
+            let j_l = i3 + ka * 0.5 + ka * ka / 6.0;
+            let j_r = i3 - kb * 0.5 + kb * kb / 6.0;
+            let t = if p.yaw_reset {
+                // The reset turns about Up by alpha, R_up = R_new R_pre^T, then holds v_up at zero.
+                let w = 1.0 + new.attitude.s;
+                let v = new.attitude.v;
+                let mut proj = i3;
+                proj[(UP, NORTH)] = v[EAST] / w;
+                proj[(UP, UP)] = 0.0;
+                proj[(UP, EAST)] = -v[NORTH] / w;
+                proj * r_new * r_pre.transpose()
+            } else {
+                i3
+            };
+            // d w_en / d (v_n, v_e).
+            let d_w = nalgebra::Matrix3x2::new(0.0, k, 0.0, tk, -k, 0.0);
+            let a_pp = t * r_nav;
+            let a_pv = -(t * j_l * d_w) * h;
+            let b_p = t * r_pre * j_r * h;
+            // Horizontal rows of d((E - I) e_up) = dphi x (E e_up).
+            let tilt = |r: &Matrix3<f64>| -> Matrix2x3<f64> {
+                let c = r.column(UP);
+                Matrix2x3::new(0.0, c[EAST], -c[UP], c[UP], -c[NORTH], 0.0)
+            };
+            let (h0, h1) = (
+                tilt(&(i3 + old.attitude.matrix_minus_identity())),
+                tilt(&r_new),
+            );
+            let half_g_h = 0.5 * p.gravity * h;
+            let w_up = 2.0 * p.u[UP] + old.v_e * tk;
+            let v = Matrix2::new(0.0, -(w_up + old.v_e * tk), w_up, old.v_n * tk);
+            let k_p = (h0 + h1 * a_pp) * half_g_h;
+            let k_v = Matrix2::identity() + h1 * a_pv * half_g_h + v * h;
+            let k_d = h1 * b_p * half_g_h;
+            let mut phi = SMatrix::<f64, STATE, STATE>::zeros();
+            phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&a_pp);
+            phi.fixed_view_mut::<3, 2>(0, 3).copy_from(&a_pv);
+            phi.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_p);
+            phi.fixed_view_mut::<2, 2>(3, 3).copy_from(&k_v);
+            phi.fixed_view_mut::<2, 3>(5, 0)
+                .copy_from(&(k_p * (0.5 * h)));
+            phi.fixed_view_mut::<2, 2>(5, 3)
+                .copy_from(&((Matrix2::identity() + k_v) * (0.5 * h)));
+            phi.fixed_view_mut::<2, 2>(5, 5)
+                .copy_from(&Matrix2::identity());
+            let mut gamma = SMatrix::<f64, STATE, 3>::zeros();
+            gamma.fixed_view_mut::<3, 3>(0, 0).copy_from(&b_p);
+            gamma.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_d);
+            gamma
+                .fixed_view_mut::<2, 3>(5, 0)
+                .copy_from(&(k_d * (0.5 * h)));
+            (phi, gamma)
+        }
+
+        /// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
+        /// `J_l^-1 dphi`.
+        fn left_jacobian_inverse(eps: &Vector3<f64>) -> Matrix3<f64> {
+            let k = eps.cross_matrix();
+            let t2 = eps.norm_squared();
+            let coef = if t2 < 1e-8 {
+                1.0 / 12.0 + t2 / 720.0
+            } else {
+                let t = t2.sqrt();
+                1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
+            };
+            Matrix3::identity() - k * 0.5 + k * k * coef
+        }
+
+        /// `O^T` of the output map `dX = O ds`: rows = state, columns = the seven output errors
+        /// `(v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`.
+        pub(super) fn observe(x: &NavState) -> SMatrix<f64, STATE, 7> {
+            let j_inv = left_jacobian_inverse(&x.attitude.rotation_vector());
+            let mut o = SMatrix::<f64, 7, STATE>::zeros();
+            o[(0, 4)] = 1.0;
+            o[(2, 3)] = 1.0;
+            o[(4, 5)] = 1.0;
+            o[(5, 6)] = 1.0;
+            for (row, axis) in [(1, NORTH), (3, EAST), (6, UP)] {
+                for j in 0..3 {
+                    o[(row, j)] = j_inv[(axis, j)];
+                }
+            }
+            o.transpose()
+        }
+    }
+    /// The weights of `M(i)` by the dense Jacobians `Phi`, `Gamma` and the dense output map,
+    /// `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)`, as the module doc writes the step (and
+    /// as the prediction computed it before the blocks): the reference of the blocks
+    /// ([`adjoint`]).
+    fn dense_weights(chain: &LinearChain, k: usize, used: &GyroErrors) -> Vec<Matrix3<f64>> {
+        let setup = PassSetup::new(chain, k, used).unwrap();
+        let n = chain.steps;
+        let mut states = vec![NavState::at_rest(setup.eps0)];
+        for i in 0..n {
+            let mut x = states[i];
+            navigator::step(&chain.nav, &mut x, &setup.dn0);
+            states.push(x);
+        }
+        let mut up_from_gyros = Matrix3::zeros();
+        if chain.nav.yaw_reset {
+            up_from_gyros[(UP, UP)] = 1.0 / n as f64;
+        }
+        let mut lambda = dense::observe(&states[n]) * dense::output_weight(chain, n);
+        let mut out = vec![Matrix3::zeros(); n];
+        for i in (1..=n).rev() {
+            let (phi, gamma) = dense::step_jacobian(chain, &states[i - 1], &states[i], &setup.dn0);
+            let y = (gamma.transpose() * lambda).transpose();
+            lambda = phi.transpose() * lambda
+                + dense::observe(&states[i - 1]) * dense::output_weight(chain, i - 1);
+            out[i - 1] = setup.back * (y + up_from_gyros) * setup.gain;
+        }
+        out
+    }
+
+    #[test]
+    fn the_adjoint_by_blocks_is_the_dense_adjoint() {
+        // Every sample's weight, in every mode, far from rest (first pass) and near it: the
+        // blocks only reorder the arithmetic.
+        for (yaw_reset, alignment) in [
+            (true, Alignment::Reference),
+            (false, Alignment::Reference),
+            (true, Alignment::Sensors),
+            (false, Alignment::Sensors),
+        ] {
+            let spec = short_spec(yaw_reset, alignment);
+            let chain = LinearChain::new(&spec).unwrap();
+            for (used, k) in [(GyroErrors::zero(), 1), (near_truth(&spec), 6)] {
+                let w = chain.weights(Method::Paper, k, &used).unwrap();
+                let dense = dense_weights(&chain, k, &used);
+                let scale = dense.iter().map(|m| m.abs().max()).fold(0.0, f64::max);
+                let worst = dense
+                    .iter()
+                    .zip(&w.autonomous)
+                    .map(|(a, b)| (a - b).abs().max())
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst <= 1e-13 * scale,
+                    "yaw_reset {yaw_reset}, {alignment:?}, k {k}: {:e}",
+                    worst / scale
+                );
+            }
+        }
     }
 
     #[test]
