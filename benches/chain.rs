@@ -165,9 +165,10 @@ fn sequence_pass(c: &mut Criterion) {
 
 /// The prediction of one grid point of the paper's experiment (600 s at 100 Hz, 12 orientations,
 /// the first pass and one feedback pass): every orientation's sums (the backward pass through the
-/// linearised chain of each pass), the feedback's propagation and the predictions of one noise
-/// level, on one thread. The noiseless chain (`Plan::new`) is built once, outside. Throughput in
-/// adjoint steps (orientations x passes x samples).
+/// linearised chain of each pass, in batches of orientations at the CPU's widest width, as
+/// `fogcal predict` and `fogcal run` compute them), the feedback's propagation and the
+/// predictions of one noise level, on one thread. The noiseless chain (`Plan::new`) is built
+/// once, outside. Throughput in adjoint steps (orientations x passes x samples).
 fn prediction(c: &mut Criterion) {
     let mut raw: RawConfig = toml::from_str(PAPER_TOML).unwrap();
     raw.noise.sigma_rad_s = Some(RawGrid::List(vec![1e-7]));
@@ -183,8 +184,10 @@ fn prediction(c: &mut Criterion) {
     g.throughput(Throughput::Elements(steps));
     g.bench_function("paper_600s_100Hz", |b| {
         b.iter(|| {
-            let sums: Vec<_> = (0..plan.orientation_count())
-                .map(|k| plan.orientation_sums(k, &taus).unwrap())
+            let sums: Vec<_> = plan
+                .orientation_batches(Width::detect())
+                .into_iter()
+                .flat_map(|ks| plan.batch_sums(ks, &taus).unwrap())
                 .collect();
             let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
             plan.predict(

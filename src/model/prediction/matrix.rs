@@ -1,5 +1,5 @@
 //! Small matrices whose entries are vector lanes ([`crate::model::lanes`]): the 3x3 and 2x3
-//! blocks of the prediction's backward pass and covariance sums, for `V::N` orientations at
+//! (and 3x2, 2x2) blocks of the prediction's backward pass and covariance sums, for `V::N` orientations at
 //! once.
 //!
 //! Row-major arrays, `m[r][c]`; the products are written out as loops over the indices (no
@@ -12,17 +12,15 @@ use nalgebra::Matrix3;
 
 use crate::model::lanes::Lanes;
 
-/// `R x 3` (rows of three lanes each).
-pub(crate) type Rows<V, const R: usize> = [[V; 3]; R];
+/// `R x C`, row-major.
+pub(crate) type Mat<V, const R: usize, const C: usize> = [[V; C]; R];
 /// 3x3.
-pub(crate) type M3<V> = Rows<V, 3>;
-/// 2x3.
-pub(crate) type M23<V> = Rows<V, 2>;
+pub(crate) type M3<V> = Mat<V, 3, 3>;
 
 /// Zeros.
 #[inline(always)]
-pub(crate) fn zeros<V: Lanes, const R: usize>() -> Rows<V, R> {
-    [[V::splat(0.0); 3]; R]
+pub(crate) fn zeros<V: Lanes, const R: usize, const C: usize>() -> Mat<V, R, C> {
+    [[V::splat(0.0); C]; R]
 }
 
 /// Every lane `m`.
@@ -55,12 +53,30 @@ pub(crate) fn lane<V: Lanes>(m: &M3<V>, l: usize) -> Matrix3<f64> {
     Matrix3::from_fn(|r, c| m[r][c].lane(l))
 }
 
+/// The columns `cols` of `m`.
+#[inline(always)]
+pub(crate) fn columns<V: Lanes, const R: usize, const C: usize, const K: usize>(
+    m: &Mat<V, R, K>,
+    cols: &[usize; C],
+) -> Mat<V, R, C> {
+    let mut out = zeros();
+    for r in 0..R {
+        for (x, &c) in cols.iter().enumerate() {
+            out[r][x] = m[r][c];
+        }
+    }
+    out
+}
+
 /// `a + b`.
 #[inline(always)]
-pub(crate) fn add<V: Lanes, const R: usize>(a: &Rows<V, R>, b: &Rows<V, R>) -> Rows<V, R> {
+pub(crate) fn add<V: Lanes, const R: usize, const C: usize>(
+    a: &Mat<V, R, C>,
+    b: &Mat<V, R, C>,
+) -> Mat<V, R, C> {
     let mut out = *a;
     for r in 0..R {
-        for c in 0..3 {
+        for c in 0..C {
             out[r][c] = a[r][c] + b[r][c];
         }
     }
@@ -69,10 +85,13 @@ pub(crate) fn add<V: Lanes, const R: usize>(a: &Rows<V, R>, b: &Rows<V, R>) -> R
 
 /// `a - b`.
 #[inline(always)]
-pub(crate) fn sub<V: Lanes, const R: usize>(a: &Rows<V, R>, b: &Rows<V, R>) -> Rows<V, R> {
+pub(crate) fn sub<V: Lanes, const R: usize, const C: usize>(
+    a: &Mat<V, R, C>,
+    b: &Mat<V, R, C>,
+) -> Mat<V, R, C> {
     let mut out = *a;
     for r in 0..R {
-        for c in 0..3 {
+        for c in 0..C {
             out[r][c] = a[r][c] - b[r][c];
         }
     }
@@ -81,10 +100,13 @@ pub(crate) fn sub<V: Lanes, const R: usize>(a: &Rows<V, R>, b: &Rows<V, R>) -> R
 
 /// `a x`.
 #[inline(always)]
-pub(crate) fn scale<V: Lanes, const R: usize>(a: &Rows<V, R>, x: V) -> Rows<V, R> {
+pub(crate) fn scale<V: Lanes, const R: usize, const C: usize>(
+    a: &Mat<V, R, C>,
+    x: V,
+) -> Mat<V, R, C> {
     let mut out = *a;
     for r in 0..R {
-        for c in 0..3 {
+        for c in 0..C {
             out[r][c] = a[r][c] * x;
         }
     }
@@ -93,11 +115,18 @@ pub(crate) fn scale<V: Lanes, const R: usize>(a: &Rows<V, R>, x: V) -> Rows<V, R
 
 /// `a b`.
 #[inline(always)]
-pub(crate) fn mul<V: Lanes>(a: &M3<V>, b: &M3<V>) -> M3<V> {
+pub(crate) fn mul<V: Lanes, const R: usize, const K: usize, const C: usize>(
+    a: &Mat<V, R, K>,
+    b: &Mat<V, K, C>,
+) -> Mat<V, R, C> {
     let mut out = zeros();
-    for r in 0..3 {
-        for c in 0..3 {
-            out[r][c] = a[r][0] * b[0][c] + a[r][1] * b[1][c] + a[r][2] * b[2][c];
+    for r in 0..R {
+        for c in 0..C {
+            let mut sum = a[r][0] * b[0][c];
+            for k in 1..K {
+                sum = sum + a[r][k] * b[k][c];
+            }
+            out[r][c] = sum;
         }
     }
     out
@@ -105,30 +134,43 @@ pub(crate) fn mul<V: Lanes>(a: &M3<V>, b: &M3<V>) -> M3<V> {
 
 /// `a^T b`.
 #[inline(always)]
-pub(crate) fn tr_mul<V: Lanes>(a: &M3<V>, b: &M3<V>) -> M3<V> {
+pub(crate) fn tr_mul<V: Lanes, const R: usize, const K: usize, const C: usize>(
+    a: &Mat<V, K, R>,
+    b: &Mat<V, K, C>,
+) -> Mat<V, R, C> {
     let mut out = zeros();
-    for r in 0..3 {
-        for c in 0..3 {
-            out[r][c] = a[0][r] * b[0][c] + a[1][r] * b[1][c] + a[2][r] * b[2][c];
+    for r in 0..R {
+        for c in 0..C {
+            let mut sum = a[0][r] * b[0][c];
+            for k in 1..K {
+                sum = sum + a[k][r] * b[k][c];
+            }
+            out[r][c] = sum;
         }
     }
     out
 }
 
-/// `x^T b` for a 3-vector `x` (a row).
+/// `x^T b` for a `K`-vector `x` (a row).
 #[inline(always)]
-pub(crate) fn row_times<V: Lanes>(x: &[V; 3], b: &M3<V>) -> [V; 3] {
-    let mut out = [V::splat(0.0); 3];
-    for (c, o) in out.iter_mut().enumerate() {
-        *o = x[0] * b[0][c] + x[1] * b[1][c] + x[2] * b[2][c];
-    }
-    out
+pub(crate) fn row_times<V: Lanes, const K: usize, const C: usize>(
+    x: &[V; K],
+    b: &Mat<V, K, C>,
+) -> [V; C] {
+    mul(&[*x], b)[0]
 }
 
 /// Column `c` of `m`.
 #[inline(always)]
-pub(crate) fn column<V: Lanes>(m: &M3<V>, c: usize) -> [V; 3] {
-    [m[0][c], m[1][c], m[2][c]]
+pub(crate) fn column<V: Lanes, const R: usize, const C: usize>(
+    m: &Mat<V, R, C>,
+    c: usize,
+) -> [V; R] {
+    let mut out = [V::splat(0.0); R];
+    for (r, x) in out.iter_mut().enumerate() {
+        *x = m[r][c];
+    }
+    out
 }
 
 #[cfg(test)]
@@ -151,6 +193,13 @@ mod tests {
         let expected = nalgebra::RowVector3::new(x[0], x[1], x[2]) * b;
         assert!((0..3).all(|c| (row[c] - expected[c]).abs() < 1e-15));
         assert_eq!(column(&la, 1), [a[(0, 1)], a[(1, 1)], a[(2, 1)]]);
+        let two: Mat<f64, 3, 2> = columns(&la, &[2, 0]);
+        let rect = mul(&lb, &two);
+        let expected = b * a.select_columns(&[2, 0]);
+        assert!((0..3).all(|r| (0..2).all(|c| (rect[r][c] - expected[(r, c)]).abs() < 1e-15)));
+        let t = tr_mul(&lb, &two);
+        let expected = b.transpose() * a.select_columns(&[2, 0]);
+        assert!((0..3).all(|r| (0..2).all(|c| (t[r][c] - expected[(r, c)]).abs() < 1e-15)));
         assert_eq!(lane(&pack::<f64>(&[a]), 0), a);
     }
 }

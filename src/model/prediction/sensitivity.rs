@@ -293,16 +293,16 @@ const POSITION_OUTPUTS: [usize; 2] = [4, 5];
 /// components of `F` that are drifts: north `F_1`, east `F_3`, and up `F_6` without yaw reset.
 /// `E` picks the drift's own component of `X` and `A` holds the error model's rows of those
 /// components (columns 0..6 with yaw reset: the reduced model). Both are constant: they are
-/// stored once per chain, by the blocks of outputs that [`Adjoint::observe`] maps to the state
-/// (`E` is nonzero on the attitude outputs only).
+/// stored once per chain, by the blocks of outputs that the adjoint's output map takes to the
+/// state ([`adjoint`]): `E` is nonzero on the attitude outputs only, and both are zero on the
+/// positions (the error model has no position columns), which the backward pass relies on.
 #[derive(Debug, Clone)]
 struct OutputWeights {
     /// `E` on the attitude outputs (rows north, up, east).
     direct: Matrix3<f64>,
-    /// `A` on the attitude outputs, the velocities and the positions.
+    /// `A` on the attitude outputs and the velocities.
     eps: Matrix3<f64>,
     velocity: Matrix2x3<f64>,
-    position: Matrix2x3<f64>,
 }
 
 impl OutputWeights {
@@ -319,11 +319,16 @@ impl OutputWeights {
                 a[(j, axis)] = a_full[(f, j)];
             }
         }
+        assert!(
+            POSITION_OUTPUTS
+                .iter()
+                .all(|&j| a.row(j).iter().all(|&x| x == 0.0)),
+            "the identification does not read the positions"
+        );
         Self {
             direct: Matrix3::from_fn(|r, c| e[(EPS_OUTPUTS[r], c)]),
             eps: Matrix3::from_fn(|r, c| a[(EPS_OUTPUTS[r], c)]),
             velocity: Matrix2x3::from_fn(|r, c| a[(VELOCITY_OUTPUTS[r], c)]),
-            position: Matrix2x3::from_fn(|r, c| a[(POSITION_OUTPUTS[r], c)]),
         }
     }
 }
@@ -591,7 +596,11 @@ pub(crate) mod tests {
     }
 
     /// The dense Jacobians of one navigator step and the dense output map, written as the
-    /// module doc states them: the reference of the blocks.
+    /// module doc states them: the reference of the blocks. `Phi` is returned less its identity
+    /// blocks, and its near-identity factors (`T`, `R_nav`, `k_v`) are built from their small
+    /// parts, so that the reference does not round them against 1 either (see
+    /// [`adjoint`]'s `rotation_minus_identity`; rounded, the weights are off by 5e-13 at 60 000
+    /// samples).
     mod dense {
         use super::super::*;
         use crate::model::navigator::{self, NavState};
@@ -623,6 +632,9 @@ pub(crate) mod tests {
 
         /// The Jacobians of one navigator step from `old` to `new` with the residual drift `dn`:
         /// `ds' = Phi ds + Gamma ddn`.
+        /// The Jacobians of one navigator step from `old` to `new` with the residual drift
+        /// `dn`, `ds' = Phi ds + Gamma ddn`: `Phi` less its identity blocks (`I` on the
+        /// attitude, the velocities and the positions), and `Gamma`.
         pub(super) fn step_jacobian(
             chain: &LinearChain,
             old: &NavState,
@@ -640,29 +652,35 @@ pub(crate) mod tests {
             let q_nav = navigator::DeltaQuat::from_rotation_vector(&a);
             let q_body = navigator::DeltaQuat::from_rotation_vector(&b);
             let q_pre = q_nav.mul(&old.attitude.mul(&q_body));
-            let r_nav = i3 + q_nav.matrix_minus_identity();
-            let r_pre = i3 + q_pre.matrix_minus_identity();
-            let r_new = i3 + new.attitude.matrix_minus_identity();
+            // R - I of the three turns.
+            let d_nav = q_nav.matrix_minus_identity();
+            let d_pre = q_pre.matrix_minus_identity();
+            let d_new = new.attitude.matrix_minus_identity();
             let (ka, kb) = (a.cross_matrix(), b.cross_matrix());
             let j_l = i3 + ka * 0.5 + ka * ka / 6.0;
             let j_r = i3 - kb * 0.5 + kb * kb / 6.0;
-            let t = if p.yaw_reset {
-                // The reset turns about Up by alpha, R_up = R_new R_pre^T, then holds v_up at zero.
+            // T - I.
+            let d_t = if p.yaw_reset {
+                // The reset turns about Up by alpha, R_up = R_new R_pre^T, then holds v_up at
+                // zero: T = Pr R_new R_pre^T, Pr = I + d_pr.
                 let w = 1.0 + new.attitude.s;
                 let v = new.attitude.v;
-                let mut proj = i3;
-                proj[(UP, NORTH)] = v[EAST] / w;
-                proj[(UP, UP)] = 0.0;
-                proj[(UP, EAST)] = -v[NORTH] / w;
-                proj * r_new * r_pre.transpose()
+                let mut d_pr = Matrix3::zeros();
+                d_pr[(UP, NORTH)] = v[EAST] / w;
+                d_pr[(UP, UP)] = -1.0;
+                d_pr[(UP, EAST)] = -v[NORTH] / w;
+                let d_up = d_new + d_pre.transpose() + d_new * d_pre.transpose();
+                d_pr + d_up + d_pr * d_up
             } else {
-                i3
+                Matrix3::zeros()
             };
+            let t = i3 + d_t;
             // d w_en / d (v_n, v_e).
             let d_w = nalgebra::Matrix3x2::new(0.0, k, 0.0, tk, -k, 0.0);
-            let a_pp = t * r_nav;
+            // a_pp = T R_nav, less I.
+            let d_pp = d_t + d_nav + d_t * d_nav;
             let a_pv = -(t * j_l * d_w) * h;
-            let b_p = t * r_pre * j_r * h;
+            let b_p = t * (i3 + d_pre) * j_r * h;
             // Horizontal rows of d((E - I) e_up) = dphi x (E e_up).
             let tilt = |r: &Matrix3<f64>| -> Matrix2x3<f64> {
                 let c = r.column(UP);
@@ -670,32 +688,33 @@ pub(crate) mod tests {
             };
             let (h0, h1) = (
                 tilt(&(i3 + old.attitude.matrix_minus_identity())),
-                tilt(&r_new),
+                tilt(&(i3 + d_new)),
             );
             let half_g_h = 0.5 * p.gravity * h;
             let w_up = 2.0 * p.u[UP] + old.v_e * tk;
             let v = Matrix2::new(0.0, -(w_up + old.v_e * tk), w_up, old.v_n * tk);
-            let k_p = (h0 + h1 * a_pp) * half_g_h;
-            let k_v = Matrix2::identity() + h1 * a_pv * half_g_h + v * h;
+            let k_p = (h0 + h1 * (i3 + d_pp)) * half_g_h;
+            // k_v = I + d_v.
+            let d_v = h1 * a_pv * half_g_h + v * h;
             let k_d = h1 * b_p * half_g_h;
-            let mut phi = SMatrix::<f64, STATE, STATE>::zeros();
-            phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&a_pp);
-            phi.fixed_view_mut::<3, 2>(0, 3).copy_from(&a_pv);
-            phi.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_p);
-            phi.fixed_view_mut::<2, 2>(3, 3).copy_from(&k_v);
-            phi.fixed_view_mut::<2, 3>(5, 0)
+            let mut d_phi = SMatrix::<f64, STATE, STATE>::zeros();
+            d_phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&d_pp);
+            d_phi.fixed_view_mut::<3, 2>(0, 3).copy_from(&a_pv);
+            d_phi.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_p);
+            d_phi.fixed_view_mut::<2, 2>(3, 3).copy_from(&d_v);
+            d_phi
+                .fixed_view_mut::<2, 3>(5, 0)
                 .copy_from(&(k_p * (0.5 * h)));
-            phi.fixed_view_mut::<2, 2>(5, 3)
-                .copy_from(&((Matrix2::identity() + k_v) * (0.5 * h)));
-            phi.fixed_view_mut::<2, 2>(5, 5)
-                .copy_from(&Matrix2::identity());
+            d_phi
+                .fixed_view_mut::<2, 2>(5, 3)
+                .copy_from(&((Matrix2::identity() * 2.0 + d_v) * (0.5 * h)));
             let mut gamma = SMatrix::<f64, STATE, 3>::zeros();
             gamma.fixed_view_mut::<3, 3>(0, 0).copy_from(&b_p);
             gamma.fixed_view_mut::<2, 3>(3, 0).copy_from(&k_d);
             gamma
                 .fixed_view_mut::<2, 3>(5, 0)
                 .copy_from(&(k_d * (0.5 * h)));
-            (phi, gamma)
+            (d_phi, gamma)
         }
 
         /// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
@@ -730,9 +749,8 @@ pub(crate) mod tests {
         }
     }
     /// The weights of `M(i)` by the dense Jacobians `Phi`, `Gamma` and the dense output map,
-    /// `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)`, as the module doc writes the step (and
-    /// as the prediction computed it before the blocks): the reference of the blocks
-    /// ([`adjoint`]).
+    /// `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)`, as the module doc writes the step: the
+    /// reference of the blocks ([`adjoint`]).
     fn dense_weights(chain: &LinearChain, k: usize, used: &GyroErrors) -> Vec<Matrix3<f64>> {
         let setup = PassSetup::new(chain, k, used).unwrap();
         let n = chain.steps;
@@ -749,9 +767,10 @@ pub(crate) mod tests {
         let mut lambda = dense::observe(&states[n]) * dense::output_weight(chain, n);
         let mut out = vec![Matrix3::zeros(); n];
         for i in (1..=n).rev() {
-            let (phi, gamma) = dense::step_jacobian(chain, &states[i - 1], &states[i], &setup.dn0);
+            let (d_phi, gamma) =
+                dense::step_jacobian(chain, &states[i - 1], &states[i], &setup.dn0);
             let y = (gamma.transpose() * lambda).transpose();
-            lambda = phi.transpose() * lambda
+            lambda += d_phi.transpose() * lambda
                 + dense::observe(&states[i - 1]) * dense::output_weight(chain, i - 1);
             out[i - 1] = setup.back * (y + up_from_gyros) * setup.gain;
         }
@@ -760,8 +779,10 @@ pub(crate) mod tests {
 
     #[test]
     fn the_adjoint_by_blocks_is_the_dense_adjoint() {
-        // Every sample's weight, in every mode, far from rest (first pass) and near it: the
-        // blocks only reorder the arithmetic.
+        // Every sample's weight, in every mode, far from rest (first pass) and near it, on the
+        // short run and on the paper's (60 000 samples, where rounding has the most steps to
+        // add up): the blocks only reorder the arithmetic.
+        let mut cases = Vec::new();
         for (yaw_reset, alignment) in [
             (true, Alignment::Reference),
             (false, Alignment::Reference),
@@ -769,22 +790,33 @@ pub(crate) mod tests {
             (false, Alignment::Sensors),
         ] {
             let spec = short_spec(yaw_reset, alignment);
+            cases.push((near_truth(&spec), spec.clone(), 6, 1e-13));
+            cases.push((GyroErrors::zero(), spec, 1, 1e-13));
+        }
+        for (yaw_reset, alignment) in [(true, Alignment::Reference), (false, Alignment::Sensors)] {
+            let mut spec = test_spec(600.0);
+            (spec.yaw_reset, spec.alignment) = (yaw_reset, alignment);
+            (spec.alignment_samples, spec.polynomial_degree) = (6000, 12);
+            cases.push((GyroErrors::zero(), spec, 11, 1e-12));
+        }
+        for (used, spec, k, tolerance) in cases {
             let chain = LinearChain::new(&spec).unwrap();
-            for (used, k) in [(GyroErrors::zero(), 1), (near_truth(&spec), 6)] {
-                let w = chain.weights(Method::Paper, k, &used).unwrap();
-                let dense = dense_weights(&chain, k, &used);
-                let scale = dense.iter().map(|m| m.abs().max()).fold(0.0, f64::max);
-                let worst = dense
-                    .iter()
-                    .zip(&w.autonomous)
-                    .map(|(a, b)| (a - b).abs().max())
-                    .fold(0.0, f64::max);
-                assert!(
-                    worst <= 1e-13 * scale,
-                    "yaw_reset {yaw_reset}, {alignment:?}, k {k}: {:e}",
-                    worst / scale
-                );
-            }
+            let w = chain.weights(Method::Paper, k, &used).unwrap();
+            let dense = dense_weights(&chain, k, &used);
+            let scale = dense.iter().map(|m| m.abs().max()).fold(0.0, f64::max);
+            let worst = dense
+                .iter()
+                .zip(&w.autonomous)
+                .map(|(a, b)| (a - b).abs().max())
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= tolerance * scale,
+                "yaw_reset {}, {:?}, {} samples, k {k}: {:e}",
+                spec.yaw_reset,
+                spec.alignment,
+                spec.autonomous_samples,
+                worst / scale
+            );
         }
     }
 

@@ -4,11 +4,11 @@
 //!
 //! # The adjoint step
 //! `Lambda_(i-1) = Phi_i^T Lambda_i + O^T G_(i-1)` and `d d^n / d dn(i) = (Gamma_i^T
-//! Lambda_i)^T`, with `Lambda` (7 x 3: rows the state `(dphi, dv_n, dv_e, dr_n, dr_e)`,
-//! columns the navigation axes of the identified drift), `Phi`, `Gamma` the step's Jacobians
-//! (the module doc of [`super`]) and `G` the output weights ([`super::OutputWeights`]).
-//! `Phi` and `Gamma` are sparse in blocks: with `a_pp = T R_nav`, `a_pv = -h T J_l D_w`
-//! (`D_w = d w_en / d(v_n, v_e)`), `b_p = h T R_pre J_r`, `H0`, `H1` the tilt maps of
+//! Lambda_i)^T`, with `Lambda` (rows the state `(dphi, dv_n, dv_e, dr_n, dr_e)`, columns the
+//! navigation axes of the identified drift), `Phi`, `Gamma` the step's Jacobians (the module
+//! doc of [`super`]) and `G` the output weights ([`super::OutputWeights`]). `Phi` and `Gamma`
+//! are sparse in blocks: with `a_pp = T R_nav`, `a_pv = -h T J_l(a) D_w`
+//! (`D_w = d w_en / d(v_n, v_e)`), `b_p = h T R_pre J_r(b)`, `H0`, `H1` the tilt maps of
 //! `E e_up` before and after the step (2 x 3), `c = g h / 2` and `V` the Coriolis and transport
 //! terms,
 //!
@@ -19,19 +19,33 @@
 //! k_p = c (H0 + H1 a_pp),      k_v = I + c H1 a_pv + h V,  k_d = c H1 b_p.
 //! ```
 //!
-//! Every product with `Lambda = (L_p; L_v; L_r)` goes through the same two blocks,
-//! `S = L_v + L_r h/2` and `P = L_p + c H1^T S`:
+//! The positions do not enter the identification (the error model has no position columns,
+//! so `G` is zero on them): their rows `L_r` of `Lambda` stay zero and are not carried. Every
+//! product with `Lambda = (L_p; L_v)` then goes through `S = L_v` and `P = L_p + c H1^T S`:
 //!
 //! ```text
-//! L_p' = a_pp^T P + c H0^T S,   L_v' = a_pv^T P + S + h V^T S + L_r h/2,   L_r' = L_r,
-//! Gamma^T Lambda = b_p^T P,
+//! L_p' = a_pp^T P + c H0^T S,   L_v' = a_pv^T P + S + h V^T S,   Gamma^T Lambda = b_p^T P.
 //! ```
 //!
-//! and with the yaw reset's `T = Pr R_new R_pre^T` the three `T^T P` share
-//! `Z = R_new^T Pr^T P`: `T^T P = R_pre Z` and `R_pre^T T^T P = Z`. So `Phi` and `Gamma` are
-//! never formed (the dense ones are the tests' reference), nor is `O`: `O^T G` is `J^T G_eps`
-//! on the attitude rows (`J = J_l(eps)^-1`) and the output weights themselves on the
-//! velocities and positions.
+//! `R_pre = R_nav E_old R_body` (the attitude before the reset is the product of the three
+//! turns), `R_body` is the same on every step, and `R_nav^T J_l(a) = J_r(a)` (to the same second
+//! order in the per-step angle as `J_l` and `J_r` themselves). With the yaw reset's
+//! `T = Pr E_new R_pre^T`, all of it follows from `Z = E_new^T Pr^T P`:
+//! `a_pp^T P = W = E_old R_body Z`, `a_pv^T P = -h D_w^T J_r(a)^T W`, `b_p^T P = h J_r(b)^T Z`;
+//! without the reset (`T = I`), from `W = R_nav^T P`: `a_pp^T P = W`, `a_pv^T P = -h D_w^T
+//! J_l(a)^T P`, `b_p^T P = h J_r(b)^T Z` with `Z = R_body^T E_old^T W`. So `Phi`, `Gamma`
+//! and `O` are never formed (the dense ones are the tests' reference), and with the reset
+//! neither is `R_pre` nor `R_nav`. `O^T G` is `J^T G_eps` on the attitude rows (`J = J_l(eps)^-1`
+//! of the attitude error `eps`) and the output weights themselves on the velocities.
+//!
+//! The weight of the noise is `M(i) = (I + N^) C_t^T (y + U) C_t (I + N^)^-1` with
+//! `y = (b_p^T P)^T = h Z^T J_r(b)` and `U` the up drift from the gyros: `M(i) =
+//! B_C (Z^T J_G) + B U G_n`, `J_G = h J_r(b) C_t (I + N^)^-1` and `B_C` the columns of
+//! `B = (I + N^) C_t^T` on the drift axes, constant per pass.
+//!
+//! **Drift axes.** With the yaw reset `F` identifies the north and east drifts only: the Up
+//! column of `Lambda` is zero on every step, and the kernel carries `C = 2` columns (north,
+//! east); without it, `C = 3` (north, up, east).
 //!
 //! # The trajectory
 //! The backward pass needs the noiseless trajectory of each pass from its end to its start. It
@@ -54,10 +68,10 @@ use super::{AlignmentWeights, LinearChain};
 use crate::model::alignment::{self, Alignment};
 use crate::model::coefficients::GyroErrors;
 use crate::model::lanes::{Kernel, Lanes, each3};
-use crate::model::navigator::lanes::{Quat, quat_from_rotation_vector, quat_mul};
+use crate::model::navigator::lanes::{Quat, quat_from_rotation_vector};
 use crate::model::navigator::{Compensation, DeltaQuat, NavLanes, NavState, SingularCompensation};
 use crate::model::prediction::covariance::{CovarianceBasis, LaneSums};
-use crate::model::prediction::matrix::{self, M3, M23};
+use crate::model::prediction::matrix::{self, M3, Mat};
 use crate::model::site::{EAST, NORTH, UP};
 
 /// Steps between two checkpoints of the trajectory.
@@ -74,10 +88,13 @@ pub(super) struct PassSetup {
     pub dn0: Vector3<f64>,
     /// The initial attitude error (rotation vector, navigation axes).
     pub eps0: Vector3<f64>,
-    /// The body turn of every step, `q(b)` with `b = h (u + dn0)`, and `h J_r(b)`: the residual
-    /// drift is the same on every step.
-    q_body: DeltaQuat,
-    j_r_h: Matrix3<f64>,
+    /// `R_body - I` for `R_body = R(q(b))`, `b = h (u + dn0)`: the body turn, the same on
+    /// every step.
+    d_body: Matrix3<f64>,
+    /// `J_G = h J_r(b) C_t (I + N^)^-1`.
+    j_g: Matrix3<f64>,
+    /// `B U G_n`: the weight of the up drift from the gyros (yaw reset), else zero.
+    up: Matrix3<f64>,
 }
 
 impl PassSetup {
@@ -100,13 +117,25 @@ impl PassSetup {
         let b = (chain.nav.u + dn0) * h;
         let kb = b.cross_matrix();
         let j_r = Matrix3::identity() - kb * 0.5 + kb * kb / 6.0;
+        let q_body = DeltaQuat::from_rotation_vector(&b);
+        let d_body = rotation_minus_identity::<f64>(&Quat {
+            s: q_body.s,
+            v: q_body.v.into(),
+        });
+        let gain = c_t * comp.inverse();
+        let back = (Matrix3::identity() + used.n_matrix()) * c_t.transpose();
+        let mut up_from_gyros = Matrix3::zeros();
+        if chain.nav.yaw_reset {
+            up_from_gyros[(UP, UP)] = 1.0 / chain.steps as f64;
+        }
         Ok(Self {
-            gain: c_t * comp.inverse(),
-            back: (Matrix3::identity() + used.n_matrix()) * c_t.transpose(),
+            gain,
+            back,
             dn0,
             eps0,
-            q_body: DeltaQuat::from_rotation_vector(&b),
-            j_r_h: j_r * h,
+            d_body: matrix::lane(&d_body, 0),
+            j_g: j_r * h * gain,
+            up: back * up_from_gyros * gain,
         })
     }
 
@@ -147,7 +176,7 @@ impl<V: Lanes> Sink<V> for LaneSums<V> {
     }
 }
 
-/// One orientation's weights of one pass, stored (one lane), in the order of the samples.
+/// One orientation's weights of one pass, stored (one lane), from the last sample to the first.
 pub(super) struct Collect(pub Vec<Matrix3<f64>>);
 
 impl Sink<f64> for Collect {
@@ -200,57 +229,6 @@ impl Kernel for SumsKernel<'_> {
     }
 }
 
-/// The chain's constants in lanes.
-struct Constants<V> {
-    u: [V; 3],
-    h: V,
-    half_h: V,
-    /// `1 / radius`, `tan(lat) / radius`.
-    k: V,
-    tk: V,
-    /// `g h / 2`.
-    half_g_h: V,
-    two_u_up: V,
-    yaw_reset: bool,
-    /// The output weights' constant blocks ([`super::OutputWeights`]).
-    direct: M3<V>,
-    eps: M3<V>,
-    velocity: M23<V>,
-    position: M23<V>,
-    /// The up drift from the gyros (yaw reset): `e_up e_up^T / N`, else zero.
-    up_from_gyros: M3<V>,
-}
-
-impl<V: Lanes> Constants<V> {
-    #[inline(always)]
-    fn new(chain: &LinearChain) -> Self {
-        let p = &chain.nav;
-        let k = 1.0 / p.radius;
-        let w = &chain.outputs;
-        let rows =
-            |m: &nalgebra::Matrix2x3<f64>| [0, 1].map(|r| [0, 1, 2].map(|c| V::splat(m[(r, c)])));
-        let mut up_from_gyros = Matrix3::zeros();
-        if p.yaw_reset {
-            up_from_gyros[(UP, UP)] = 1.0 / chain.steps as f64;
-        }
-        Self {
-            u: [0, 1, 2].map(|i| V::splat(p.u[i])),
-            h: V::splat(p.dt),
-            half_h: V::splat(0.5 * p.dt),
-            k: V::splat(k),
-            tk: V::splat(p.tan_lat * k),
-            half_g_h: V::splat(0.5 * p.gravity * p.dt),
-            two_u_up: V::splat(2.0 * p.u[UP]),
-            yaw_reset: p.yaw_reset,
-            direct: matrix::splat(&w.direct),
-            eps: matrix::splat(&w.eps),
-            velocity: rows(&w.velocity),
-            position: rows(&w.position),
-            up_from_gyros: matrix::splat(&up_from_gyros),
-        }
-    }
-}
-
 /// The backward pass of every pass (`setups[p]`, one set-up per lane) of `V::N` orientations:
 /// hands each sample's weights to `sink`, and returns per pass and lane the adjoint's attitude
 /// row Up at the start (what the alignment weights need).
@@ -260,20 +238,62 @@ pub(super) fn backward<V: Lanes, S: Sink<V>>(
     setups: &[Vec<PassSetup>],
     sink: &mut S,
 ) -> Vec<Vec<Vector3<f64>>> {
-    let c = Constants::<V>::new(chain);
+    if chain.nav.yaw_reset {
+        backward_in::<V, S, 2>(chain, setups, sink)
+    } else {
+        backward_in::<V, S, 3>(chain, setups, sink)
+    }
+}
+
+/// [`backward`] with `C` drift axes (module doc).
+#[inline(always)]
+fn backward_in<V: Lanes, S: Sink<V>, const C: usize>(
+    chain: &LinearChain,
+    setups: &[Vec<PassSetup>],
+    sink: &mut S,
+) -> Vec<Vec<Vector3<f64>>> {
+    let c = Constants::<V, C>::new(chain);
     let n = chain.steps;
     let mut passes = Vec::with_capacity(setups.len());
     for s in setups {
-        passes.push(PassLanes::<V>::new(chain, s));
+        passes.push(PassLanes::<V, C>::new(chain, &c, s));
     }
-    let mut m = vec![matrix::zeros::<V, 3>(); passes.len()];
+    // The forward pass, every pass's navigator stepped in turn: they are independent, and each
+    // step is a chain of dependent operations, so that the passes overlap in the core.
+    let mut navs = Vec::with_capacity(passes.len());
+    for (pass, s) in passes.iter().zip(setups) {
+        navs.push((
+            NavLanes::<V>::new(&chain.nav, |l| NavState::at_rest(s[l].eps0)),
+            pass.dn0,
+        ));
+    }
+    for i in 0..n {
+        for ((nav, dn0), pass) in navs.iter_mut().zip(passes.iter_mut()) {
+            if i % SEGMENT == 0 {
+                pass.checkpoints.push(*nav);
+            }
+            nav.step(&chain.nav, *dn0);
+        }
+    }
+    let mut m = vec![matrix::zeros::<V, 3, 3>(); passes.len()];
     let segments = n.div_ceil(SEGMENT);
     for seg in (0..segments).rev() {
         let start = seg * SEGMENT;
         let len = SEGMENT.min(n - start);
-        for pass in passes.iter_mut() {
-            pass.replay(chain, seg, len);
-            if seg + 1 == segments {
+        // The states of the segment from its checkpoint, the passes in turn as above.
+        for ((nav, _), pass) in navs.iter_mut().zip(passes.iter()) {
+            *nav = pass.checkpoints[seg];
+        }
+        for j in 0..=len {
+            for ((nav, dn0), pass) in navs.iter_mut().zip(passes.iter_mut()) {
+                if j > 0 {
+                    nav.step(&chain.nav, *dn0);
+                }
+                pass.segment[j] = Snapshot::of(nav);
+            }
+        }
+        if seg + 1 == segments {
+            for pass in passes.iter_mut() {
                 pass.start(chain, &c, len);
             }
         }
@@ -288,10 +308,77 @@ pub(super) fn backward<V: Lanes, S: Sink<V>>(
         .iter()
         .map(|p| {
             (0..V::N)
-                .map(|l| Vector3::from_fn(|col, _| p.lambda.attitude[UP][col].lane(l)))
+                .map(|l| {
+                    let mut up = Vector3::zeros();
+                    for (x, &axis) in c.axes.iter().enumerate() {
+                        up[axis] = p.lambda.attitude[UP][x].lane(l);
+                    }
+                    up
+                })
                 .collect()
         })
         .collect()
+}
+
+/// The chain's constants in lanes, for `C` drift axes.
+struct Constants<V, const C: usize> {
+    /// The drift axes (module doc).
+    axes: [usize; C],
+    u: [V; 3],
+    h: V,
+    /// `1 / radius`, `tan(lat) / radius`.
+    k: V,
+    tk: V,
+    /// `g h / 2`.
+    half_g_h: V,
+    two_u_up: V,
+    yaw_reset: bool,
+    /// The output weights' constant blocks on the drift axes ([`super::OutputWeights`]).
+    direct: Mat<V, 3, C>,
+    eps: Mat<V, 3, C>,
+    velocity: Mat<V, 2, C>,
+}
+
+impl<V: Lanes, const C: usize> Constants<V, C> {
+    #[inline(always)]
+    fn new(chain: &LinearChain) -> Self {
+        let p = &chain.nav;
+        assert_eq!(
+            p.yaw_reset,
+            C == 2,
+            "two drift axes with the yaw reset, three without"
+        );
+        let axes: [usize; C] = if C == 2 {
+            std::array::from_fn(|x| [NORTH, EAST][x])
+        } else {
+            std::array::from_fn(|x| x)
+        };
+        let k = 1.0 / p.radius;
+        let w = &chain.outputs;
+        let on_axes = |m: &[[f64; 3]]| -> Vec<[V; C]> {
+            m.iter()
+                .map(|row| std::array::from_fn(|x| V::splat(row[axes[x]])))
+                .collect()
+        };
+        let rows3 = |m: &Matrix3<f64>| -> Mat<V, 3, C> {
+            let r = on_axes(&[0, 1, 2].map(|r| [0, 1, 2].map(|c| m[(r, c)])));
+            [r[0], r[1], r[2]]
+        };
+        let v = on_axes(&[0, 1].map(|r| [0, 1, 2].map(|c| w.velocity[(r, c)])));
+        Self {
+            axes,
+            u: [0, 1, 2].map(|i| V::splat(p.u[i])),
+            h: V::splat(p.dt),
+            k: V::splat(k),
+            tk: V::splat(p.tan_lat * k),
+            half_g_h: V::splat(0.5 * p.gravity * p.dt),
+            two_u_up: V::splat(2.0 * p.u[UP]),
+            yaw_reset: p.yaw_reset,
+            direct: rows3(&w.direct),
+            eps: rows3(&w.eps),
+            velocity: [v[0], v[1]],
+        }
+    }
 }
 
 /// A state of the trajectory: what the backward step reads of it.
@@ -314,153 +401,134 @@ impl<V: Lanes> Snapshot<V> {
     }
 }
 
-/// The adjoint state `Lambda` by its blocks of rows.
+/// The adjoint state `Lambda` by its blocks of rows (the positions' are zero, module doc), on
+/// the `C` drift axes.
 #[derive(Debug, Clone, Copy)]
-struct Adjoint<V> {
+struct Adjoint<V, const C: usize> {
     /// Rows `dphi` (north, up, east).
-    attitude: M3<V>,
+    attitude: Mat<V, 3, C>,
     /// Rows `(dv_n, dv_e)`.
-    velocity: M23<V>,
-    /// Rows `(dr_n, dr_e)`.
-    position: M23<V>,
+    velocity: Mat<V, 2, C>,
 }
 
-impl<V: Lanes> Adjoint<V> {
+impl<V: Lanes, const C: usize> Adjoint<V, C> {
     /// `Lambda += O^T G_i` for the attitude `q` of sample `i`.
     #[inline(always)]
-    fn observe(&mut self, chain: &LinearChain, c: &Constants<V>, q: &Quat<V>, i: usize) {
+    fn observe(&mut self, chain: &LinearChain, c: &Constants<V, C>, q: &Quat<V>, i: usize) {
         let wv = V::splat(chain.value_weights[i]);
         let wd = V::splat(chain.derivative_weights[i]);
         let g_eps = matrix::sub(&matrix::scale(&c.direct, wd), &matrix::scale(&c.eps, wv));
-        let j_t = left_jacobian_inverse_transposed(q);
-        self.attitude = matrix::add(&self.attitude, &matrix::mul(&j_t, &g_eps));
+        let j_g = left_jacobian_inverse_transposed_times(q, &g_eps);
+        self.attitude = matrix::add(&self.attitude, &j_g);
         self.velocity = matrix::sub(&self.velocity, &matrix::scale(&c.velocity, wv));
-        self.position = matrix::sub(&self.position, &matrix::scale(&c.position, wv));
     }
 }
 
 /// One pass of `V::N` orientations: its set-up in lanes, the trajectory's checkpoints and
 /// current segment, and the adjoint.
-struct PassLanes<V: Lanes> {
-    gain: M3<V>,
-    back: M3<V>,
+struct PassLanes<V: Lanes, const C: usize> {
+    /// `B_C`, `J_G`, `B U G_n` (module doc).
+    back: Mat<V, 3, C>,
+    j_g: M3<V>,
+    up: M3<V>,
+    d_body: M3<V>,
     dn0: [V; 3],
-    q_body: Quat<V>,
-    j_r_h: M3<V>,
     /// The navigators at steps `0, SEGMENT, 2 SEGMENT, ...`.
     checkpoints: Vec<NavLanes<V>>,
     /// The states of the current segment, from its checkpoint on.
     segment: Vec<Snapshot<V>>,
-    /// `E` of the state after the next step to take (`states[i]` before step `i`): each
+    /// `E - I` of the state after the next step to take (`states[i]` before step `i`): each
     /// step's `E` before is the next step's after.
-    e_after: M3<V>,
-    lambda: Adjoint<V>,
+    d_after: M3<V>,
+    lambda: Adjoint<V, C>,
 }
 
-impl<V: Lanes> PassLanes<V> {
-    /// The set-up of every lane and the forward pass that leaves the checkpoints.
+impl<V: Lanes, const C: usize> PassLanes<V, C> {
+    /// The set-up of every lane (the checkpoints to come).
     #[inline(always)]
-    fn new(chain: &LinearChain, s: &[PassSetup]) -> Self {
-        let gains: Vec<Matrix3<f64>> = s.iter().map(|s| s.gain).collect();
-        let backs: Vec<Matrix3<f64>> = s.iter().map(|s| s.back).collect();
-        let j_r_h: Vec<Matrix3<f64>> = s.iter().map(|s| s.j_r_h).collect();
-        let dn0 = [0, 1, 2].map(|i| V::from_fn(|l| s[l].dn0[i]));
-        let q_body = Quat {
-            s: V::from_fn(|l| s[l].q_body.s),
-            v: [0, 1, 2].map(|i| V::from_fn(|l| s[l].q_body.v[i])),
+    fn new(chain: &LinearChain, c: &Constants<V, C>, s: &[PassSetup]) -> Self {
+        let packed = |f: fn(&PassSetup) -> Matrix3<f64>| {
+            let m: Vec<Matrix3<f64>> = s.iter().map(f).collect();
+            matrix::pack::<V>(&m)
         };
-        let mut nav = NavLanes::<V>::new(&chain.nav, |l| NavState::at_rest(s[l].eps0));
-        let mut checkpoints = Vec::with_capacity(chain.steps.div_ceil(SEGMENT));
-        for i in 0..chain.steps {
-            if i % SEGMENT == 0 {
-                checkpoints.push(nav);
-            }
-            nav.step(&chain.nav, dn0);
-        }
-        let first = Snapshot::of(&nav);
+        let dn0 = [0, 1, 2].map(|i| V::from_fn(|l| s[l].dn0[i]));
+        let start = Snapshot {
+            q: Quat {
+                s: V::splat(0.0),
+                v: [V::splat(0.0); 3],
+            },
+            v_n: V::splat(0.0),
+            v_e: V::splat(0.0),
+        };
         Self {
-            gain: matrix::pack(&gains),
-            back: matrix::pack(&backs),
+            back: matrix::columns(&packed(|s| s.back), &c.axes),
+            j_g: packed(|s| s.j_g),
+            up: packed(|s| s.up),
+            d_body: packed(|s| s.d_body),
             dn0,
-            q_body,
-            j_r_h: matrix::pack(&j_r_h),
-            checkpoints,
-            segment: vec![first; SEGMENT + 1],
-            e_after: matrix::zeros(),
+            checkpoints: Vec::with_capacity(chain.steps.div_ceil(SEGMENT)),
+            segment: vec![start; SEGMENT + 1],
+            d_after: matrix::zeros(),
             lambda: Adjoint {
                 attitude: matrix::zeros(),
                 velocity: matrix::zeros(),
-                position: matrix::zeros(),
             },
-        }
-    }
-
-    /// The states of segment `seg` (`len` steps), from its checkpoint.
-    #[inline(always)]
-    fn replay(&mut self, chain: &LinearChain, seg: usize, len: usize) {
-        let mut nav = self.checkpoints[seg];
-        self.segment[0] = Snapshot::of(&nav);
-        for j in 1..=len {
-            nav.step(&chain.nav, self.dn0);
-            self.segment[j] = Snapshot::of(&nav);
         }
     }
 
     /// `Lambda_N = O^T G_N` from the last state (`segment[len]` of the last segment).
     #[inline(always)]
-    fn start(&mut self, chain: &LinearChain, c: &Constants<V>, len: usize) {
+    fn start(&mut self, chain: &LinearChain, c: &Constants<V, C>, len: usize) {
         let last = self.segment[len].q;
         self.lambda.observe(chain, c, &last, chain.steps);
-        self.e_after = rotation(&last);
+        self.d_after = rotation_minus_identity(&last);
     }
 
     /// `M(i)` of sample `i` (called for `i = N, N-1, ..., 1` in turn; the states before and
     /// after the step are `segment[j - 1]`, `segment[j]`); steps the adjoint to `i - 1` (see
     /// the module doc for the blocks).
     #[inline(always)]
-    fn step(&mut self, chain: &LinearChain, c: &Constants<V>, i: usize, j: usize) -> M3<V> {
+    fn step(&mut self, chain: &LinearChain, c: &Constants<V, C>, i: usize, j: usize) -> M3<V> {
         let (old, new) = (self.segment[j - 1], self.segment[j]);
-        let zero = V::splat(0.0);
         let w_en = [old.v_e * c.k, old.v_e * c.tk, -old.v_n * c.k];
         let a = each3!(|x| -(c.u[x] + w_en[x]) * c.h);
-        let q_nav = match quat_from_rotation_vector(a) {
-            Some(q) => q,
-            None => turn_lane_by_lane(a),
-        };
-        let q_pre = quat_mul(&q_nav, &quat_mul(&old.q, &self.q_body));
-        let (r_nav, r_pre) = (rotation(&q_nav), rotation(&q_pre));
-        let (e_before, e_after) = (rotation(&old.q), self.e_after);
-        let l = &self.lambda;
-        let s = matrix::add(&l.velocity, &matrix::scale(&l.position, c.half_h));
+        let (d_before, d_after) = (rotation_minus_identity(&old.q), self.d_after);
+        let s = self.lambda.velocity;
         let p = matrix::add(
-            &l.attitude,
-            &matrix::scale(&tilt_transpose_times(&e_after, &s), c.half_g_h),
+            &self.lambda.attitude,
+            &matrix::scale(&tilt_transpose_times(&d_after, &s), c.half_g_h),
         );
-        // Q = T^T P and Z = R_pre^T Q.
-        let (q, z) = if c.yaw_reset {
-            // Pr^T P: the reset's projection (the identity but for its Up row, which holds
-            // the quaternion's v_up at zero: dphi_up = (dphi_n v_e - dphi_e v_n) / w).
-            let w = V::splat(1.0) + new.q.s;
-            let (pn, pe) = (new.q.v[EAST] / w, new.q.v[NORTH] / w);
+        // W = a_pp^T P, Z = R_pre^T T^T P, and the Jacobian (J_r(a) or J_l(a)) and matrix
+        // (W or P) of a_pv^T P.
+        let (w, z, half, base) = if c.yaw_reset {
+            // Pr^T P: the reset's projection is the identity but for its Up row, which holds
+            // the quaternion's v_up at zero (dphi_up = (dphi_n v_e - dphi_e v_n) / w).
+            let inv_w = V::splat(1.0) / (V::splat(1.0) + new.q.s);
+            let (pn, pe) = (new.q.v[EAST] * inv_w, new.q.v[NORTH] * inv_w);
             let mut pr = p;
-            for x in 0..3 {
+            for x in 0..C {
                 pr[NORTH][x] = p[NORTH][x] + p[UP][x] * pn;
-                pr[UP][x] = zero;
+                pr[UP][x] = V::splat(0.0);
                 pr[EAST][x] = p[EAST][x] - p[UP][x] * pe;
             }
-            let z = matrix::tr_mul(&e_after, &pr);
-            (matrix::mul(&r_pre, &z), z)
+            let z = near_identity_tr_mul(&d_after, &pr);
+            let w = near_identity_mul(&d_before, &near_identity_mul(&self.d_body, &z));
+            (w, z, V::splat(-0.5), w)
         } else {
-            (p, matrix::tr_mul(&r_pre, &p))
+            let q_nav = match quat_from_rotation_vector(a) {
+                Some(q) => q,
+                None => turn_lane_by_lane(a),
+            };
+            let w = near_identity_tr_mul(&rotation_minus_identity(&q_nav), &p);
+            let z = near_identity_tr_mul(&self.d_body, &near_identity_tr_mul(&d_before, &w));
+            (w, z, V::splat(0.5), p)
         };
-        // d d^n / d dn(i) = (b_p^T P)^T: rows navigation axes of the drift, columns of the input.
-        let y = matrix::tr_mul(&z, &self.j_r_h);
-        // a_pv^T P = -h D_w^T J_l^T Q, with J_l D_w by its two columns (d / d v_n, d / d v_e)
-        // and J_l = I + [a x] / 2 + [a x]^2 / 6, [a x]^2 = a a^T - |a|^2 I.
+        // a_pv^T P = -h D_w^T J^T base, with J D_w by its two columns (d / d v_n, d / d v_e)
+        // and J = I +- [a x] / 2 + [a x]^2 / 6, [a x]^2 = a a^T - |a|^2 I.
         let a2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
         let ka = cross_matrix(&a);
-        let (half, sixth) = (V::splat(0.5), V::splat(1.0 / 6.0));
-        let mut j_l = matrix::zeros::<V, 3>();
+        let sixth = V::splat(1.0 / 6.0);
+        let mut jac = matrix::zeros::<V, 3, 3>();
         for r in 0..3 {
             for col in 0..3 {
                 let square = if r == col {
@@ -469,39 +537,36 @@ impl<V: Lanes> PassLanes<V> {
                     a[r] * a[col]
                 };
                 let identity = V::splat(if r == col { 1.0 } else { 0.0 });
-                j_l[r][col] = identity + ka[r][col] * half + square * sixth;
+                jac[r][col] = identity + ka[r][col] * half + square * sixth;
             }
         }
-        let d_vn = each3!(|x| j_l[x][EAST] * -c.k);
-        let d_ve = each3!(|x| j_l[x][NORTH] * c.k + j_l[x][UP] * c.tk);
+        let d_vn = each3!(|x| jac[x][EAST] * -c.k);
+        let d_ve = each3!(|x| jac[x][NORTH] * c.k + jac[x][UP] * c.tk);
         let minus_h = -c.h;
-        let (pv_n, pv_e) = (matrix::row_times(&d_vn, &q), matrix::row_times(&d_ve, &q));
+        let pv = [
+            matrix::row_times(&d_vn, &base),
+            matrix::row_times(&d_ve, &base),
+        ];
         // V^T S, V = [[0, -(w_up + v_e tk)], [w_up, v_n tk]].
         let w_up = c.two_u_up + old.v_e * c.tk;
         let (vs_n, vs_e) = (-(w_up + old.v_e * c.tk), old.v_n * c.tk);
-        let position = l.position;
-        let mut velocity = matrix::zeros::<V, 2>();
-        for x in 0..3 {
+        let mut velocity = matrix::zeros::<V, 2, C>();
+        for x in 0..C {
             let v_s = [s[1][x] * w_up, s[0][x] * vs_n + s[1][x] * vs_e];
-            let pv = [pv_n[x], pv_e[x]];
             for r in 0..2 {
-                velocity[r][x] =
-                    pv[r] * minus_h + s[r][x] + v_s[r] * c.h + position[r][x] * c.half_h;
+                velocity[r][x] = pv[r][x] * minus_h + s[r][x] + v_s[r] * c.h;
             }
         }
         let attitude = matrix::add(
-            &matrix::tr_mul(&r_nav, &q),
-            &matrix::scale(&tilt_transpose_times(&e_before, &s), c.half_g_h),
+            &w,
+            &matrix::scale(&tilt_transpose_times(&d_before, &s), c.half_g_h),
         );
-        self.lambda = Adjoint {
-            attitude,
-            velocity,
-            position,
-        };
+        self.lambda = Adjoint { attitude, velocity };
         self.lambda.observe(chain, c, &old.q, i - 1);
-        self.e_after = e_before;
-        let y_up = matrix::add(&y, &c.up_from_gyros);
-        matrix::mul(&matrix::mul(&self.back, &y_up), &self.gain)
+        self.d_after = d_before;
+        // M(i) = B_C (Z^T J_G) + B U G_n.
+        let zj: Mat<V, C, 3> = matrix::tr_mul(&z, &self.j_g);
+        matrix::add(&matrix::mul(&self.back, &zj), &self.up)
     }
 }
 
@@ -516,33 +581,51 @@ fn cross_matrix<V: Lanes>(x: &[V; 3]) -> M3<V> {
     ]
 }
 
-/// `R(q) = I + 2 w [v x] + 2 [v x]^2`, written out (`[v x]^2 = v v^T - |v|^2 I`).
+/// `R(q) - I = 2 w [v x] + 2 [v x]^2`, written out (`[v x]^2 = v v^T - |v|^2 I`).
+///
+/// The rotations of a step are within 1e-3 of the identity (the per-step turns within 1e-6),
+/// and the adjoint passes through them on every step: they are applied as `X + (R - I) X`
+/// ([`near_identity_mul`]), not rounded to doubles near 1 first. Rounded, the diagonal of a turn
+/// that hardly changes from step to step (the body turn's is `1 - 2.4e-13` at 100 Hz) is off by
+/// the same fraction of an ulp on every step, and that adds up over the run (up to `N` ulps,
+/// 6e-12 at 60 000 samples).
 #[inline(always)]
-fn rotation<V: Lanes>(q: &Quat<V>) -> M3<V> {
-    let one = V::splat(1.0);
+fn rotation_minus_identity<V: Lanes>(q: &Quat<V>) -> M3<V> {
     let two = V::splat(2.0);
-    let w2 = two * (one + q.s);
+    let w2 = two * (V::splat(1.0) + q.s);
     let [x, y, z] = q.v;
     let (xx, yy, zz) = (two * x * x, two * y * y, two * z * z);
     let (xy, xz, yz) = (two * x * y, two * x * z, two * y * z);
     [
-        [one - yy - zz, xy - w2 * z, xz + w2 * y],
-        [xy + w2 * z, one - xx - zz, yz - w2 * x],
-        [xz - w2 * y, yz + w2 * x, one - xx - yy],
+        [-(yy + zz), xy - w2 * z, xz + w2 * y],
+        [xy + w2 * z, -(xx + zz), yz - w2 * x],
+        [xz - w2 * y, yz + w2 * x, -(xx + yy)],
     ]
 }
 
-/// `H^T S` for the tilt map `H` of `E` (the horizontal rows of `d((E - I) e_up) = dphi x (E
-/// e_up)`, 2 x 3) and a 2 x 3 `S`, without forming `H`: with `c = E e_up`,
-/// `H = [[0, c_e, -c_up], [c_up, -c_n, 0]]` (rows north, east).
+/// `(I + d) x`.
 #[inline(always)]
-fn tilt_transpose_times<V: Lanes>(e: &M3<V>, s: &M23<V>) -> M3<V> {
-    let col = matrix::column(e, UP);
-    let mut out = matrix::zeros::<V, 3>();
-    for x in 0..3 {
-        out[NORTH][x] = s[1][x] * col[UP];
+fn near_identity_mul<V: Lanes, const C: usize>(d: &M3<V>, x: &Mat<V, 3, C>) -> Mat<V, 3, C> {
+    matrix::add(x, &matrix::mul(d, x))
+}
+
+/// `(I + d)^T x`.
+#[inline(always)]
+fn near_identity_tr_mul<V: Lanes, const C: usize>(d: &M3<V>, x: &Mat<V, 3, C>) -> Mat<V, 3, C> {
+    matrix::add(x, &matrix::tr_mul(d, x))
+}
+
+/// `H^T S` for the tilt map `H` of `E = I + d` (the horizontal rows of `d((E - I) e_up) =
+/// dphi x (E e_up)`, 2 x 3) and a 2 x C `S`, without forming `H`: with `c = E e_up`,
+/// `H = [[0, c_e, -c_up], [c_up, -c_n, 0]]` (rows north, east), `c_up = 1 + d_up,up`.
+#[inline(always)]
+fn tilt_transpose_times<V: Lanes, const C: usize>(d: &M3<V>, s: &Mat<V, 2, C>) -> Mat<V, 3, C> {
+    let col = matrix::column(d, UP);
+    let mut out = matrix::zeros::<V, 3, C>();
+    for x in 0..C {
+        out[NORTH][x] = s[1][x] + s[1][x] * col[UP];
         out[UP][x] = s[0][x] * col[EAST] - s[1][x] * col[NORTH];
-        out[EAST][x] = s[0][x] * -col[UP];
+        out[EAST][x] = -(s[0][x] + s[0][x] * col[UP]);
     }
     out
 }
@@ -589,26 +672,32 @@ fn eps_and_coefficient<V: Lanes>(q: &Quat<V>) -> Option<([V; 3], V)> {
     Some((eps, k))
 }
 
-/// `J_l(eps)^-1` transposed, `I + [eps x] / 2 + k [eps x]^2`, for the attitude error `q`.
+/// `J^T G` for `J = J_l(eps)^-1` of the attitude error `q`, without forming `J`:
+/// `J^T = I + [eps x] / 2 + k [eps x]^2` and `[eps x]^2 g = eps (eps . g) - |eps|^2 g`, so
+/// `J^T g = g + (eps x g / 2 + k (eps . g) eps - k |eps|^2 g)` column by column (the small
+/// terms apart from `g`, as [`rotation_minus_identity`] explains).
 #[inline(always)]
-fn left_jacobian_inverse_transposed<V: Lanes>(q: &Quat<V>) -> M3<V> {
-    let (eps, k) = match eps_and_coefficient(q) {
+fn left_jacobian_inverse_transposed_times<V: Lanes, const C: usize>(
+    q: &Quat<V>,
+    g: &Mat<V, 3, C>,
+) -> Mat<V, 3, C> {
+    let (e, k) = match eps_and_coefficient(q) {
         Some(x) => x,
         None => eps_and_coefficient_lane_by_lane(q),
     };
-    let t2 = eps[0] * eps[0] + eps[1] * eps[1] + eps[2] * eps[2];
-    let ke = cross_matrix(&eps);
-    let half = V::splat(0.5);
-    let mut out = matrix::zeros::<V, 3>();
-    for r in 0..3 {
-        for col in 0..3 {
-            let square = if r == col {
-                eps[r] * eps[col] - t2
-            } else {
-                eps[r] * eps[col]
-            };
-            let identity = V::splat(if r == col { 1.0 } else { 0.0 });
-            out[r][col] = identity + ke[r][col] * half + square * k;
+    let t2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    let (kt2, half) = (k * t2, V::splat(0.5));
+    let mut out = matrix::zeros::<V, 3, C>();
+    for x in 0..C {
+        let g = matrix::column(g, x);
+        let dot = (e[0] * g[0] + e[1] * g[1] + e[2] * g[2]) * k;
+        let cross = [
+            e[1] * g[2] - e[2] * g[1],
+            e[2] * g[0] - e[0] * g[2],
+            e[0] * g[1] - e[1] * g[0],
+        ];
+        for (r, row) in out.iter_mut().enumerate() {
+            row[x] = g[r] + ((cross[r] * half + e[r] * dot) - g[r] * kt2);
         }
     }
     out
@@ -674,6 +763,11 @@ mod tests {
         }
     }
 
+    /// `J_l(eps)^-1` transposed, as the kernel applies it.
+    fn jacobian<V: Lanes>(q: &Quat<V>) -> M3<V> {
+        left_jacobian_inverse_transposed_times(q, &matrix::splat(&Matrix3::identity()))
+    }
+
     /// `J_l(eps)^-1` in closed form, transposed.
     fn closed_form(eps: [f64; 3]) -> Matrix3<f64> {
         let e = Vector3::from(eps);
@@ -693,7 +787,7 @@ mod tests {
             [0.05, -0.07, 0.02],
             [0.3, -0.2, 0.5],
         ] {
-            let got = matrix::lane(&left_jacobian_inverse_transposed(&quat(eps)), 0);
+            let got = matrix::lane(&jacobian(&quat(eps)), 0);
             let d = (got - closed_form(eps)).abs().max();
             assert!(d < 1e-13, "{eps:?}: {d:e}");
         }
@@ -711,9 +805,9 @@ mod tests {
             s: Portable::from_fn(|l| quat(eps[l]).s),
             v: [0, 1, 2].map(|i| Portable::from_fn(|l| quat(eps[l]).v[i])),
         };
-        let j = left_jacobian_inverse_transposed(&lanes);
+        let j = jacobian(&lanes);
         for (l, e) in eps.iter().enumerate() {
-            let one = left_jacobian_inverse_transposed(&quat(*e));
+            let one = jacobian(&quat(*e));
             assert_eq!(matrix::lane(&j, l), matrix::lane(&one, 0), "lane {l}");
         }
         let theta = [
