@@ -141,7 +141,7 @@ impl CovarianceBasis {
 /// `sum_i a(i) h_b(i)^T + h_a(i) b(i)^T - a(i) b(i)^T` with `h(i) = phi h(i+1) + m(i)` (the
 /// kernel `phi^abs(i-j)` is symmetric, so the backward recursion gives the same sums).
 ///
-/// One lane of [`LaneSums`], which the prediction's backward pass fills for several
+/// One lane of `LaneSums`, which the prediction's backward pass fills for several
 /// orientations at once.
 #[derive(Debug, Clone)]
 pub struct PairSums {

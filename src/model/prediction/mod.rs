@@ -27,8 +27,9 @@
 //!    update is a half step late: `h omega_s^2 T / 4`), 3e-4 with sensor alignment, and up to
 //!    1e-2 without yaw reset, where the alignment's heading error stays in the run.
 //!
-//! The weights do not depend on the noise, so the expensive part ([`Plan::orientation_sums`])
-//! serves every noise level and noise model of a sweep ([`Plan::predict`] combines them).
+//! The weights do not depend on the noise, so the expensive part ([`Plan::orientation_sums`],
+//! or [`Plan::batch_sums`] for several orientations in vector lanes) serves every noise level and
+//! noise model of a sweep ([`Plan::predict`] combines them).
 //!
 //! First order: the chain of each pass is linearised about its noiseless run; exact otherwise
 //! (the test `first_order_errors_are_the_real_chains_errors` compares the predicted error of

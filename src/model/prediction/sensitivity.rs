@@ -19,7 +19,7 @@
 //!   in use, which is exactly the mean raw gyro error, so `M(i) = I / N` and the relation is
 //!   exact, not only first order.
 //! * **Paper method**: the noise reaches the computer as the residual drift
-//!   `dn(i) = C_t (I + N^)^-1 n(i) + const` (navigation axes; [`Compensation`]); the navigator
+//!   `dn(i) = C_t (I + N^)^-1 n(i) + const` (navigation axes; [`Compensation`](crate::model::navigator::Compensation)); the navigator
 //!   ([`crate::model::navigator::step`]) is linearised about the noiseless trajectory of the pass
 //!   (its tilts reach 1e-3 rad in the first pass: the linearisation is taken along it, not at
 //!   rest); the output errors `X(i)` enter `F = sum_i (wd_i X(i)) - A sum_i (wv_i X(i))` through
@@ -28,7 +28,8 @@
 //!   the mean compensated gyro output, weight `e_up e_up^T C_t (I + N^)^-1 / N`); back in body axes
 //!   the drift is rebuilt as `(I + N^) C_t^T d^n + ...`. The weights of `F` on every `dn(i)` come
 //!   from one backward (adjoint) pass through the tangent-linear navigator: `O(N)` per
-//!   orientation, for the two (three) drift components at once.
+//!   orientation, for the two (three) drift components at once (`sensitivity/adjoint.rs`: by the
+//!   blocks of the step's Jacobians, several orientations in vector lanes).
 //!
 //! # The tangent-linear step
 //! State perturbation `ds = (dphi, dv_n, dv_e, dr_n, dr_e)`, with the attitude perturbation a

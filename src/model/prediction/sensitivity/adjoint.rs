@@ -47,6 +47,10 @@
 //! column of `Lambda` is zero on every step, and the kernel carries `C = 2` columns (north,
 //! east); without it, `C = 3` (north, up, east).
 //!
+//! **Rounding.** The turns are applied as `X + (R - I) X`, never rounded to doubles near 1
+//! ([`rotation_minus_identity`]): what the adjoint meets on every step must not carry the same
+//! rounding error on every step.
+//!
 //! # The trajectory
 //! The backward pass needs the noiseless trajectory of each pass from its end to its start. It
 //! is not stored: the forward pass keeps the navigators of every [`SEGMENT`]-th step
