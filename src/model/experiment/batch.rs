@@ -305,19 +305,30 @@ fn simulate<V: Lanes, const C: usize>(batch: Batch<'_, C>) -> Vec<Simulated<C>> 
     let mut forces: Option<Vec<ForceError>> = runs.iter().map(ForceError::new).collect();
     let mut force_lanes = forces.as_deref().map(|f| ForceLanes::<V>::new(f, runs));
     acc.record(0, &nav);
-    for i in 1..=exp.steps {
-        let dn = if white {
-            let z = normals.next3();
-            z_sum = each3!(|k| z_sum[k] + z[k]);
-            each3!(|r| dn0[r] + (gain[r][0] * z[0] + gain[r][1] * z[1] + gain[r][2] * z[2]))
-        } else {
-            scalar_drifts::<V>(&mut drifts, runs)
-        };
-        match &mut force_lanes {
-            None => nav.step(&exp.nav, dn),
-            Some(f) => nav.step_with_force(&exp.nav, dn, f.next()),
+    // The drifts of a block of steps are drawn before the block is navigated: the draws (and
+    // the ziggurat's rare rejections, which the branch predictor cannot foresee) then run in a
+    // loop of their own, off the navigator's, with the same draws in the same order.
+    let mut block = [[V::splat(0.0); 3]; DRIFT_BLOCK];
+    let mut first = 1;
+    while first <= exp.steps {
+        let n = DRIFT_BLOCK.min(exp.steps + 1 - first);
+        for dn in &mut block[..n] {
+            *dn = if white {
+                let z = normals.next3();
+                z_sum = each3!(|k| z_sum[k] + z[k]);
+                each3!(|r| dn0[r] + (gain[r][0] * z[0] + gain[r][1] * z[1] + gain[r][2] * z[2]))
+            } else {
+                scalar_drifts::<V>(&mut drifts, runs)
+            };
         }
-        acc.record(i, &nav);
+        for (i, &dn) in (first..).zip(&block[..n]) {
+            match &mut force_lanes {
+                None => nav.step(&exp.nav, dn),
+                Some(f) => nav.step_with_force(&exp.nav, dn, f.next()),
+            }
+            acc.record(i, &nav);
+        }
+        first += n;
     }
     if let (Some(f), Some(forces)) = (&force_lanes, &mut forces) {
         f.finish(forces, runs);
@@ -344,6 +355,9 @@ fn simulate<V: Lanes, const C: usize>(batch: Batch<'_, C>) -> Vec<Simulated<C>> 
         })
         .collect()
 }
+
+/// Steps whose drifts are drawn ahead of their navigation (a few kB of lanes, in L1).
+const DRIFT_BLOCK: usize = 64;
 
 /// The drifts of the next sample lane by lane on the scalar path ([`Drift::drift`]).
 #[inline(always)]
