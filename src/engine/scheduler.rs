@@ -126,6 +126,23 @@ pub fn run(
     progress: &Progress,
     sink: SyncSender<UnitResult>,
 ) -> Result<(), rayon::ThreadPoolBuildError> {
+    run_beside(experiments, units, options, cancel, progress, sink, || ())
+}
+
+/// [`run`], with `beside` as one more task of the same pool: work that the units do not wait
+/// for (`fogcal run`'s predicted spreads) overlaps them when the pool has more than one thread
+/// (another thread steals it at once; on one thread it runs when nothing else is queued), and
+/// stays within `options.threads` threads (a `rayon` parallel iterator inside it runs on this
+/// pool too). Returns what `beside` returned, also when the sweep is cancelled.
+pub fn run_beside<T: Send>(
+    experiments: &[Chain],
+    units: Vec<UnitNoise>,
+    options: SweepOptions,
+    cancel: &AtomicBool,
+    progress: &Progress,
+    sink: SyncSender<UnitResult>,
+    beside: impl FnOnce() -> T + Send,
+) -> Result<T, rayon::ThreadPoolBuildError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads)
         .build()?;
@@ -143,12 +160,15 @@ pub fn run(
         sink: Mutex::new(sink),
         lanes: options.lanes,
     };
+    let mut beside_out = None;
     pool.scope(|s| {
+        let out = &mut beside_out;
+        s.spawn(move |_| *out = Some(beside()));
         for _ in 0..in_flight {
             admit(s, &shared);
         }
     });
-    Ok(())
+    Ok(beside_out.expect("the scope ran every task"))
 }
 
 fn admit<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>) {
@@ -364,6 +384,7 @@ mod tests {
     use super::*;
     use crate::config::{Config, PAPER_TOML, RawConfig, RawGrid};
     use crate::engine::plan::{experiments, units as plan};
+    use rayon::prelude::*;
 
     /// The (sigma index, seed, pass) whose tasks panic, for the fault test; no other test's
     /// sweep has that many seeds.
@@ -508,5 +529,40 @@ mod tests {
         )
         .unwrap();
         assert_eq!(rx.iter().count(), 0);
+    }
+
+    #[test]
+    fn the_job_beside_the_units_runs_on_their_pool_and_its_result_comes_back() {
+        let cfg = small();
+        let exps = experiments(&cfg).unwrap();
+        for (threads, cancelled) in [(1, false), (3, false), (2, true)] {
+            let (tx, rx) = std::sync::mpsc::sync_channel(1024);
+            let cancel = AtomicBool::new(cancelled);
+            let options = SweepOptions {
+                threads,
+                max_units_in_flight: 0,
+                lanes: Width::Two,
+            };
+            let pool_seen = run_beside(
+                &exps,
+                plan(&cfg),
+                options,
+                &cancel,
+                &Progress::default(),
+                tx,
+                || {
+                    // A parallel iterator inside runs on the sweep's pool, not the global one.
+                    let inner: Vec<usize> = (0..8)
+                        .into_par_iter()
+                        .map(|_| rayon::current_num_threads())
+                        .collect();
+                    (rayon::current_thread_index().is_some(), inner)
+                },
+            )
+            .unwrap();
+            assert_eq!(pool_seen, (true, vec![threads; 8]), "{threads} threads");
+            let expected = if cancelled { 0 } else { plan(&cfg).len() };
+            assert_eq!(rx.iter().count(), expected);
+        }
     }
 }

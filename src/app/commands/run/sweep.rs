@@ -40,6 +40,7 @@ use crate::store::manifest::{FailedUnit, Manifest, MemoryStage, Work, rfc3339};
 use crate::store::prepare::{Existing, prepare};
 use crate::store::run_dir::RunDir;
 use crate::store::shard::Shard;
+use crate::store::tables::PredictedRow;
 
 /// How `fogcal run` was asked to behave.
 #[derive(Debug, Clone)]
@@ -199,6 +200,8 @@ struct Simulated {
     failed: Vec<FailedUnit>,
     /// The checkpoint batches written.
     batches: Vec<Batch>,
+    /// The summary's predicted spreads, if computed beside the units.
+    predictions: Option<Vec<PredictedRow>>,
     units_run: usize,
     tasks_run: u64,
     steps: u64,
@@ -244,7 +247,10 @@ pub fn run_units(
     } else {
         Some(announce(&run, &pending))
     };
-    let sim = simulate(&run, pending, announced_s, first_batch, cancel)?;
+    // The predicted spreads of the summary, beside the units, when this run can write the
+    // tables (every unit not yet done is pending; `--only` may leave some for later).
+    let predict = run.resumed.0 + pending.len() == run.units.len();
+    let sim = simulate(&run, pending, announced_s, first_batch, predict, cancel)?;
     let interrupted = cancel.load(Ordering::SeqCst);
     // With --only, the tables wait until every unit has its checkpoint.
     let missing_units = if interrupted {
@@ -281,11 +287,14 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
     let kept = checkpointed(&batches, &[]);
     let mut memory = sim.memory;
     if !run.opts.quiet {
-        // The prediction and the final merge can take as long as a short sweep's simulation:
-        // say what is happening after the last progress line.
-        errln!("fogcal: computing the predicted spreads (issue 15) and writing the tables");
+        // The final merge can take as long as a short sweep's simulation: say what is happening
+        // after the last progress line.
+        errln!("fogcal: writing the tables");
     }
-    let predictions = summary_predictions(run.cfg);
+    // Computed beside the units, unless this run was not expected to write the tables.
+    let predictions = sim
+        .predictions
+        .unwrap_or_else(|| summary_predictions(run.cfg));
     write_run_tables(&run.dir, &batches, &predictions)
         .map_err(|e| storage_failure(e.into(), run, kept))?;
     memory.record(100, MemoryStage::TablesWritten);
@@ -555,13 +564,14 @@ fn grid_lines(grid: &GridListing, stamp: &str) -> Vec<String> {
 }
 
 /// Runs the `pending` units on the scheduler, checkpointing them in batches (the first numbered
-/// `first_batch`) as they finish, with progress. A checkpoint that cannot be written stops the
-/// sweep.
+/// `first_batch`) as they finish, with progress; with `predict`, the summary's predicted spreads
+/// (issue 15) as one more task of the pool. A checkpoint that cannot be written stops the sweep.
 fn simulate(
     run: &Run<'_>,
     pending: Vec<UnitNoise>,
     announced_s: Option<f64>,
     first_batch: u32,
+    predict: bool,
     cancel: &AtomicBool,
 ) -> Result<Simulated, Error> {
     let (resumed_tasks, tasks_total) = (run.resumed.1, run.size.tasks(&run.units));
@@ -589,7 +599,11 @@ fn simulate(
     };
     let pool = std::thread::scope(|s| {
         let exps = &run.exps;
-        let worker = s.spawn(|| scheduler::run(exps, pending, options, cancel, &progress, tx));
+        let (cfg, counters) = (run.cfg, &progress);
+        let predictions = move || predict.then(|| summary_predictions(cfg));
+        let worker = s.spawn(move || {
+            scheduler::run_beside(exps, pending, options, cancel, counters, tx, predictions)
+        });
         loop {
             match rx.recv_timeout(Duration::from_millis(200)) {
                 Ok(result) => failed.extend(store_unit(run, &mut checkpoints, &result)),
@@ -613,7 +627,7 @@ fn simulate(
     });
     // The units finished last (all of them after Ctrl-C) are written before anything else.
     let (batches, last_write) = checkpoints.finish();
-    pool.map_err(SweepError::from)?;
+    let predictions = pool.map_err(SweepError::from)?;
     reporter.finish();
     let tasks_run = progress.tasks_done.load(Ordering::Relaxed);
     memory.progress(resumed_tasks + tasks_run, tasks_total);
@@ -624,6 +638,7 @@ fn simulate(
     Ok(Simulated {
         failed,
         batches,
+        predictions,
         units_run,
         tasks_run,
         steps: progress.steps.load(Ordering::Relaxed),
