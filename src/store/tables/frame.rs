@@ -381,6 +381,39 @@ fn finish(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Feeds each value of a numeric column into its row's hash (`1` then its bytes; `0` for a
+/// null), on the arrays' own slices: the chunked array's iterator of options cost several times
+/// the hash.
+fn feed_primitive<T: PolarsNumericType, const N: usize>(
+    state: &mut [u64],
+    ca: &ChunkedArray<T>,
+    bytes: impl Fn(T::Native) -> [u8; N],
+) {
+    let mut rows = state.iter_mut();
+    for arr in ca.downcast_iter() {
+        let values = arr.values().as_slice();
+        match arr.validity().filter(|v| v.unset_bits() > 0) {
+            None => {
+                // The chunk's values first: zip asks its first side first, and stops there.
+                for (&x, s) in values.iter().zip(rows.by_ref()) {
+                    feed(s, &[1]);
+                    feed(s, &bytes(x));
+                }
+            }
+            Some(valid) => {
+                for ((&x, ok), s) in values.iter().zip(valid.iter()).zip(rows.by_ref()) {
+                    if ok {
+                        feed(s, &[1]);
+                        feed(s, &bytes(x));
+                    } else {
+                        feed(s, &[0]);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Checksum of a frame's content that does not depend on the order of rows or columns: the
 /// wrapping sum over rows of a 64-bit hash (FNV-1a + splitmix64 finaliser) of the row's values,
 /// taken in column-name order. Because it ignores row order, the checksum of a merged file is
@@ -391,27 +424,9 @@ pub(crate) fn content_checksum(df: &DataFrame) -> PolarsResult<u64> {
     columns.sort_by(|a, b| a.name().cmp(b.name()));
     for c in columns {
         match c.dtype() {
-            DataType::UInt32 => {
-                for (s, v) in state.iter_mut().zip(c.u32()?.iter()) {
-                    match v {
-                        None => feed(s, &[0]),
-                        Some(x) => {
-                            feed(s, &[1]);
-                            feed(s, &x.to_le_bytes());
-                        }
-                    }
-                }
-            }
+            DataType::UInt32 => feed_primitive(&mut state, c.u32()?, u32::to_le_bytes),
             DataType::Float64 => {
-                for (s, v) in state.iter_mut().zip(c.f64()?.iter()) {
-                    match v {
-                        None => feed(s, &[0]),
-                        Some(x) => {
-                            feed(s, &[1]);
-                            feed(s, &x.to_bits().to_le_bytes());
-                        }
-                    }
-                }
+                feed_primitive(&mut state, c.f64()?, |x| x.to_bits().to_le_bytes())
             }
             DataType::Boolean => {
                 for (s, v) in state.iter_mut().zip(c.bool()?.iter()) {
@@ -617,4 +632,78 @@ pub(crate) fn frame(
         path: path.to_path_buf(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The row hash written out on polars' iterator of options, one value at a time: what the
+    /// checksum was defined as (and what the committed tables carry).
+    fn plain_checksum(df: &DataFrame) -> u64 {
+        let mut state = vec![FNV_OFFSET; df.height()];
+        let mut columns: Vec<&Column> = df.columns().iter().collect();
+        columns.sort_by(|a, b| a.name().cmp(b.name()));
+        let mut put = |i: usize, bytes: Option<Vec<u8>>| match bytes {
+            None => feed(&mut state[i], &[0]),
+            Some(b) => {
+                feed(&mut state[i], &[1]);
+                feed(&mut state[i], &b);
+            }
+        };
+        for c in columns {
+            match c.dtype() {
+                DataType::UInt32 => c
+                    .u32()
+                    .unwrap()
+                    .iter()
+                    .enumerate()
+                    .for_each(|(i, v)| put(i, v.map(|x| x.to_le_bytes().to_vec()))),
+                DataType::Float64 => c
+                    .f64()
+                    .unwrap()
+                    .iter()
+                    .enumerate()
+                    .for_each(|(i, v)| put(i, v.map(|x| x.to_bits().to_le_bytes().to_vec()))),
+                dt => panic!("{dt:?}"),
+            }
+        }
+        state.into_iter().map(finish).fold(0, u64::wrapping_add)
+    }
+
+    #[test]
+    fn the_checksum_on_array_slices_is_the_row_hash_over_chunks_and_nulls() {
+        let part = |k: u32, nulls: bool| {
+            let n = 5 + k as usize;
+            DataFrame::new_infer_height(vec![
+                Column::new(
+                    "seed".into(),
+                    (0..n as u32).map(|i| i * 7 + k).collect::<Vec<_>>(),
+                ),
+                Column::new(
+                    "x".into(),
+                    (0..n)
+                        .map(|i| (!nulls || i % 3 != 0).then_some(i as f64 * -0.37 + f64::from(k)))
+                        .collect::<Vec<_>>(),
+                ),
+                Column::new(
+                    "a".into(),
+                    (0..n).map(|i| 1e-9 * i as f64).collect::<Vec<_>>(),
+                ),
+            ])
+            .unwrap()
+        };
+        // Several chunks, with and without nulls: the slices must follow the rows across them.
+        let mut df = part(0, false);
+        df.vstack_mut(&part(1, true)).unwrap();
+        df.vstack_mut(&part(2, false)).unwrap();
+        assert!(df.column("x").unwrap().as_materialized_series().n_chunks() > 1);
+        assert_eq!(content_checksum(&df).unwrap(), plain_checksum(&df));
+        let mut one_chunk = df.clone();
+        one_chunk.rechunk_mut();
+        assert_eq!(
+            content_checksum(&df).unwrap(),
+            content_checksum(&one_chunk).unwrap()
+        );
+    }
 }
