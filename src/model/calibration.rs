@@ -18,6 +18,8 @@
 //!
 //! Scaled unknowns: biases are solved as `C_d / Omega_0` (dimensionless) and converted back.
 
+use std::sync::OnceLock;
+
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::model::coefficients::{GyroErrors, Quantity, ScalarQuantities};
@@ -249,22 +251,15 @@ pub fn check_solver(
                 });
             }
             let n_d: Vec<_> = orientations.iter().map(|o| o.n_d(site)).collect();
-            solve(
-                solver,
-                &scalar_design(&n_d),
-                &DVector::zeros(n_d.len()),
-                &scalar_names(),
-            )
-            .map(|_| ())
+            factor(solver, &scalar_design(&n_d), &scalar_names()).map(|_| ())
         }
         Solver::Vector => {
             let n_d: Vec<_> = orientations.iter().map(|o| o.n_d(site)).collect();
             let design = vector_design(&n_d);
-            let zeros = DVector::zeros(n_d.len());
             let mut missing = Vec::new();
             for names in &VECTOR_NAMES {
                 if let Err(CalibrationError::Unidentifiable { missing: m, .. }) =
-                    solve(solver, &design, &zeros, names)
+                    factor(solver, &design, names)
                 {
                     missing.extend(m);
                 }
@@ -278,70 +273,134 @@ pub fn check_solver(
     }
 }
 
-/// Run `solver` on the total drifts (body axes, rad/s) of the orientations.
+/// Run `solver` on the total drifts (body axes, rad/s) of the orientations ([`Designs::estimate`]
+/// on designs made for this call; a chain that estimates many times keeps its [`Designs`]).
 pub fn estimate(
     solver: Solver,
     site: &Site,
     orientations: &[Orientation],
     drifts: &[Vector3<f64>],
 ) -> Result<Estimate, CalibrationError> {
-    if drifts.len() != orientations.len() {
-        return Err(CalibrationError::Mismatch {
-            solver,
-            drifts: drifts.len(),
-            orientations: orientations.len(),
-        });
+    Designs::new(site, orientations).estimate(solver, drifts)
+}
+
+/// What the solvers need of a set of orientations at a site, independent of the drifts: the
+/// calibration signals `n_d(k)`, the closed form's check, each least-squares design's rank check
+/// and Householder factors. Each is computed the first time a solver needs it and kept: a chain
+/// estimates every pass and method from the same designs (factorising the 12 x 9 and 12 x 4
+/// designs again each time was a few per cent of a sweep of short runs), with the same numbers,
+/// bit for bit, as factorising again.
+#[derive(Debug, Clone)]
+pub struct Designs {
+    site: Site,
+    orientations: Vec<Orientation>,
+    n_d: Vec<Vector3<f64>>,
+    closed_form: OnceLock<Result<(), CalibrationError>>,
+    scalar: OnceLock<Result<Factored, CalibrationError>>,
+    /// One per gyro: the same design, the unknowns named per gyro.
+    vector: OnceLock<[Result<Factored, CalibrationError>; 3]>,
+}
+
+impl Designs {
+    /// The designs of `orientations` at `site` (nothing factorised yet).
+    pub fn new(site: &Site, orientations: &[Orientation]) -> Self {
+        Self {
+            site: *site,
+            orientations: orientations.to_vec(),
+            n_d: orientations.iter().map(|o| o.n_d(site)).collect(),
+            closed_form: OnceLock::new(),
+            scalar: OnceLock::new(),
+            vector: OnceLock::new(),
+        }
     }
-    let n_d: Vec<_> = orientations.iter().map(|o| o.n_d(site)).collect();
-    match solver {
-        Solver::Filter => Err(CalibrationError::NotFromDrifts),
-        Solver::ClosedForm => {
-            check_solver(solver, site, orientations)?;
-            let s = scalar_products(site, &n_d, drifts);
-            Ok(Estimate {
-                solver,
-                scalar: closed_form(site, &s),
-                full: None,
-            })
-        }
-        Solver::LeastSquares => {
-            let s = scalar_products(site, &n_d, drifts);
-            let x = solve(
-                solver,
-                &scalar_design(&n_d),
-                &DVector::from_vec(s),
+
+    /// The calibration signals `n_d(k)` of the orientations.
+    pub fn signals(&self) -> &[Vector3<f64>] {
+        &self.n_d
+    }
+
+    fn scalar(&self) -> &Result<Factored, CalibrationError> {
+        self.scalar.get_or_init(|| {
+            factor(
+                Solver::LeastSquares,
+                &scalar_design(&self.n_d),
                 &scalar_names(),
-            )?;
-            let w = site.omega0();
-            Ok(Estimate {
+            )
+        })
+    }
+
+    fn vector(&self) -> &[Result<Factored, CalibrationError>; 3] {
+        self.vector.get_or_init(|| {
+            let design = vector_design(&self.n_d);
+            VECTOR_NAMES.map(|names| factor(Solver::Vector, &design, &names))
+        })
+    }
+
+    /// Run `solver` on the total drifts (body axes, rad/s) of the orientations.
+    pub fn estimate(
+        &self,
+        solver: Solver,
+        drifts: &[Vector3<f64>],
+    ) -> Result<Estimate, CalibrationError> {
+        if drifts.len() != self.n_d.len() {
+            return Err(CalibrationError::Mismatch {
                 solver,
-                scalar: ScalarQuantities {
-                    scale_factor: [x[0], x[1], x[2]],
-                    bias_rad_s: [x[3] * w, x[4] * w, x[5] * w],
-                    differences_rad: [x[6], x[7], x[8]],
-                },
-                full: None,
-            })
+                drifts: drifts.len(),
+                orientations: self.n_d.len(),
+            });
         }
-        Solver::Vector => {
-            let design = vector_design(&n_d);
-            let w = site.omega0();
-            let mut n = nalgebra::Matrix3::zeros();
-            let mut bias = Vector3::zeros();
-            for gyro in 0..3 {
-                let y = DVector::from_iterator(drifts.len(), drifts.iter().map(|d| d[gyro] / w));
-                let x = solve(solver, &design, &y, &VECTOR_NAMES[gyro])?;
-                for j in 0..3 {
-                    n[(gyro, j)] = x[j];
-                }
-                bias[gyro] = x[3] * w;
+        let (site, n_d) = (&self.site, &self.n_d);
+        match solver {
+            Solver::Filter => Err(CalibrationError::NotFromDrifts),
+            Solver::ClosedForm => {
+                self.closed_form
+                    .get_or_init(|| check_solver(solver, site, &self.orientations))
+                    .clone()?;
+                let s = scalar_products(site, n_d, drifts);
+                Ok(Estimate {
+                    solver,
+                    scalar: closed_form(site, &s),
+                    full: None,
+                })
             }
-            let full = GyroErrors::from_matrix(&n, &bias);
-            Ok(Estimate {
-                solver,
-                scalar: full.scalar_quantities(),
-                full: Some(full),
-            })
+            Solver::LeastSquares => {
+                let s = scalar_products(site, n_d, drifts);
+                let x = self
+                    .scalar()
+                    .as_ref()
+                    .map_err(Clone::clone)?
+                    .solve(&DVector::from_vec(s));
+                let w = site.omega0();
+                Ok(Estimate {
+                    solver,
+                    scalar: ScalarQuantities {
+                        scale_factor: [x[0], x[1], x[2]],
+                        bias_rad_s: [x[3] * w, x[4] * w, x[5] * w],
+                        differences_rad: [x[6], x[7], x[8]],
+                    },
+                    full: None,
+                })
+            }
+            Solver::Vector => {
+                let w = site.omega0();
+                let mut n = nalgebra::Matrix3::zeros();
+                let mut bias = Vector3::zeros();
+                for (gyro, design) in self.vector().iter().enumerate() {
+                    let y =
+                        DVector::from_iterator(drifts.len(), drifts.iter().map(|d| d[gyro] / w));
+                    let x = design.as_ref().map_err(Clone::clone)?.solve(&y);
+                    for j in 0..3 {
+                        n[(gyro, j)] = x[j];
+                    }
+                    bias[gyro] = x[3] * w;
+                }
+                let full = GyroErrors::from_matrix(&n, &bias);
+                Ok(Estimate {
+                    solver,
+                    scalar: full.scalar_quantities(),
+                    full: Some(full),
+                })
+            }
         }
     }
 }
@@ -406,13 +465,31 @@ fn vector_design(n_d: &[Vector3<f64>]) -> DMatrix<f64> {
     DMatrix::from_fn(n_d.len(), 4, |k, j| if j < 3 { n_d[k][j] } else { 1.0 })
 }
 
-/// Least squares with a rank check, refusing rank-deficient designs and naming the unknowns in the null space.
-fn solve(
+/// A least-squares design factorised once for many right-hand sides: `design = Q R`, Householder.
+#[derive(Debug, Clone)]
+struct Factored {
+    q_t: DMatrix<f64>,
+    r: DMatrix<f64>,
+}
+
+impl Factored {
+    /// The least-squares solution for `y`, `R^-1 Q^T y` (backward stable: nalgebra's SVD solve
+    /// lost 1e-8 relative near 45 deg latitude).
+    fn solve(&self, y: &DVector<f64>) -> DVector<f64> {
+        let qty = &self.q_t * y;
+        self.r
+            .solve_upper_triangular(&qty)
+            .expect("full column rank was checked")
+    }
+}
+
+/// The rank check of a least-squares design, refusing rank-deficient designs and naming the
+/// unknowns in the null space, then its factors.
+fn factor(
     solver: Solver,
     design: &DMatrix<f64>,
-    y: &DVector<f64>,
     names: &[&str],
-) -> Result<DVector<f64>, CalibrationError> {
+) -> Result<Factored, CalibrationError> {
     let svd = design.clone().svd(true, true);
     let smax = svd.singular_values.max();
     let v_t = svd.v_t.as_ref().expect("SVD computed with V");
@@ -432,9 +509,12 @@ fn solve(
         }
         return Err(CalibrationError::Unidentifiable { solver, missing });
     }
-    // The SVD above only judges the rank; the solution comes from Householder QR, which is
-    // backward stable (nalgebra's SVD solve lost 1e-8 relative near 45 deg latitude).
-    Ok(crate::model::polyfit::least_squares_qr(design, y).expect("full column rank was checked"))
+    // The SVD above only judges the rank; the solution comes from Householder QR.
+    let qr = design.clone().qr();
+    Ok(Factored {
+        q_t: qr.q().transpose(),
+        r: qr.r(),
+    })
 }
 
 #[cfg(test)]
@@ -476,6 +556,55 @@ mod tests {
                 zy: 6e-5,
             },
         }
+    }
+
+    #[test]
+    fn kept_designs_give_the_bits_of_a_fresh_factorisation_for_every_drift_set() {
+        let site = site(58.0);
+        let set = standard_orientations();
+        let designs = Designs::new(&site, &set);
+        let n_d: Vec<_> = set.iter().map(|o| o.n_d(&site)).collect();
+        let bits = |e: &Estimate| {
+            let mut b: Vec<u64> = Quantity::GYRO
+                .iter()
+                .filter_map(|&q| e.value(q))
+                .map(f64::to_bits)
+                .collect();
+            b.extend(
+                e.full
+                    .map(|f| f.bias_rad_s.map(f64::to_bits))
+                    .into_iter()
+                    .flatten(),
+            );
+            b
+        };
+        for k in 0..5 {
+            // Different drifts through the same kept factors.
+            let drifts: Vec<_> = exact_drifts(&site, &truth())
+                .into_iter()
+                .enumerate()
+                .map(|(i, d)| d * (1.0 + 0.1 * k as f64) + Vector3::repeat(1e-9 * (i * k) as f64))
+                .collect();
+            for solver in Solver::FROM_DRIFTS {
+                let kept = designs.estimate(solver, &drifts).unwrap();
+                let fresh = Designs::new(&site, &set).estimate(solver, &drifts).unwrap();
+                assert_eq!(bits(&kept), bits(&fresh), "{solver}, drifts {k}");
+            }
+            // The least-squares solution is the direct Householder solve of the design.
+            let s = DVector::from_vec(scalar_products(&site, &n_d, &drifts));
+            let direct = crate::model::polyfit::least_squares_qr(&scalar_design(&n_d), &s).unwrap();
+            let x = designs
+                .estimate(Solver::LeastSquares, &drifts)
+                .unwrap()
+                .scalar;
+            assert_eq!(x.scale_factor[0].to_bits(), direct[0].to_bits());
+            assert_eq!(x.differences_rad[2].to_bits(), direct[8].to_bits());
+        }
+        // A mismatch is still an error, the designs untouched.
+        assert!(matches!(
+            designs.estimate(Solver::Vector, &[Vector3::zeros(); 3]),
+            Err(CalibrationError::Mismatch { drifts: 3, .. })
+        ));
     }
 
     fn exact_drifts(site: &Site, e: &GyroErrors) -> Vec<Vector3<f64>> {

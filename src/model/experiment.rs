@@ -33,7 +33,7 @@ use crate::model::accelerometer::{
     self, AccelerometerErrors, AccelerometerRecord, AccelerometerTruth, Unidentifiable,
 };
 use crate::model::alignment::{self, Alignment};
-use crate::model::calibration::{self, CalibrationError, Estimate, Solver};
+use crate::model::calibration::{self, CalibrationError, Designs, Estimate, Solver};
 use crate::model::coefficients::GyroErrors;
 use crate::model::error_model;
 use crate::model::identification;
@@ -325,6 +325,8 @@ pub struct Experiment {
     accelerometer: Option<AccelerometerTruth>,
     setups: Vec<Setup>,
     orientations: Vec<Orientation>,
+    /// The solvers' designs of the orientations, factorised once for every pass.
+    designs: Designs,
     nav: NavParams,
     /// The fit over every sample: its mean-value and mean-derivative weights give `F`.
     fit: ChebyshevFit,
@@ -394,6 +396,7 @@ impl Experiment {
             accelerometer: spec.accelerometer,
             setups,
             orientations: spec.orientations.clone(),
+            designs: Designs::new(&spec.site, &spec.orientations),
             nav: NavParams::new(&spec.site, spec.dt(), spec.yaw_reset),
             fit,
             diagnostic_fit,
@@ -412,6 +415,11 @@ impl Experiment {
             feedback: spec.feedback,
             passes: spec.passes(),
         })
+    }
+
+    /// The solvers' designs of the orientations at the site (kept factorised).
+    pub fn designs(&self) -> &Designs {
+        &self.designs
     }
 
     /// The solvers evaluated in every pass: each of closed-form, least-squares and vector that
@@ -754,11 +762,7 @@ impl Experiment {
         used: Estimates,
         orientations: Vec<OrientationOutcome>,
     ) -> Result<PassOutcome, RunError> {
-        let n_d: Vec<_> = self
-            .orientations
-            .iter()
-            .map(|o| o.n_d(&self.site))
-            .collect();
+        let n_d = self.designs.signals();
         let mut methods = Vec::with_capacity(2);
         let mut next = used;
         for method in Method::STATIC {
@@ -769,7 +773,7 @@ impl Experiment {
             let estimates = self
                 .solvers
                 .iter()
-                .map(|&s| calibration::estimate(s, &self.site, &self.orientations, &drifts))
+                .map(|&s| self.designs.estimate(s, &drifts))
                 .collect::<Result<Vec<_>, _>>()
                 .map_err(|source| RunError::Calibration {
                     pass,
@@ -792,7 +796,7 @@ impl Experiment {
             }
             methods.push(MethodPass {
                 method,
-                s_d: calibration::scalar_products(&self.site, &n_d, &drifts),
+                s_d: calibration::scalar_products(&self.site, n_d, &drifts),
                 estimates,
             });
         }

@@ -121,13 +121,11 @@ fn on_unit_drifts<T>(
 }
 
 impl SolverMap {
-    /// Reads the map off [`calibration::estimate`], which is linear in the drifts.
-    fn new(solver: Solver, exp: &Experiment, spec: &ExperimentSpec) -> Result<Self, PredictError> {
+    /// Reads the map off [`calibration::Designs::estimate`], which is linear in the drifts.
+    fn new(solver: Solver, exp: &Experiment) -> Result<Self, PredictError> {
         let k = exp.orientation_count();
-        let estimates = on_unit_drifts(k, |d| {
-            calibration::estimate(solver, &spec.site, exp.orientations(), d)
-        })
-        .map_err(|e| PredictError::Solver(solver, e))?;
+        let estimates = on_unit_drifts(k, |d| exp.designs().estimate(solver, d))
+            .map_err(|e| PredictError::Solver(solver, e))?;
         let rows = solver
             .quantities()
             .iter()
@@ -224,7 +222,7 @@ impl Plan {
         let maps = exp
             .solvers()
             .iter()
-            .map(|&s| SolverMap::new(s, &exp, spec))
+            .map(|&s| SolverMap::new(s, &exp))
             .collect::<Result<_, _>>()?;
         Ok(Self {
             feedback: feedback_map(&exp, spec)?,
