@@ -189,16 +189,8 @@ fn prediction(c: &mut Criterion) {
                 .into_iter()
                 .flat_map(|ks| plan.batch_sums(ks, &taus).unwrap())
                 .collect();
-            let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
-            plan.predict(
-                &sums,
-                &plan.propagation(&gains),
-                &plan.traditional_basis(&taus),
-                plan.alignment_basis(&taus).as_ref(),
-                1e-7,
-                &spec.noise_model,
-            )
-            .unwrap()
+            plan.predict(&plan.basis(sums, &taus), 1e-7, &spec.noise_model)
+                .unwrap()
         })
     });
     g.finish();

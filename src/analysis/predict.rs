@@ -122,25 +122,14 @@ fn predict_group(
         .map(|ks| plan.batch_sums(ks, &taus))
         .collect::<Result<Vec<_>, _>>()
         .map_err(err(first))?;
-    let sums: Vec<_> = batches.into_iter().flatten().collect();
-    let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
-    let propagation = plan.propagation(&gains);
-    let traditional = plan.traditional_basis(&taus);
-    let alignment = plan.alignment_basis(&taus);
+    let basis = plan.basis(batches.into_iter().flatten().collect(), &taus);
     Ok(points
         .iter()
         .map(|&i| {
             let point = &cfg.points[i];
             let axes = cfg.axis_columns(i);
             let predictions = plan
-                .predict(
-                    &sums,
-                    &propagation,
-                    &traditional,
-                    alignment.as_ref(),
-                    point.level.sigma_rad_s,
-                    &point.spec.noise_model,
-                )
+                .predict(&basis, point.level.sigma_rad_s, &point.spec.noise_model)
                 .map_err(err(i))?;
             Ok(predictions.iter().map(|q| row(cfg, i, &axes, q)).collect())
         })

@@ -175,6 +175,17 @@ pub struct OrientationSums {
     pub alignment: Vec<Option<Matrix3<f64>>>,
 }
 
+/// What every prediction of one linearised chain shares whatever its noise level
+/// ([`Plan::basis`]): each orientation's sums, the paper method's feedback propagation, the
+/// covariance sums of the traditional averages and of the alignment record.
+#[derive(Debug, Clone)]
+pub struct Basis {
+    sums: Vec<OrientationSums>,
+    propagation: Vec<Vec<DMatrix<f64>>>,
+    traditional: CovarianceBasis,
+    alignment: Option<CovarianceBasis>,
+}
+
 /// The predicted spread of one estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuantityPrediction {
@@ -337,6 +348,19 @@ impl Plan {
         out
     }
 
+    /// The basis of every prediction of this chain ([`Basis`]), from the sums of its
+    /// orientations in their order ([`Self::batch_sums`] or [`Self::orientation_sums`]) and the
+    /// correlation times `taus` of the noise models to be predicted.
+    pub fn basis(&self, sums: Vec<OrientationSums>, taus: &[(usize, f64)]) -> Basis {
+        let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
+        Basis {
+            propagation: self.propagation(&gains),
+            traditional: self.traditional_basis(taus),
+            alignment: self.alignment_basis(taus),
+            sums,
+        }
+    }
+
     /// The sums of the mean of a record, `I / N` on every sample: the traditional method's
     /// weights in every orientation and pass.
     pub fn traditional_basis(&self, taus: &[(usize, f64)]) -> CovarianceBasis {
@@ -417,18 +441,21 @@ impl Plan {
     }
 
     /// The prediction of every method (of the specification), pass, solver and quantity for
-    /// white noise of std `sigma_rad_s` and the processes of `model`, from every orientation's
-    /// [`Self::orientation_sums`] (in order), their [`Self::propagation`],
-    /// [`Self::traditional_basis`] and [`Self::alignment_basis`].
+    /// white noise of std `sigma_rad_s` and the processes of `model`, from the chain's
+    /// [`Self::basis`] (made with `model`'s correlation times among its `taus`).
     pub fn predict(
         &self,
-        sums: &[OrientationSums],
-        propagation: &[Vec<DMatrix<f64>>],
-        traditional: &CovarianceBasis,
-        alignment: Option<&CovarianceBasis>,
+        basis: &Basis,
         sigma_rad_s: f64,
         model: &NoiseModel,
     ) -> Result<Vec<QuantityPrediction>, PredictError> {
+        let Basis {
+            sums,
+            propagation,
+            traditional,
+            alignment,
+        } = basis;
+        let alignment = alignment.as_ref();
         let non_finite = PredictError::NonFiniteNoise { sigma_rad_s };
         if !(sigma_rad_s * sigma_rad_s).is_finite() {
             return Err(non_finite);
@@ -720,16 +747,8 @@ mod tests {
         let sums: Vec<_> = (0..plan.orientation_count())
             .map(|k| plan.orientation_sums(k, &taus).unwrap())
             .collect();
-        let gains: Vec<Vec<_>> = sums.iter().map(|s| s.gains.clone()).collect();
-        plan.predict(
-            &sums,
-            &plan.propagation(&gains),
-            &plan.traditional_basis(&taus),
-            plan.alignment_basis(&taus).as_ref(),
-            sigma,
-            &spec.noise_model,
-        )
-        .unwrap()
+        plan.predict(&plan.basis(sums, &taus), sigma, &spec.noise_model)
+            .unwrap()
     }
 
     #[test]
