@@ -12,6 +12,7 @@
 //! those of an uninterrupted run. The folder's layout: [`crate::store::run_dir`].
 
 use crate::app::output::errln;
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -291,7 +292,8 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
         // after the last progress line.
         errln!("fogcal: writing the tables");
     }
-    // Computed beside the units, unless this run was not expected to write the tables.
+    // Computed beside the units, unless this run was not expected to write the tables (or they
+    // panicked there).
     let predictions = sim
         .predictions
         .unwrap_or_else(|| summary_predictions(run.cfg));
@@ -600,7 +602,13 @@ fn simulate(
     let pool = std::thread::scope(|s| {
         let exps = &run.exps;
         let (cfg, counters) = (run.cfg, &progress);
-        let predictions = move || predict.then(|| summary_predictions(cfg));
+        // A panic here must not take the units' checkpoints with it: caught, the predictions
+        // are then computed again after the checkpoints are written, as before they ran beside.
+        let predictions = move || {
+            predict
+                .then(|| catch_unwind(AssertUnwindSafe(|| summary_predictions(cfg))).ok())
+                .flatten()
+        };
         let worker = s.spawn(move || {
             scheduler::run_beside(exps, pending, options, cancel, counters, tx, predictions)
         });
