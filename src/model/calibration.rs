@@ -17,6 +17,9 @@
 //!   It is the only solver that sees the antisymmetric part of `N_d`, so the feedback uses it.
 //!
 //! Scaled unknowns: biases are solved as `C_d / Omega_0` (dimensionless) and converted back.
+//!
+//! The designs depend on the orientations and the site only: [`Designs`] keeps their rank
+//! checks and factors for every pass and method of a chain; [`estimate`] makes them for one call.
 
 use std::sync::OnceLock;
 
