@@ -5,7 +5,7 @@
 //! atomically, the estimates last: its units are done when both exist. The [`Checkpointer`]
 //! gathers the units as they finish (each unit's rows converted and checked finite at once, so
 //! that a unit with a NaN fails alone) and hands a batch to its writer thread when it holds
-//! [`Limits::units`] units or its first unit finished [`Limits::seconds`] ago; the simulation
+//! [`Limits::units`] units or its first unit finished [`Limits::age`] ago; the simulation
 //! never waits for a write unless a whole batch is still queued (then the writer is the
 //! bottleneck, and the bounded queue keeps the memory flat). A kill loses the units of the open
 //! batch (those finished within the last second or so), the queued one and those in flight.
