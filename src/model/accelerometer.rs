@@ -23,7 +23,7 @@
 //!
 //! # Streams
 //! The accelerometer noise of an orientation run draws from the streams of the phases
-//! [`Phase::AccelerometerAlignment`] and [`Phase::AccelerometerAutonomous`] of the run's key
+//! [`Phase::AccelerometerAlignment`](crate::model::streams::Phase::AccelerometerAlignment) and [`Phase::AccelerometerAutonomous`](crate::model::streams::Phase::AccelerometerAutonomous) of the run's key
 //! ([`crate::model::streams`]): the gyro draws are those of a configuration without
 //! accelerometer errors, draw for draw.
 //!

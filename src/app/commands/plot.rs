@@ -27,7 +27,7 @@ pub struct PlotArgs {
     /// Solver to draw (default: the run's configured solver; with --x, every solver).
     #[arg(long)]
     pub solver: Option<String>,
-    /// Draw the errors against this sweep axis (a numeric [[axis]] name), one figure per quantity group and per combination of the other axes.
+    /// Draw the errors against this sweep axis (a numeric `[[axis]]` name), one figure per quantity group and per combination of the other axes.
     #[arg(long, value_name = "AXIS")]
     pub x: Option<String>,
     /// No progress on stderr.
