@@ -463,6 +463,13 @@ pub fn error_rates_with_force(
     let dv_e = p.gravity * d[(2, 1)] + w_up * v_n + force[2];
     // vee(dE/dt E^T) = E u - u - w_en + E dn, and deps/dt = J_l(eps)^-1 vee(dE/dt E^T).
     let w = d * p.u - w_en + e * dn;
+    let deps = left_jacobian_inverse(&eps) * w;
+    [dv_e, deps.x, dv_n, deps.z, v_n, v_e, deps.y]
+}
+
+/// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
+/// `J_l^-1 dphi` (its series below `|eps|^2 = 1e-8`).
+pub(crate) fn left_jacobian_inverse(eps: &Vector3<f64>) -> Matrix3<f64> {
     let k = eps.cross_matrix();
     let t2 = eps.norm_squared();
     let coef = if t2 < 1e-8 {
@@ -471,9 +478,7 @@ pub fn error_rates_with_force(
         let t = t2.sqrt();
         1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
     };
-    let j_inv = Matrix3::identity() - k * 0.5 + k * k * coef;
-    let deps = j_inv * w;
-    [dv_e, deps.x, dv_n, deps.z, v_n, v_e, deps.y]
+    Matrix3::identity() - k * 0.5 + k * k * coef
 }
 
 /// The computer's gyro compensation with an estimate of the coefficients.

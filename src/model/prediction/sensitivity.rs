@@ -604,7 +604,7 @@ pub(crate) mod tests {
     /// samples).
     mod dense {
         use super::super::*;
-        use crate::model::navigator::{self, NavState};
+        use crate::model::navigator::{self, NavState, left_jacobian_inverse};
         use nalgebra::Matrix2;
 
         const STATE: usize = 7;
@@ -718,20 +718,6 @@ pub(crate) mod tests {
             (d_phi, gamma)
         }
 
-        /// `J_l(eps)^-1`: a left perturbation `dphi` of `exp([eps x])` changes the rotation vector by
-        /// `J_l^-1 dphi`.
-        fn left_jacobian_inverse(eps: &Vector3<f64>) -> Matrix3<f64> {
-            let k = eps.cross_matrix();
-            let t2 = eps.norm_squared();
-            let coef = if t2 < 1e-8 {
-                1.0 / 12.0 + t2 / 720.0
-            } else {
-                let t = t2.sqrt();
-                1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
-            };
-            Matrix3::identity() - k * 0.5 + k * k * coef
-        }
-
         /// `O^T` of the output map `dX = O ds`: rows = state, columns = the seven output errors
         /// `(v_e, eps_n, v_n, eps_e, r_n, r_e, eps_up)`.
         pub(super) fn observe(x: &NavState) -> SMatrix<f64, STATE, 7> {
@@ -778,18 +764,21 @@ pub(crate) mod tests {
         out
     }
 
+    /// Every mode of the chain: yaw reset or not, reference or sensor alignment.
+    const MODES: [(bool, Alignment); 4] = [
+        (true, Alignment::Reference),
+        (false, Alignment::Reference),
+        (true, Alignment::Sensors),
+        (false, Alignment::Sensors),
+    ];
+
     #[test]
     fn the_adjoint_by_blocks_is_the_dense_adjoint() {
         // Every sample's weight, in every mode, far from rest (first pass) and near it, on the
         // short run and on the paper's (60 000 samples, where rounding has the most steps to
         // add up): the blocks only reorder the arithmetic.
         let mut cases = Vec::new();
-        for (yaw_reset, alignment) in [
-            (true, Alignment::Reference),
-            (false, Alignment::Reference),
-            (true, Alignment::Sensors),
-            (false, Alignment::Sensors),
-        ] {
+        for (yaw_reset, alignment) in MODES {
             let spec = short_spec(yaw_reset, alignment);
             cases.push((near_truth(&spec), spec.clone(), 6, 1e-13));
             cases.push((GyroErrors::zero(), spec, 1, 1e-13));
@@ -823,12 +812,7 @@ pub(crate) mod tests {
 
     #[test]
     fn adjoint_weights_are_the_impulse_responses_of_the_chain() {
-        for (yaw_reset, alignment) in [
-            (true, Alignment::Reference),
-            (false, Alignment::Reference),
-            (true, Alignment::Sensors),
-            (false, Alignment::Sensors),
-        ] {
+        for (yaw_reset, alignment) in MODES {
             let spec = short_spec(yaw_reset, alignment);
             let chain = LinearChain::new(&spec).unwrap();
             for (used, k) in [(GyroErrors::zero(), 1), (near_truth(&spec), 6)] {
