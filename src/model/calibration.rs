@@ -27,6 +27,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::model::coefficients::{GyroErrors, Quantity, ScalarQuantities};
 use crate::model::names::Named;
+use crate::model::polyfit::LeastSquaresQr;
 use crate::model::site::Site;
 use crate::model::turntable::{self, Orientation};
 
@@ -253,18 +254,15 @@ pub fn check_solver(
                     advice: "the differences D_xy, D_yz, D_xz are unidentifiable from scalar products there; use solver \"vector\"",
                 });
             }
-            let n_d: Vec<_> = orientations.iter().map(|o| o.n_d(site)).collect();
-            factor(solver, &scalar_design(&n_d), &scalar_names()).map(|_| ())
+            let designs = Designs::new(site, orientations);
+            designs.scalar().as_ref().map(|_| ()).map_err(Clone::clone)
         }
         Solver::Vector => {
-            let n_d: Vec<_> = orientations.iter().map(|o| o.n_d(site)).collect();
-            let design = vector_design(&n_d);
+            let designs = Designs::new(site, orientations);
             let mut missing = Vec::new();
-            for names in &VECTOR_NAMES {
-                if let Err(CalibrationError::Unidentifiable { missing: m, .. }) =
-                    factor(solver, &design, names)
-                {
-                    missing.extend(m);
+            for design in designs.vector() {
+                if let Err(CalibrationError::Unidentifiable { missing: m, .. }) = design {
+                    missing.extend(m.iter().cloned());
                 }
             }
             if missing.is_empty() {
@@ -299,9 +297,9 @@ pub struct Designs {
     orientations: Vec<Orientation>,
     n_d: Vec<Vector3<f64>>,
     closed_form: OnceLock<Result<(), CalibrationError>>,
-    scalar: OnceLock<Result<Factored, CalibrationError>>,
+    scalar: OnceLock<Result<LeastSquaresQr, CalibrationError>>,
     /// One per gyro: the same design, the unknowns named per gyro.
-    vector: OnceLock<[Result<Factored, CalibrationError>; 3]>,
+    vector: OnceLock<[Result<LeastSquaresQr, CalibrationError>; 3]>,
 }
 
 impl Designs {
@@ -322,7 +320,7 @@ impl Designs {
         &self.n_d
     }
 
-    fn scalar(&self) -> &Result<Factored, CalibrationError> {
+    fn scalar(&self) -> &Result<LeastSquaresQr, CalibrationError> {
         self.scalar.get_or_init(|| {
             factor(
                 Solver::LeastSquares,
@@ -332,7 +330,7 @@ impl Designs {
         })
     }
 
-    fn vector(&self) -> &[Result<Factored, CalibrationError>; 3] {
+    fn vector(&self) -> &[Result<LeastSquaresQr, CalibrationError>; 3] {
         self.vector.get_or_init(|| {
             let design = vector_design(&self.n_d);
             VECTOR_NAMES.map(|names| factor(Solver::Vector, &design, &names))
@@ -372,7 +370,8 @@ impl Designs {
                     .scalar()
                     .as_ref()
                     .map_err(Clone::clone)?
-                    .solve(&DVector::from_vec(s));
+                    .solve(&DVector::from_vec(s))
+                    .expect("full column rank was checked");
                 let w = site.omega0();
                 Ok(Estimate {
                     solver,
@@ -391,7 +390,11 @@ impl Designs {
                 for (gyro, design) in self.vector().iter().enumerate() {
                     let y =
                         DVector::from_iterator(drifts.len(), drifts.iter().map(|d| d[gyro] / w));
-                    let x = design.as_ref().map_err(Clone::clone)?.solve(&y);
+                    let x = design
+                        .as_ref()
+                        .map_err(Clone::clone)?
+                        .solve(&y)
+                        .expect("full column rank was checked");
                     for j in 0..3 {
                         n[(gyro, j)] = x[j];
                     }
@@ -468,31 +471,13 @@ fn vector_design(n_d: &[Vector3<f64>]) -> DMatrix<f64> {
     DMatrix::from_fn(n_d.len(), 4, |k, j| if j < 3 { n_d[k][j] } else { 1.0 })
 }
 
-/// A least-squares design factorised once for many right-hand sides: `design = Q R`, Householder.
-#[derive(Debug, Clone)]
-struct Factored {
-    q_t: DMatrix<f64>,
-    r: DMatrix<f64>,
-}
-
-impl Factored {
-    /// The least-squares solution for `y`, `R^-1 Q^T y` (backward stable: nalgebra's SVD solve
-    /// lost 1e-8 relative near 45 deg latitude).
-    fn solve(&self, y: &DVector<f64>) -> DVector<f64> {
-        let qty = &self.q_t * y;
-        self.r
-            .solve_upper_triangular(&qty)
-            .expect("full column rank was checked")
-    }
-}
-
 /// The rank check of a least-squares design, refusing rank-deficient designs and naming the
 /// unknowns in the null space, then its factors.
 fn factor(
     solver: Solver,
     design: &DMatrix<f64>,
     names: &[&str],
-) -> Result<Factored, CalibrationError> {
+) -> Result<LeastSquaresQr, CalibrationError> {
     let svd = design.clone().svd(true, true);
     let smax = svd.singular_values.max();
     let v_t = svd.v_t.as_ref().expect("SVD computed with V");
@@ -512,12 +497,9 @@ fn factor(
         }
         return Err(CalibrationError::Unidentifiable { solver, missing });
     }
-    // The SVD above only judges the rank; the solution comes from Householder QR.
-    let qr = design.clone().qr();
-    Ok(Factored {
-        q_t: qr.q().transpose(),
-        r: qr.r(),
-    })
+    // The SVD above only judges the rank; the solution comes from Householder QR, which is
+    // backward stable (nalgebra's SVD solve lost 1e-8 relative near 45 deg latitude).
+    Ok(LeastSquaresQr::new(design))
 }
 
 #[cfg(test)]

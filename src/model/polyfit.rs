@@ -357,11 +357,34 @@ fn seminormal_solve<const C: usize>(r: &DMatrix<f64>, b: Vec<[f64; C]>) -> Vec<[
     z
 }
 
-/// Solve a small dense least-squares problem by Householder QR (used by tests as the reference).
+/// A small dense least-squares design `a = Q R` (Householder), factorised once for any number of
+/// right-hand sides: the calibration solvers keep theirs for every pass.
+#[derive(Debug, Clone)]
+pub struct LeastSquaresQr {
+    q_t: DMatrix<f64>,
+    r: DMatrix<f64>,
+}
+
+impl LeastSquaresQr {
+    /// The factors of `a`.
+    pub fn new(a: &DMatrix<f64>) -> Self {
+        let qr = a.clone().qr();
+        Self {
+            q_t: qr.q().transpose(),
+            r: qr.r(),
+        }
+    }
+
+    /// The least-squares solution `R^-1 Q^T y` (`None` where `R` is singular).
+    pub fn solve(&self, y: &DVector<f64>) -> Option<DVector<f64>> {
+        let qty = &self.q_t * y;
+        self.r.solve_upper_triangular(&qty)
+    }
+}
+
+/// Solve a small dense least-squares problem by Householder QR.
 pub fn least_squares_qr(a: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f64>> {
-    let qr = a.clone().qr();
-    let qty = qr.q().transpose() * y;
-    qr.r().solve_upper_triangular(&qty)
+    LeastSquaresQr::new(a).solve(y)
 }
 
 #[cfg(test)]
