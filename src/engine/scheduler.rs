@@ -3,20 +3,26 @@
 //!
 //! A *unit* is one (sigma, seed) pair; its *tasks* are the orientation runs of each feedback pass,
 //! as many orientations per task as the kernels have vector lanes ([`SweepOptions::lanes`],
-//! [`Experiment::run_orientations`]: stepped together for speed, with the same bits at every
-//! width; the last task of a pass takes what is left; progress counts orientation runs). The scheduler spawns the tasks of a unit's pass; the task
-//! that finishes last reduces them ([`Experiment::reduce`]) and spawns the next pass of that unit
-//! at once: there is no barrier between passes, so every core stays busy to the end. At most
-//! [`SweepOptions::max_units_in_flight`] units are open at a time (bounded memory); a finished unit
-//! admits the next one and goes to the caller through a channel, in completion order. Results do
-//! not depend on the order: each unit's numbers are a pure function of its key.
+//! [`Experiment::run_requests`]: stepped together for speed, with the same bits at every width
+//! and whatever runs share a batch; the last task of a pass takes what is left; progress counts
+//! orientation runs). Units of one grid point open in *groups* whose passes run in step, their
+//! runs tiled into tasks together, so that lanes are not left idle: 12 orientations on 8 lanes
+//! are a task of 8 and one of 4 for a unit alone, three tasks of 8 for two units
+//! ([`units_per_group`]). The scheduler spawns the tasks of a group's pass; the task that
+//! finishes last reduces each unit's pass ([`Experiment::reduce`]) and spawns the next pass of
+//! the group at once: there is no barrier between groups, so every core stays busy to the end.
+//! At most [`SweepOptions::max_units_in_flight`] units are open at a time (bounded memory); a
+//! finished unit goes to the caller through a channel, in completion order, and a finished group
+//! admits the next ones. Results do not depend on the order or the grouping: each unit's numbers
+//! are a pure function of its key.
 //!
 //! The channel is bounded (the caller chooses its capacity): when the caller stores results more
 //! slowly than the pool makes them (`fogcal run` batches its checkpoints on a writer thread, so
 //! only when that writer falls a whole batch behind), the pool waits instead of piling finished
 //! units up in memory, where a kill would lose them.
 //!
-//! A task that panics or fails fails its unit, not the sweep. Cancellation (Ctrl-C) stops the
+//! A run that fails fails its unit, not the sweep nor the other units of its task; a task that
+//! panics is run again unit by unit, and the units that panic alone fail. Cancellation (Ctrl-C) stops the
 //! admission of units and skips the remaining tasks; units cut short are not reported.
 //!
 //! This module knows threads but no files: the checkpoints and tables of finished units are the
@@ -30,7 +36,8 @@ use std::sync::{Arc, Mutex};
 
 use crate::model::chain::{Chain, UnitOutcome};
 use crate::model::experiment::{
-    Estimates, Experiment, OrientationOutcome, PassOutcome, Scratch, UnitNoise,
+    Estimates, Experiment, OrientationOutcome, PassOutcome, RunError, RunRequest, Scratch,
+    UnitNoise,
 };
 use crate::model::lanes::Width;
 use crate::model::sequence_experiment::{SequenceEstimates, SequenceExperiment};
@@ -81,15 +88,58 @@ struct UnitState {
     noise: UnitNoise,
     used: Mutex<Estimates>,
     slots: Mutex<Vec<Option<OrientationOutcome>>>,
-    remaining: AtomicUsize,
     passes: Mutex<Vec<PassOutcome>>,
     failure: Mutex<Option<String>>,
+}
+
+impl UnitState {
+    fn new(noise: UnitNoise, orientations: usize) -> Self {
+        Self {
+            noise,
+            used: Mutex::new(Estimates::initial()),
+            slots: Mutex::new(vec![None; orientations]),
+            passes: Mutex::new(Vec::new()),
+            failure: Mutex::new(None),
+        }
+    }
+
+    fn failed(&self) -> bool {
+        self.failure.lock().expect("lock").is_some()
+    }
+}
+
+/// Units of one grid point whose passes run in step, their orientation runs tiled into tasks
+/// together: with 12 orientations and 8 lanes, two units fill three tasks of 8 where each alone
+/// would leave a task of 4 (a 4-lane batch costs about three quarters of an 8-lane one).
+struct Group {
+    units: Vec<UnitState>,
+    /// The units still running (not failed, passes left), by index in `units`.
+    live: Mutex<Vec<usize>>,
+    /// Tasks of the current pass not yet finished.
+    remaining: AtomicUsize,
+}
+
+/// The most units a group holds.
+const MAX_GROUP: usize = 4;
+
+/// The fewest units (at most [`MAX_GROUP`] and `in_flight`) whose orientation runs fill whole
+/// tasks of `lanes`.
+fn units_per_group(orientations: usize, lanes: usize, in_flight: usize) -> usize {
+    fn gcd(a: usize, b: usize) -> usize {
+        if b == 0 { a } else { gcd(b, a % b) }
+    }
+    (lanes / gcd(orientations, lanes))
+        .min(MAX_GROUP)
+        .min(in_flight)
+        .max(1)
 }
 
 struct Shared<'a> {
     /// One per grid point, indexed by [`UnitNoise::sigma_index`].
     experiments: &'a [Chain],
-    queue: Mutex<std::vec::IntoIter<UnitNoise>>,
+    queue: Mutex<Queue>,
+    /// Units open at once, at most.
+    in_flight: usize,
     cancel: &'a AtomicBool,
     progress: &'a Progress,
     sink: Mutex<SyncSender<UnitResult>>,
@@ -154,7 +204,12 @@ pub fn run_beside<T: Send>(
     };
     let shared = Shared {
         experiments,
-        queue: Mutex::new(units.into_iter()),
+        queue: Mutex::new(Queue {
+            units,
+            next: 0,
+            open: 0,
+        }),
+        in_flight,
         cancel,
         progress,
         sink: Mutex::new(sink),
@@ -164,109 +219,184 @@ pub fn run_beside<T: Send>(
     pool.scope(|s| {
         let out = &mut beside_out;
         s.spawn(move |_| *out = Some(beside()));
-        for _ in 0..in_flight {
-            admit(s, &shared);
-        }
+        admit(s, &shared, 0);
     });
     Ok(beside_out.expect("the scope ran every task"))
 }
 
-fn admit<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>) {
-    if shared.cancel.load(Ordering::Relaxed) {
-        return;
-    }
-    let Some(noise) = shared.queue.lock().expect("queue lock").next() else {
-        return;
-    };
-    let exp = match &shared.experiments[noise.sigma_index as usize] {
-        Chain::Static(e) => e,
-        Chain::Sequence(seq) => {
-            s.spawn(move |s| {
-                run_sequence_unit(shared, seq, noise);
-                admit(s, shared);
-            });
-            return;
-        }
-    };
-    let k = exp.orientation_count();
-    let state = Arc::new(UnitState {
-        noise,
-        used: Mutex::new(Estimates::initial()),
-        slots: Mutex::new(vec![None; k]),
-        remaining: AtomicUsize::new(k),
-        passes: Mutex::new(Vec::new()),
-        failure: Mutex::new(None),
-    });
-    spawn_pass(s, shared, state, 0);
+/// The units not yet started, and how many are open.
+struct Queue {
+    units: Vec<UnitNoise>,
+    next: usize,
+    open: usize,
 }
 
-fn spawn_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<UnitState>, pass: u32) {
-    let k = shared.exp(&state.noise).orientation_count();
-    let tasks: Vec<usize> = (0..k).step_by(shared.lanes.lanes()).collect();
-    state.remaining.store(tasks.len(), Ordering::SeqCst);
+/// `closed` units are over; open the next groups of the queue while fewer than
+/// [`SweepOptions::max_units_in_flight`] units are open. A group is consecutive units of one
+/// grid point, as many as [`units_per_group`] allows; it waits for room for all of them while
+/// other units are open (so that groups stay whole); a sequence unit goes alone, on a task of
+/// its own.
+fn admit<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, closed: usize) {
+    let mut queue = shared.queue.lock().expect("queue lock");
+    queue.open -= closed;
+    while !shared.cancel.load(Ordering::Relaxed) && queue.next < queue.units.len() {
+        let noise = queue.units[queue.next];
+        let size = match &shared.experiments[noise.sigma_index as usize] {
+            Chain::Static(e) => {
+                let wanted = units_per_group(
+                    e.orientation_count(),
+                    shared.lanes.lanes(),
+                    shared.in_flight,
+                );
+                queue.units[queue.next..]
+                    .iter()
+                    .take(wanted)
+                    .take_while(|u| u.sigma_index == noise.sigma_index)
+                    .count()
+            }
+            Chain::Sequence(_) => 1,
+        };
+        if queue.open + size > shared.in_flight && queue.open > 0 {
+            return;
+        }
+        let units = queue.units[queue.next..queue.next + size].to_vec();
+        queue.next += size;
+        queue.open += size;
+        match &shared.experiments[noise.sigma_index as usize] {
+            Chain::Static(exp) => {
+                let k = exp.orientation_count();
+                let group = Arc::new(Group {
+                    live: Mutex::new((0..size).collect()),
+                    units: units.into_iter().map(|u| UnitState::new(u, k)).collect(),
+                    remaining: AtomicUsize::new(0),
+                });
+                spawn_pass(s, shared, group, 0);
+            }
+            Chain::Sequence(seq) => s.spawn(move |s| {
+                run_sequence_unit(shared, seq, noise);
+                admit(s, shared, 1);
+            }),
+        }
+    }
+}
+
+/// The orientation runs of a pass of every live unit of the group, unit after unit, tiled into
+/// tasks of as many runs as lanes (the last task takes what is left).
+fn spawn_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, group: Arc<Group>, pass: u32) {
+    let k = shared.exp(&group.units[0].noise).orientation_count();
+    let live = group.live.lock().expect("lock").clone();
+    let runs = live.len() * k;
+    let lanes = shared.lanes.lanes();
+    let tasks: Vec<usize> = (0..runs).step_by(lanes).collect();
+    group.remaining.store(tasks.len(), Ordering::SeqCst);
+    let live = Arc::new(live);
     for first in tasks {
-        let state = Arc::clone(&state);
+        let (group, live) = (Arc::clone(&group), Arc::clone(&live));
         s.spawn(move |s| {
-            run_task(shared, &state, first, pass);
-            if state.remaining.fetch_sub(1, Ordering::AcqRel) == 1 {
-                finish_pass(s, shared, state, pass);
+            let end = (first + lanes).min(runs);
+            let runs = (first..end).map(|r| (live[r / k], r % k));
+            run_task(shared, &group, runs.collect(), pass);
+            if group.remaining.fetch_sub(1, Ordering::AcqRel) == 1 {
+                finish_pass(s, shared, group, pass);
             }
         });
     }
 }
 
-/// Run the orientations `first..first + lanes` (fewer at the end) of a pass, stepped together
-/// ([`Experiment::run_orientations`]); the results are the same bits as one orientation per task.
-fn run_task(shared: &Shared<'_>, state: &UnitState, first: usize, pass: u32) {
-    let exp = shared.exp(&state.noise);
-    let count = shared.lanes.lanes().min(exp.orientation_count() - first);
-    let skip =
-        shared.cancel.load(Ordering::Relaxed) || state.failure.lock().expect("lock").is_some();
-    if !skip {
-        let used = *state.used.lock().expect("lock");
-        let outcome = catch_unwind(AssertUnwindSafe(|| {
-            #[cfg(test)]
-            tests::injected_panic(&state.noise, pass);
-            SCRATCH.with(|scratch| {
-                let scratch = &mut scratch.borrow_mut();
-                exp.run_orientations(
-                    first,
-                    count,
-                    shared.lanes,
-                    pass,
-                    &state.noise,
-                    &used,
-                    scratch,
-                )
-            })
-        }));
-        match outcome {
-            Ok(Ok(outcomes)) => {
-                let mut slots = state.slots.lock().expect("lock");
-                for (i, o) in outcomes.into_iter().enumerate() {
-                    slots[first + i] = Some(o);
+/// Run the orientation runs `runs` (unit index in the group, orientation) of a pass, stepped
+/// together ([`Experiment::run_requests`]): the same bits as one orientation per task. A run's
+/// error fails its unit; a panic fails the units whose runs panic on their own (the batch is
+/// run again unit by unit to find them).
+fn run_task(shared: &Shared<'_>, group: &Group, runs: Vec<(usize, usize)>, pass: u32) {
+    let exp = shared.exp(&group.units[0].noise);
+    let count = runs.len();
+    if !shared.cancel.load(Ordering::Relaxed) {
+        let runs: Vec<(usize, usize)> = runs
+            .into_iter()
+            .filter(|&(u, _)| !group.units[u].failed())
+            .collect();
+        let used: Vec<Estimates> = group
+            .units
+            .iter()
+            .map(|u| *u.used.lock().expect("lock"))
+            .collect();
+        let attempt = |runs: &[(usize, usize)]| {
+            catch_unwind(AssertUnwindSafe(|| {
+                #[cfg(test)]
+                for &(u, _) in runs {
+                    tests::injected_panic(&group.units[u].noise, pass);
+                }
+                let requests: Vec<RunRequest> = runs
+                    .iter()
+                    .map(|&(u, k)| RunRequest {
+                        k,
+                        pass,
+                        noise: &group.units[u].noise,
+                        used: &used[u],
+                    })
+                    .collect();
+                SCRATCH.with(|scratch| {
+                    exp.run_requests(&requests, shared.lanes, &mut scratch.borrow_mut())
+                })
+            }))
+        };
+        match attempt(&runs) {
+            Ok(outcomes) => store(group, &runs, outcomes),
+            Err(panic) if runs.iter().all(|&(u, _)| u == runs[0].0) => {
+                fail_panicked(&group.units[runs[0].0], &runs, pass, &panic);
+            }
+            Err(_) => {
+                for unit in runs.chunk_by(|a, b| a.0 == b.0) {
+                    match attempt(unit) {
+                        Ok(outcomes) => store(group, unit, outcomes),
+                        Err(panic) => fail_panicked(&group.units[unit[0].0], unit, pass, &panic),
+                    }
                 }
             }
-            Ok(Err(e)) => fail(state, e.to_string()),
-            Err(panic) => fail(
-                state,
-                format!(
-                    "orientations {}..={}, pass {pass}: panicked: {}",
-                    first + 1,
-                    first + count,
-                    panic_message(&panic)
-                ),
-            ),
         }
         shared
             .progress
             .steps
-            .fetch_add((count * exp.steps_per_run()) as u64, Ordering::Relaxed);
+            .fetch_add((runs.len() * exp.steps_per_run()) as u64, Ordering::Relaxed);
     }
     shared
         .progress
         .tasks_done
         .fetch_add(count as u64, Ordering::Relaxed);
+}
+
+/// The outcomes of `runs` into their units' slots; an error fails its unit.
+fn store(
+    group: &Group,
+    runs: &[(usize, usize)],
+    outcomes: Vec<Result<OrientationOutcome, RunError>>,
+) {
+    for (&(u, k), outcome) in runs.iter().zip(outcomes) {
+        let unit = &group.units[u];
+        match outcome {
+            Ok(o) => unit.slots.lock().expect("lock")[k] = Some(o),
+            Err(e) => fail(unit, e.to_string()),
+        }
+    }
+}
+
+/// `unit` failed because its orientation runs `runs` panicked.
+fn fail_panicked(
+    unit: &UnitState,
+    runs: &[(usize, usize)],
+    pass: u32,
+    panic: &Box<dyn std::any::Any + Send>,
+) {
+    let (first, last) = (runs[0].1, runs[runs.len() - 1].1);
+    fail(
+        unit,
+        format!(
+            "orientations {}..={}, pass {pass}: panicked: {}",
+            first + 1,
+            last + 1,
+            panic_message(panic)
+        ),
+    );
 }
 
 fn fail(state: &UnitState, message: String) {
@@ -283,11 +413,32 @@ fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
         .unwrap_or_else(|| "unknown panic".to_string())
 }
 
-fn finish_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<UnitState>, pass: u32) {
-    let exp = shared.exp(&state.noise);
+/// After the last task of a pass: reduce each live unit's pass; the units with passes left go
+/// on to the next pass together, the others (done or failed) go to the caller. A group with no
+/// unit left admits the next group.
+fn finish_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, group: Arc<Group>, pass: u32) {
     if shared.cancel.load(Ordering::Relaxed) {
         return; // cut short: not reported, recomputed on resume
     }
+    let live = group.live.lock().expect("lock").clone();
+    let mut next = Vec::with_capacity(live.len());
+    for u in live {
+        if finish_unit_pass(shared, &group.units[u], pass) {
+            next.push(u);
+        }
+    }
+    if next.is_empty() {
+        admit(s, shared, group.units.len());
+    } else {
+        *group.live.lock().expect("lock") = next;
+        spawn_pass(s, shared, group, pass + 1);
+    }
+}
+
+/// Reduce `state`'s pass; `true` when the unit goes on to another pass, else it is over (done
+/// or failed) and sent to the caller.
+fn finish_unit_pass(shared: &Shared<'_>, state: &UnitState, pass: u32) -> bool {
+    let exp = shared.exp(&state.noise);
     let failure = state.failure.lock().expect("lock").clone();
     if failure.is_none() {
         let outcomes: Vec<OrientationOutcome> = state
@@ -303,13 +454,12 @@ fn finish_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<Unit
                 *state.used.lock().expect("lock") = outcome.next;
                 state.passes.lock().expect("lock").push(outcome);
                 if pass + 1 < exp.passes() {
-                    spawn_pass(s, shared, state, pass + 1);
-                    return;
+                    return true;
                 }
             }
-            Ok(Err(e)) => fail(&state, e.to_string()),
+            Ok(Err(e)) => fail(state, e.to_string()),
             Err(p) => fail(
-                &state,
+                state,
                 format!("pass {pass}: reduction panicked: {}", panic_message(&p)),
             ),
         }
@@ -327,7 +477,7 @@ fn finish_pass<'s>(s: &rayon::Scope<'s>, shared: &'s Shared<'s>, state: Arc<Unit
         ))),
     };
     shared.send(state.noise, status);
-    admit(s, shared);
+    false
 }
 
 /// A unit on a table sequence: its passes one after the other in one task (a pass is one
@@ -462,8 +612,31 @@ mod tests {
             );
         }
         assert_eq!(parallel, collect(&cfg, 1, 1, Width::Two));
-        // Eight lanes: one task of 8 orientations and one of the 4 left per pass.
+        // Eight lanes: two units (of three seeds per grid point, so also a unit alone) in
+        // three tasks of 8 orientations per pass; with one unit in flight, a unit alone in a
+        // task of 8 and one of 4.
         assert_eq!(parallel, collect(&cfg, 2, 0, Width::Eight));
+        assert_eq!(parallel, collect(&cfg, 2, 1, Width::Eight));
+        assert_eq!(parallel, collect(&cfg, 1, 3, Width::Eight));
+    }
+
+    #[test]
+    fn groups_are_the_fewest_units_that_fill_whole_tasks() {
+        // (orientations, lanes, units in flight) -> units per group
+        for (case, expected) in [
+            ((12, 8, 8), 2),
+            ((12, 4, 8), 1),
+            ((12, 2, 8), 1),
+            ((12, 8, 1), 1),
+            ((6, 8, 8), 4),
+            ((6, 8, 3), 3),
+            ((4, 8, 8), 2),
+            ((5, 8, 8), MAX_GROUP),
+            ((16, 8, 8), 1),
+        ] {
+            let (k, lanes, in_flight) = case;
+            assert_eq!(units_per_group(k, lanes, in_flight), expected, "{case:?}");
+        }
     }
 
     #[test]
@@ -471,40 +644,44 @@ mod tests {
         let mut cfg = small();
         cfg.seeds = 8;
         let exps = experiments(&cfg).unwrap();
-        *PANIC_AT.lock().unwrap() = Some((1, 7, 1));
-        let (tx, rx) = std::sync::mpsc::sync_channel(1024);
-        let options = SweepOptions {
-            threads: 2,
-            max_units_in_flight: 0,
-            lanes: Width::detect(),
-        };
-        let cancel = AtomicBool::new(false);
-        run(
-            &exps,
-            plan(&cfg),
-            options,
-            &cancel,
-            &Progress::default(),
-            tx,
-        )
-        .unwrap();
-        let results: Vec<UnitResult> = rx.iter().collect();
-        *PANIC_AT.lock().unwrap() = None;
-        assert_eq!(results.len(), 16, "every unit reports");
-        for r in results {
-            match (r.noise.sigma_index, r.noise.seed, r.status) {
-                (1, 7, UnitStatus::Failed(m)) => {
-                    assert!(m.contains("pass 1") && m.contains("injected fault"), "{m}");
+        // At 8 lanes the panicking unit shares a task with the unit of seed 6 (a group of two):
+        // that task is run again unit by unit, and only seed 7 fails.
+        for lanes in [Width::Two, Width::Eight] {
+            *PANIC_AT.lock().unwrap() = Some((1, 7, 1));
+            let (tx, rx) = std::sync::mpsc::sync_channel(1024);
+            let options = SweepOptions {
+                threads: 2,
+                max_units_in_flight: 0,
+                lanes,
+            };
+            let cancel = AtomicBool::new(false);
+            let progress = Progress::default();
+            run(&exps, plan(&cfg), options, &cancel, &progress, tx).unwrap();
+            let results: Vec<UnitResult> = rx.iter().collect();
+            *PANIC_AT.lock().unwrap() = None;
+            assert_eq!(results.len(), 16, "every unit reports");
+            assert_eq!(
+                progress.tasks_done.load(Ordering::Relaxed),
+                16 * u64::from(exps[0].passes()) * exps[0].runs_per_pass() as u64,
+                "every run is counted, those of the passes a failed unit skips too"
+            );
+            for r in results {
+                match (r.noise.sigma_index, r.noise.seed, r.status) {
+                    (1, 7, UnitStatus::Failed(m)) => {
+                        assert!(m.contains("pass 1") && m.contains("injected fault"), "{m}");
+                    }
+                    (_, _, UnitStatus::Done(passes)) => {
+                        assert_eq!(
+                            passes,
+                            exps[r.noise.sigma_index as usize]
+                                .run_unit(&r.noise)
+                                .unwrap()
+                        );
+                    }
+                    (s, seed, UnitStatus::Failed(m)) => {
+                        panic!("{lanes:?}: unit ({s}, {seed}) failed: {m}")
+                    }
                 }
-                (_, _, UnitStatus::Done(passes)) => {
-                    assert_eq!(
-                        passes,
-                        exps[r.noise.sigma_index as usize]
-                            .run_unit(&r.noise)
-                            .unwrap()
-                    );
-                }
-                (s, seed, UnitStatus::Failed(m)) => panic!("unit ({s}, {seed}) failed: {m}"),
             }
         }
     }

@@ -283,6 +283,20 @@ impl PassOutcome {
     }
 }
 
+/// One orientation run to fly ([`Experiment::run_requests`]): orientation `k` (0-based) of the
+/// unit `noise` in pass `pass`, with the estimates `used` of that pass.
+#[derive(Debug, Clone, Copy)]
+pub struct RunRequest<'a> {
+    /// The orientation, 0-based.
+    pub k: usize,
+    /// The feedback pass, 0-based.
+    pub pass: u32,
+    /// The unit: its grid point, noise level and seed.
+    pub noise: &'a UnitNoise,
+    /// The estimates the pass compensates with.
+    pub used: &'a Estimates,
+}
+
 /// Per-thread buffer of the kept samples of the output-error record, reused across batches.
 #[derive(Debug, Default)]
 pub struct Scratch {
@@ -486,14 +500,21 @@ impl Experiment {
         used: &Estimates,
         scratch: &mut Scratch,
     ) -> Result<OrientationOutcome, RunError> {
-        let mut out = Vec::with_capacity(1);
-        self.run_batch(k, 1, pass, noise, used, scratch, &mut out)?;
-        Ok(out.pop().expect("one run"))
+        let run = RunRequest {
+            k,
+            pass,
+            noise,
+            used,
+        };
+        // One run takes one lane at any width.
+        let mut out = self.run_requests(&[run], Width::Two, scratch);
+        out.pop().expect("one run")
     }
 
     /// Run orientations `first..first + count` (0-based) of a pass with the estimates `used`,
     /// `width` of them at a time in vector lanes (what is left at the end, fewer: 4, 2 or 1 at a
-    /// time). The same results, bit for bit, as [`Self::run_orientation`] on each, at every width.
+    /// time). The same results, bit for bit, as [`Self::run_orientation`] on each, at every width;
+    /// the first error in orientation order if any run fails.
     #[allow(clippy::too_many_arguments)] // the arguments of run_orientation, and two
     pub fn run_orientations(
         &self,
@@ -505,59 +526,86 @@ impl Experiment {
         used: &Estimates,
         scratch: &mut Scratch,
     ) -> Result<Vec<OrientationOutcome>, RunError> {
-        let mut out = Vec::with_capacity(count);
-        let (mut k, end) = (first, first + count);
-        while k < end {
+        let runs: Vec<RunRequest> = (first..first + count)
+            .map(|k| RunRequest {
+                k,
+                pass,
+                noise,
+                used,
+            })
+            .collect();
+        self.run_requests(&runs, width, scratch)
+            .into_iter()
+            .collect()
+    }
+
+    /// Run `runs`, which may belong to different units and passes of this experiment, `width`
+    /// of them at a time in vector lanes (then 4, 2 or 1 for what is left): each run's outcome,
+    /// in the order of `runs`, the same bits as [`Self::run_orientation`] on it alone. A run that
+    /// cannot start (its compensation fails) or ends in non-finite numbers fails alone.
+    pub fn run_requests(
+        &self,
+        runs: &[RunRequest<'_>],
+        width: Width,
+        scratch: &mut Scratch,
+    ) -> Vec<Result<OrientationOutcome, RunError>> {
+        let mut out: Vec<Option<Result<OrientationOutcome, RunError>>> =
+            (0..runs.len()).map(|_| None).collect();
+        let (mut ready, mut index) = (Vec::with_capacity(runs.len()), Vec::new());
+        for (i, r) in runs.iter().enumerate() {
+            match self.prepare(r.k, r.pass, r.noise, r.used) {
+                Ok(p) => {
+                    ready.push(p);
+                    index.push(i);
+                }
+                Err(e) => out[i] = Some(Err(e)),
+            }
+        }
+        let (mut rest, mut rest_index) = (&mut ready[..], &index[..]);
+        while !rest.is_empty() {
             let lanes = [8, 4, 2, 1]
                 .into_iter()
-                .find(|&n| n <= width.lanes() && n <= end - k)
+                .find(|&n| n <= width.lanes() && n <= rest.len())
                 .expect("1 fits");
-            self.run_batch(k, lanes, pass, noise, used, scratch, &mut out)?;
-            k += lanes;
+            let (batch, tail) = std::mem::take(&mut rest).split_at_mut(lanes);
+            let (batch_index, tail_index) = rest_index.split_at(lanes);
+            let batch_runs: Vec<&RunRequest> = batch_index.iter().map(|&i| &runs[i]).collect();
+            let finished = if self.nav.yaw_reset {
+                self.simulate_and_finish::<REDUCED>(batch, &batch_runs, &mut scratch.kept)
+            } else {
+                self.simulate_and_finish::<FULL>(batch, &batch_runs, &mut scratch.kept)
+            };
+            for (&i, result) in batch_index.iter().zip(finished) {
+                out[i] = Some(result);
+            }
+            (rest, rest_index) = (tail, tail_index);
         }
-        Ok(out)
+        out.into_iter()
+            .map(|o| o.expect("every run prepared or failed"))
+            .collect()
     }
 
-    /// Run orientations `first..first + lanes` together, one per lane, into `out`.
-    #[allow(clippy::too_many_arguments)]
-    fn run_batch(
-        &self,
-        first: usize,
-        lanes: usize,
-        pass: u32,
-        noise: &UnitNoise,
-        used: &Estimates,
-        scratch: &mut Scratch,
-        out: &mut Vec<OrientationOutcome>,
-    ) -> Result<(), RunError> {
-        let mut runs = (first..first + lanes)
-            .map(|k| self.prepare(k, pass, noise, used))
-            .collect::<Result<Vec<_>, _>>()?;
-        if self.nav.yaw_reset {
-            self.simulate_and_finish::<REDUCED>(&mut runs, &mut scratch.kept, pass, used, out)
-        } else {
-            self.simulate_and_finish::<FULL>(&mut runs, &mut scratch.kept, pass, used, out)
-        }
-    }
-
+    /// Navigate `batch`, the prepared `runs`, one per lane, and finish each.
     fn simulate_and_finish<const C: usize>(
         &self,
-        runs: &mut [Prepared],
+        batch: &mut [Prepared],
+        runs: &[&RunRequest<'_>],
         kept: &mut Vec<f64>,
-        pass: u32,
-        used: &Estimates,
-        out: &mut Vec<OrientationOutcome>,
-    ) -> Result<(), RunError> {
-        let batch = batch::Batch::<C> {
-            exp: self,
-            runs,
-            kept,
-        };
-        let sims = lanes::dispatch(batch.runs.len(), batch);
-        for (run, sim) in runs.iter().zip(&sims) {
-            out.push(self.finish(run, pass, used, sim)?);
-        }
-        Ok(())
+    ) -> Vec<Result<OrientationOutcome, RunError>> {
+        let sims = lanes::dispatch(
+            batch.len(),
+            batch::Batch::<C> {
+                exp: self,
+                runs: batch,
+                kept,
+            },
+        );
+        batch
+            .iter()
+            .zip(runs)
+            .zip(&sims)
+            .map(|((prepared, r), sim)| self.finish(prepared, r.pass, r.used, sim))
+            .collect()
     }
 
     /// Everything an orientation run needs before navigating: compensations, alignment, record.
@@ -1031,6 +1079,67 @@ pub(crate) mod tests {
                     .unwrap();
                 assert_eq!(batched, single[1..], "{width:?}, yaw_reset {yaw_reset}");
             }
+        }
+    }
+
+    /// Issue 18: the runs of a batch may come from several units and passes (the scheduler's
+    /// groups); each run gets the bits it gets alone, and a run that cannot start fails alone.
+    #[test]
+    fn runs_of_several_units_in_one_batch_keep_their_own_bits_and_fail_alone() {
+        let exp = Experiment::new(&test_spec(60.0)).unwrap();
+        let unit = |seed| UnitNoise {
+            sigma_index: 0,
+            sigma_rad_s: 1e-7,
+            seed,
+        };
+        let (a, b) = (unit(1), unit(2));
+        let first = Estimates::initial();
+        let mut second = Estimates::initial();
+        second.paper.scale_factor = [2e-4, -1e-4, 5e-5];
+        second.traditional.bias_rad_s = [1e-7, 0.0, -2e-7];
+        let mut singular = Estimates::initial();
+        singular.paper.scale_factor = [-1.0; 3];
+        let mut runs: Vec<RunRequest> = (0..5)
+            .map(|k| RunRequest {
+                k,
+                pass: 0,
+                noise: &a,
+                used: &first,
+            })
+            .collect();
+        runs.push(RunRequest {
+            k: 2,
+            pass: 1,
+            noise: &b,
+            used: &singular,
+        });
+        runs.extend((3..10).map(|k| RunRequest {
+            k,
+            pass: 1,
+            noise: &b,
+            used: &second,
+        }));
+        let mut scratch = Scratch::default();
+        for width in Width::ALL {
+            let out = exp.run_requests(&runs, width, &mut scratch);
+            assert_eq!(out.len(), runs.len());
+            for (r, o) in runs.iter().zip(&out) {
+                let alone = exp.run_orientation(r.k, r.pass, r.noise, r.used, &mut scratch);
+                assert_eq!(o, &alone, "{width:?}, run {r:?}");
+            }
+            assert!(
+                matches!(
+                    out[5],
+                    Err(RunError::Compensation {
+                        orientation: 3,
+                        pass: 1,
+                        ..
+                    })
+                ),
+                "{:?}",
+                out[5]
+            );
+            assert_eq!(out.iter().filter(|o| o.is_err()).count(), 1);
         }
     }
 
