@@ -37,10 +37,11 @@
 //! 2. **Tasks** ([`engine`]): [`engine::plan::units`] lists the units (grid point, seed) in a
 //!    fixed order and [`engine::plan::experiments`] builds one [`model::experiment::Experiment`]
 //!    per grid point; [`engine::scheduler::run`] runs every pass of every unit as tasks of as
-//!    many orientations as the kernels have vector lanes on a rayon pool (`fogcal run` adds the
+//!    many orientations as the kernels have vector lanes on a rayon pool (units of a grid point
+//!    in groups that fill the lanes) (`fogcal run` adds the
 //!    predicted spreads as one more task, [`engine::scheduler::run_beside`]). `--shard I/N` runs
 //!    a block of the units ([`store::shard`]).
-//! 3. **Per-task results** ([`model`]): [`model::experiment::Experiment::run_orientations`]:
+//! 3. **Per-task results** ([`model`]): [`model::experiment::Experiment::run_requests`]:
 //!    IMU -> navigator -> output errors X(t) -> polynomial fit -> F, for both methods.
 //! 4. **Aggregation**: per pass, [`model::experiment::Experiment::reduce`] (S_d(k), the solvers,
 //!    the feedback); per unit, [`store::records::rows`] (table rows), gathered into checkpoint
