@@ -113,6 +113,12 @@ impl Lanes for Avx512 {
         Self(unsafe { _mm512_castsi512_pd(b.0) })
     }
     #[inline(always)]
+    fn with_lane(self, l: usize, x: f64) -> Self {
+        // SAFETY: AVX-512F is present (module doc). One masked move: no round trip through
+        // memory, whose reload would wait for the stores of single lanes.
+        Self(unsafe { _mm512_mask_mov_pd(self.0, 1 << l, _mm512_set1_pd(x)) })
+    }
+    #[inline(always)]
     fn gather_pair_low8(table: &[f64; 257], b: Avx512Bits) -> (Self, Self) {
         // SAFETY: AVX-512F is present (module doc); the indices are masked to 0..=255, so the
         // two gathers read table[0..=256], inside the table.
@@ -176,5 +182,10 @@ impl Bits for Avx512Bits {
     fn rotl<const K: i32>(self) -> Self {
         // SAFETY: AVX-512F is present (module doc).
         Self(unsafe { _mm512_rol_epi64::<K>(self.0) })
+    }
+    #[inline(always)]
+    fn with_lane(self, l: usize, x: u64) -> Self {
+        // SAFETY: AVX-512F is present (module doc); as `Avx512::with_lane`.
+        Self(unsafe { _mm512_mask_set1_epi64(self.0, 1 << l, x as i64) })
     }
 }

@@ -137,6 +137,14 @@ pub trait Lanes:
         self.to_array().as_ref()[l]
     }
 
+    /// The lanes with lane `l` set to `x`, the others kept.
+    #[inline(always)]
+    fn with_lane(self, l: usize, x: f64) -> Self {
+        let mut a = self.to_array();
+        a.as_mut()[l] = x;
+        Self::from_fn(|i| a.as_ref()[i])
+    }
+
     /// Every lane is below `bound` (false for NaN).
     #[inline(always)]
     fn all_below(self, bound: f64) -> bool {
@@ -174,6 +182,14 @@ pub trait Bits: Copy + Debug {
     fn shr<const K: i32>(self) -> Self;
     /// `a.rotate_left(K)`, `0 < K < 64`.
     fn rotl<const K: i32>(self) -> Self;
+
+    /// The lanes with lane `l` set to `x`, the others kept.
+    #[inline(always)]
+    fn with_lane(self, l: usize, x: u64) -> Self {
+        let mut a = self.to_array();
+        a.as_mut()[l] = x;
+        Self::from_fn(|i| a.as_ref()[i])
+    }
 }
 
 impl Lanes for f64 {

@@ -94,44 +94,41 @@ impl<V: Lanes> NormalLanes<V> {
     }
 
     /// `x` with the draws of the lanes the fast path rejected finished on the scalar generator.
+    ///
+    /// Usually one lane of eight: its words are read from the stored lanes and its results put
+    /// back lane by lane ([`Lanes::with_lane`]), so that the vectors are not reloaded from
+    /// memory that single-lane stores have just changed (a reload waits for those stores).
+    /// Inlined, so that it keeps the kernel's instruction set; the slow path itself is not.
     #[inline(always)]
-    fn finish_rejected(&mut self, bits: V::Bits, u: V, x: V, accepted: u32) -> V {
-        let mut now = self.s.map(|w| w.to_array());
-        let (bits, u, mut x) = (bits.to_array(), u.to_array(), x.to_array());
-        {
-            let [n0, n1, n2, n3] = &mut now;
-            finish_lanes(
-                [n0.as_mut(), n1.as_mut(), n2.as_mut(), n3.as_mut()],
-                bits.as_ref(),
-                u.as_ref(),
-                x.as_mut(),
-                accepted,
+    fn finish_rejected(&mut self, bits: V::Bits, u: V, mut x: V, accepted: u32) -> V {
+        let words = self.s.map(|w| w.to_array());
+        let (bits_a, u_a, x_a) = (bits.to_array(), u.to_array(), x.to_array());
+        let mut rejected = !accepted & V::ALL;
+        while rejected != 0 {
+            let l = rejected.trailing_zeros() as usize;
+            rejected &= rejected - 1;
+            let mut g = Xoshiro256pp::from_state(std::array::from_fn(|k| words[k].as_ref()[l]));
+            let value = slow_path(
+                &mut g,
+                (bits_a.as_ref()[l] & 0xff) as usize,
+                u_a.as_ref()[l],
+                x_a.as_ref()[l],
             );
+            let state = g.state();
+            for (w, s) in self.s.iter_mut().zip(state) {
+                *w = w.with_lane(l, s);
+            }
+            x = x.with_lane(l, value);
         }
-        self.s = std::array::from_fn(|k| V::Bits::from_fn(|l| now[k].as_ref()[l]));
-        V::from_fn(|l| x.as_ref()[l])
-    }
-}
-
-/// The draws of the rejected lanes (those without their bit in `accepted`), on plain arrays:
-/// lane `l`'s generator is in state `s[k][l]` after the first word `bits[l]`, which gave `u[l]`
-/// and `x[l]`; the draw's value goes to `x[l]`, the generator's state back to `s[k][l]`.
-#[cold]
-#[inline(never)]
-fn finish_lanes(s: [&mut [u64]; 4], bits: &[u64], u: &[f64], x: &mut [f64], accepted: u32) {
-    let [s0, s1, s2, s3] = s;
-    for (l, x) in x.iter_mut().enumerate() {
-        if accepted & (1 << l) == 0 {
-            let mut g = Xoshiro256pp::from_state([s0[l], s1[l], s2[l], s3[l]]);
-            *x = slow_path(&mut g, (bits[l] & 0xff) as usize, u[l], *x);
-            [s0[l], s1[l], s2[l], s3[l]] = g.state();
-        }
+        x
     }
 }
 
 /// The rest of `rand_distr` 0.6's `StandardNormal` draw (`ziggurat` in its `utils.rs`, with the
 /// `pdf` and `zero_case` of `normal.rs`) after its first word was rejected by the fast path:
 /// box `i`, uniform `u`, candidate `x`; `g` stands after that word.
+#[cold]
+#[inline(never)]
 fn slow_path(g: &mut Xoshiro256pp, i: usize, u: f64, x: f64) -> f64 {
     if i == 0 {
         // The tail beyond x_1 = R, by hand.
@@ -203,6 +200,8 @@ mod tests {
         let mut expected = Vec::new();
         let mut expected_after = Vec::new();
         let (mut slow, mut slower) = (0, 0);
+        // Per draw, how many of the eight generators took the slow path at it.
+        let mut slow_at = vec![0u32; draw.draws];
         for seed in &draw.seeds {
             let mut g = seed.clone();
             let mut xs = Vec::new();
@@ -214,6 +213,7 @@ mod tests {
                 let mut one = before;
                 one.next_word();
                 slow += usize::from(one != g);
+                slow_at[xs.len()] += u32::from(one != g);
                 one.next_word();
                 slower += usize::from(one != g);
                 xs.push(x.to_bits());
@@ -227,6 +227,9 @@ mod tests {
             slower > 8 * draw.draws / 100_000,
             "{slower} draws of 3 words or more"
         );
+        // Several lanes of one vector draw rejected at once (finished one after the other).
+        let together = slow_at.iter().filter(|&&n| n >= 2).count();
+        assert!(together > 10, "{together} draws with several slow lanes");
         for lanes in [1, 2, 4, 8] {
             assert_eq!(
                 dispatch(lanes, &draw),
