@@ -29,6 +29,13 @@ pub(super) unsafe fn run8<K: Kernel>(kernel: K) -> K::Output {
     kernel.run::<Avx2x2>()
 }
 
+/// All ones in lane `l` (0..4), zeros elsewhere: the mask of a one-lane blend.
+#[inline(always)]
+fn lane_mask(l: usize) -> __m256i {
+    // SAFETY: AVX2 is present (module doc).
+    unsafe { _mm256_cmpeq_epi64(_mm256_set_epi64x(3, 2, 1, 0), _mm256_set1_epi64x(l as i64)) }
+}
+
 /// Four `f64` lanes.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Avx2(__m256d);
@@ -113,6 +120,13 @@ impl Lanes for Avx2 {
         Self(unsafe { _mm256_castsi256_pd(b.0) })
     }
     #[inline(always)]
+    fn with_lane(self, l: usize, x: f64) -> Self {
+        // SAFETY: AVX2 is present (module doc). One blend: no round trip through memory.
+        Self(unsafe {
+            _mm256_blendv_pd(self.0, _mm256_set1_pd(x), _mm256_castsi256_pd(lane_mask(l)))
+        })
+    }
+    #[inline(always)]
     fn gather_pair_low8(table: &[f64; 257], b: Avx2Bits) -> (Self, Self) {
         // Not two `vgatherqpd`: slow on AMD cores (many micro-ops each). Each lane's pair
         // (x_i, x_{i+1}) is one 16-byte load instead, and two unpacks sort the four pairs into
@@ -182,6 +196,11 @@ impl Bits for Avx2Bits {
     fn shr<const K: i32>(self) -> Self {
         // SAFETY: AVX2 is present (module doc).
         Self(unsafe { _mm256_srli_epi64::<K>(self.0) })
+    }
+    #[inline(always)]
+    fn with_lane(self, l: usize, x: u64) -> Self {
+        // SAFETY: AVX2 is present (module doc); as `Avx2::with_lane`.
+        Self(unsafe { _mm256_blendv_epi8(self.0, _mm256_set1_epi64x(x as i64), lane_mask(l)) })
     }
     #[inline(always)]
     fn rotl<const K: i32>(self) -> Self {
@@ -272,6 +291,12 @@ impl Lanes for Avx2x2 {
         Self([Avx2::from_bits(b.0[0]), Avx2::from_bits(b.0[1])])
     }
     #[inline(always)]
+    fn with_lane(self, l: usize, x: f64) -> Self {
+        let mut halves = self.0;
+        halves[l / 4] = halves[l / 4].with_lane(l % 4, x);
+        Self(halves)
+    }
+    #[inline(always)]
     fn gather_pair_low8(table: &[f64; 257], b: Avx2x2Bits) -> (Self, Self) {
         let (a0, a1) = Avx2::gather_pair_low8(table, b.0[0]);
         let (b0, b1) = Avx2::gather_pair_low8(table, b.0[1]);
@@ -295,6 +320,12 @@ impl Bits for Avx2x2Bits {
     fn to_array(self) -> [u64; 8] {
         let (lo, hi) = (self.0[0].to_array(), self.0[1].to_array());
         std::array::from_fn(|l| if l < 4 { lo[l] } else { hi[l - 4] })
+    }
+    #[inline(always)]
+    fn with_lane(self, l: usize, x: u64) -> Self {
+        let mut halves = self.0;
+        halves[l / 4] = halves[l / 4].with_lane(l % 4, x);
+        Self(halves)
     }
     #[inline(always)]
     fn wrapping_add(self, o: Self) -> Self {

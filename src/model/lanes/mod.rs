@@ -475,6 +475,31 @@ mod tests {
                     mask(a.below_mask(b)),
                     mask(a.abs().below_mask(b)),
                     (0..V::N).map(|l| a.lane(l).to_bits()).collect(),
+                    (0..V::N)
+                        .map(|l| a.with_lane(l, self.b[base + l]).lane(l).to_bits())
+                        .collect(),
+                    (0..V::N)
+                        .map(|l| {
+                            let v = a.with_lane(l, 7.0);
+                            let same = |m: usize| v.lane(m).to_bits() == a.lane(m).to_bits();
+                            u64::from((0..V::N).all(|m| m == l || same(m)))
+                        })
+                        .collect(),
+                    (0..V::N)
+                        .map(|l| {
+                            ia.with_lane(l, ib.to_array().as_ref()[l])
+                                .to_array()
+                                .as_ref()[l]
+                        })
+                        .collect(),
+                    (0..V::N)
+                        .map(|l| {
+                            let (v, old) = (ia.with_lane(l, 7).to_array(), ia.to_array());
+                            let kept =
+                                (0..V::N).all(|m| m == l || v.as_ref()[m] == old.as_ref()[m]);
+                            u64::from(kept)
+                        })
+                        .collect(),
                 ];
                 rows.resize(results.len(), [0; 8]);
                 for (row, r) in rows.iter_mut().zip(results) {
@@ -497,11 +522,35 @@ mod tests {
             assert_eq!(dispatch(lanes, &ops), scalar, "{what}");
             assert_eq!(dispatch_portable(lanes, &ops), scalar, "{what}, portable");
         }
+        // Eight lanes as two AVX2 halves, and four, also where AVX-512F takes eight lanes.
+        #[cfg(target_arch = "x86_64")]
+        if Isa::detect() != Isa::Baseline {
+            // SAFETY: the CPU has AVX2 (detected just above).
+            assert_eq!(
+                unsafe { avx2::run8(&ops) },
+                scalar,
+                "8 lanes as two AVX2 halves"
+            );
+            // SAFETY: as above.
+            assert_eq!(unsafe { avx2::run4(&ops) }, scalar, "4 AVX2 lanes");
+        }
         // The reference itself is the plain f64 arithmetic.
         assert_eq!(scalar[1][2], (1.5f64 + -1e-300).to_bits());
         assert_eq!(scalar[5][0], (-0.0f64).to_bits());
         assert_eq!(scalar[19], [0, 1, 0, 1, 1, 0, 0, 0]);
         assert_eq!(scalar[0], ops.a.map(f64::to_bits));
+        assert_eq!(
+            scalar[22],
+            ops.b.map(f64::to_bits),
+            "with_lane sets its lane"
+        );
+        assert_eq!(scalar[23], [1; 8], "with_lane keeps the others");
+        assert_eq!(
+            scalar[24],
+            ops.b.map(f64::to_bits),
+            "Bits::with_lane sets its lane"
+        );
+        assert_eq!(scalar[25], [1; 8], "Bits::with_lane keeps the others");
     }
 
     #[test]
