@@ -11,6 +11,7 @@
 use crate::config::Config;
 use crate::model::chain::Chain;
 use crate::model::experiment::{RunError, UnitNoise};
+use crate::model::polyfit::Fits;
 
 /// The units of a sweep, in a fixed order: grid point (`sigma_index`) major, then seed.
 pub fn units(cfg: &Config) -> Vec<UnitNoise> {
@@ -44,9 +45,14 @@ pub fn longest_first(cfg: &Config, mut units: Vec<UnitNoise>) -> Vec<UnitNoise> 
     units
 }
 
-/// The experiment of every grid point, indexed as the units' `sigma_index`.
+/// The experiment of every grid point, indexed as the units' `sigma_index`; the points of one
+/// timing share their polynomial fits.
 pub fn experiments(cfg: &Config) -> Result<Vec<Chain>, RunError> {
-    cfg.points.iter().map(|p| Chain::new(&p.spec)).collect()
+    let mut fits = Fits::default();
+    cfg.points
+        .iter()
+        .map(|p| Chain::with_fits(&p.spec, &mut fits))
+        .collect()
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 //! schedules a [`Chain`] per grid point, the store turns a [`UnitOutcome`] into rows.
 
 use crate::model::experiment::{Experiment, PassOutcome, RunError, UnitNoise};
+use crate::model::polyfit::Fits;
 use crate::model::sequence_experiment::{SequenceExperiment, SequencePass};
 use crate::model::spec::ExperimentSpec;
 
@@ -38,8 +39,14 @@ impl UnitOutcome {
 impl Chain {
     /// The chain of `spec`'s scheme.
     pub fn new(spec: &ExperimentSpec) -> Result<Self, RunError> {
+        Self::with_fits(spec, &mut Fits::default())
+    }
+
+    /// [`Self::new`], a static chain's polynomial fits taken from `fits` (shared by the grid
+    /// points of one timing).
+    pub fn with_fits(spec: &ExperimentSpec, fits: &mut Fits) -> Result<Self, RunError> {
         Ok(match spec.sequence {
-            None => Self::Static(Box::new(Experiment::new(spec)?)),
+            None => Self::Static(Box::new(Experiment::with_fits(spec, fits)?)),
             Some(_) => Self::Sequence(Box::new(SequenceExperiment::new(spec)?)),
         })
     }

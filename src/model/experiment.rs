@@ -27,6 +27,8 @@
 
 mod batch;
 
+use std::sync::Arc;
+
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3};
 
 use crate::model::accelerometer::{
@@ -42,7 +44,7 @@ use crate::model::lanes::{self, Width};
 use crate::model::navigator::{Compensation, NavParams, SingularCompensation};
 use crate::model::noise::NoiseModel;
 use crate::model::output_errors::{FULL, REDUCED};
-use crate::model::polyfit::{ChebyshevFit, FitError};
+use crate::model::polyfit::{ChebyshevFit, FitError, Fits};
 use crate::model::site::{EAST, NORTH, Site, UP};
 use crate::model::spec::{ExperimentSpec, Feedback, Method};
 use crate::model::streams::{Phase, StreamKey};
@@ -343,9 +345,9 @@ pub struct Experiment {
     designs: Designs,
     nav: NavParams,
     /// The fit over every sample: its mean-value and mean-derivative weights give `F`.
-    fit: ChebyshevFit,
+    fit: Arc<ChebyshevFit>,
     /// The same fit over every `stride`-th sample, for the residual diagnostic.
-    diagnostic_fit: ChebyshevFit,
+    diagnostic_fit: Arc<ChebyshevFit>,
     stride: usize,
     a_reduced: Matrix6<f64>,
     a_full: SMatrix<f64, 7, 7>,
@@ -366,6 +368,12 @@ pub struct Experiment {
 impl Experiment {
     /// The chain of one experiment, from its specification.
     pub fn new(spec: &ExperimentSpec) -> Result<Self, RunError> {
+        Self::with_fits(spec, &mut Fits::default())
+    }
+
+    /// [`Self::new`], its polynomial fits taken from `fits` (shared with the other experiments
+    /// of the same timing that `fits` has seen).
+    pub fn with_fits(spec: &ExperimentSpec, fits: &mut Fits) -> Result<Self, RunError> {
         if spec.sequence.is_some() {
             return Err(RunError::Scheme(
                 "a table sequence runs in model::sequence_experiment, not in the static chain",
@@ -376,9 +384,9 @@ impl Experiment {
         }
         let steps = spec.autonomous_samples;
         let degree = spec.polynomial_degree;
-        let fit = ChebyshevFit::new(steps + 1, degree, spec.autonomous_s)?;
+        let fit = fits.get(steps + 1, degree, spec.autonomous_s)?;
         let stride = diagnostic_stride(steps, degree);
-        let diagnostic_fit = ChebyshevFit::new(
+        let diagnostic_fit = fits.get(
             steps / stride + 1,
             degree,
             (steps / stride * stride) as f64 * spec.dt(),

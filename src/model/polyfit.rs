@@ -13,6 +13,8 @@
 //! polynomial and of its derivative over the sample points, which are linear in the coefficients
 //! and precomputed here ([`ChebyshevFit::mean_value_weights`], [`ChebyshevFit::mean_derivative_weights`]).
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::model::lanes::Lanes;
@@ -69,6 +71,33 @@ fn chebyshev(tau: f64, out: &mut [f64]) {
     }
     for m in 2..out.len() {
         out[m] = 2.0 * tau * out[m - 1] - out[m - 2];
+    }
+}
+
+/// The fits already set up, by their time grid (samples, degree, duration): the experiments of
+/// a sweep's grid points that share their timing share their fits (setting up a fit of 60 001
+/// samples is a QR factorisation of milliseconds; a sweep over sigma has many points of one
+/// timing). A fit is a pure function of its grid, so a shared one is the one a fresh set-up gives.
+#[derive(Debug, Default)]
+pub struct Fits {
+    made: Vec<((usize, usize, u64), Arc<ChebyshevFit>)>,
+}
+
+impl Fits {
+    /// [`ChebyshevFit::new`] of this grid, set up once.
+    pub fn get(
+        &mut self,
+        samples: usize,
+        degree: usize,
+        duration_s: f64,
+    ) -> Result<Arc<ChebyshevFit>, FitError> {
+        let key = (samples, degree, duration_s.to_bits());
+        if let Some((_, fit)) = self.made.iter().find(|(k, _)| *k == key) {
+            return Ok(Arc::clone(fit));
+        }
+        let fit = Arc::new(ChebyshevFit::new(samples, degree, duration_s)?);
+        self.made.push((key, Arc::clone(&fit)));
+        Ok(fit)
     }
 }
 
@@ -586,6 +615,39 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn fits_of_one_grid_are_set_up_once_and_are_the_fresh_fit() {
+        let mut fits = Fits::default();
+        let a = fits.get(6001, 12, 60.0).unwrap();
+        let b = fits.get(6001, 12, 60.0).unwrap();
+        assert!(Arc::ptr_eq(&a, &b), "the same grid shares its fit");
+        let fresh = ChebyshevFit::new(6001, 12, 60.0).unwrap();
+        let bits = |w: &[f64]| w.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(a.sample_value_weights()),
+            bits(fresh.sample_value_weights())
+        );
+        assert_eq!(
+            bits(a.sample_derivative_weights()),
+            bits(fresh.sample_derivative_weights())
+        );
+        // Any other samples, degree or duration is another fit.
+        for other in [
+            fits.get(6002, 12, 60.0).unwrap(),
+            fits.get(6001, 11, 60.0).unwrap(),
+            fits.get(6001, 12, 60.000_000_000_1).unwrap(),
+        ] {
+            assert!(!Arc::ptr_eq(&a, &other));
+        }
+        assert_eq!(
+            fits.get(10, 12, 1.0).unwrap_err(),
+            FitError::TooFewSamples {
+                degree: 12,
+                samples: 10
+            }
+        );
     }
 
     #[test]

@@ -51,7 +51,7 @@ use crate::model::experiment::{Experiment, PassOutcome, RunError, UnitNoise};
 use crate::model::lanes::Width;
 use crate::model::navigator::{Compensation, SingularCompensation};
 use crate::model::noise::NoiseModel;
-use crate::model::polyfit::FitError;
+use crate::model::polyfit::{FitError, Fits};
 use crate::model::spec::{ExperimentSpec, Feedback, Method};
 
 use covariance::{CovarianceBasis, MissingCorrelationTime, PairSums};
@@ -224,7 +224,8 @@ impl Plan {
     pub fn new(spec: &ExperimentSpec) -> Result<Self, PredictError> {
         let mut noiseless = spec.clone();
         noiseless.noise_model = NoiseModel::white();
-        let exp = Experiment::new(&noiseless)?;
+        let mut fits = Fits::default();
+        let exp = Experiment::with_fits(&noiseless, &mut fits)?;
         let passes = exp.run_unit(&UnitNoise {
             sigma_index: 0,
             sigma_rad_s: 0.0,
@@ -238,7 +239,7 @@ impl Plan {
         Ok(Self {
             feedback: feedback_map(&exp, spec)?,
             spec: noiseless,
-            chain: LinearChain::new(spec)?,
+            chain: LinearChain::with_fits(spec, &mut fits)?,
             noiseless: passes,
             maps,
         })

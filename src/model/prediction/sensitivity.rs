@@ -69,7 +69,7 @@ use crate::model::coefficients::GyroErrors;
 use crate::model::error_model;
 use crate::model::lanes;
 use crate::model::navigator::{NavParams, SingularCompensation};
-use crate::model::polyfit::{ChebyshevFit, FitError};
+use crate::model::polyfit::{FitError, Fits};
 use crate::model::prediction::covariance::CovarianceBasis;
 use crate::model::site::{EAST, NORTH, Site, UP};
 use crate::model::spec::{ExperimentSpec, Method};
@@ -141,8 +141,13 @@ impl LinearChain {
     /// The chain of `spec` (the same fit, error model and navigator as
     /// [`crate::model::experiment::Experiment::new`]).
     pub fn new(spec: &ExperimentSpec) -> Result<Self, FitError> {
+        Self::with_fits(spec, &mut Fits::default())
+    }
+
+    /// [`Self::new`], the fit taken from `fits` (the experiment's own, when it has seen it).
+    pub fn with_fits(spec: &ExperimentSpec, fits: &mut Fits) -> Result<Self, FitError> {
         let steps = spec.autonomous_samples;
-        let fit = ChebyshevFit::new(steps + 1, spec.polynomial_degree, spec.autonomous_s)?;
+        let fit = fits.get(steps + 1, spec.polynomial_degree, spec.autonomous_s)?;
         Ok(Self {
             site: spec.site,
             truth: spec.truth,
@@ -345,6 +350,7 @@ pub(crate) mod tests {
     use crate::model::navigator::{self, Compensation, NavState};
     use crate::model::noise::NoiseModel;
     use crate::model::output_errors;
+    use crate::model::polyfit::ChebyshevFit;
     use crate::model::prediction::covariance;
     use crate::model::spec::test_spec;
     use crate::model::streams::{Phase, StreamKey};
