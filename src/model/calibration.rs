@@ -203,75 +203,13 @@ pub fn scalar_products(site: &Site, n_d: &[Vector3<f64>], drifts: &[Vector3<f64>
 }
 
 /// Check, before any data exists, that `solver` can identify its quantities with these
-/// orientations at this site.
+/// orientations at this site ([`Designs::check`] on designs made for this call).
 pub fn check_solver(
     solver: Solver,
     site: &Site,
     orientations: &[Orientation],
 ) -> Result<(), CalibrationError> {
-    let phi = site.latitude_rad;
-    let lat = phi.to_degrees();
-    let near_45 = (2.0 * phi).cos().abs() < SINGULAR_TOLERANCE;
-    match solver {
-        Solver::Filter => Err(CalibrationError::NotFromDrifts),
-        Solver::ClosedForm => {
-            if !turntable::is_standard_set(orientations) {
-                return Err(CalibrationError::NotStandardSet);
-            }
-            let advice = "use solver \"least-squares\" or \"vector\"";
-            if (2.0 * phi).sin().abs() < SINGULAR_TOLERANCE {
-                return Err(CalibrationError::SingularLatitude {
-                    solver,
-                    latitude_deg: lat,
-                    reason: "the bias formulas divide by cos(phi) sin(phi)",
-                    advice,
-                });
-            }
-            if (phi.cos() + phi.sin()).abs() / 2f64.sqrt() < SINGULAR_TOLERANCE {
-                return Err(CalibrationError::SingularLatitude {
-                    solver,
-                    latitude_deg: lat,
-                    reason: "the bias formulas divide by cos(phi) + sin(phi)",
-                    advice,
-                });
-            }
-            if near_45 {
-                return Err(CalibrationError::SingularLatitude {
-                    solver,
-                    latitude_deg: lat,
-                    reason: "the misalignment differences divide by cos^2(phi) - sin^2(phi)",
-                    advice: "the differences D_xy, D_yz, D_xz are unidentifiable from scalar products there; use solver \"vector\"",
-                });
-            }
-            Ok(())
-        }
-        Solver::LeastSquares => {
-            if near_45 && turntable::is_standard_set(orientations) {
-                return Err(CalibrationError::SingularLatitude {
-                    solver,
-                    latitude_deg: lat,
-                    reason: "the 12 scalar equations have rank 6 at |phi| = 45 deg",
-                    advice: "the differences D_xy, D_yz, D_xz are unidentifiable from scalar products there; use solver \"vector\"",
-                });
-            }
-            let designs = Designs::new(site, orientations);
-            designs.scalar().as_ref().map(|_| ()).map_err(Clone::clone)
-        }
-        Solver::Vector => {
-            let designs = Designs::new(site, orientations);
-            let mut missing = Vec::new();
-            for design in designs.vector() {
-                if let Err(CalibrationError::Unidentifiable { missing: m, .. }) = design {
-                    missing.extend(m.iter().cloned());
-                }
-            }
-            if missing.is_empty() {
-                Ok(())
-            } else {
-                Err(CalibrationError::Unidentifiable { solver, missing })
-            }
-        }
-    }
+    Designs::new(site, orientations).check(solver)
 }
 
 /// Run `solver` on the total drifts (body axes, rad/s) of the orientations ([`Designs::estimate`]
@@ -337,6 +275,73 @@ impl Designs {
         })
     }
 
+    /// Check, before any data exists, that `solver` can identify its quantities with these
+    /// orientations at this site (the least-squares designs' rank checks are the kept ones).
+    pub fn check(&self, solver: Solver) -> Result<(), CalibrationError> {
+        let (site, orientations) = (&self.site, &self.orientations[..]);
+        let phi = site.latitude_rad;
+        let lat = phi.to_degrees();
+        let near_45 = (2.0 * phi).cos().abs() < SINGULAR_TOLERANCE;
+        match solver {
+            Solver::Filter => Err(CalibrationError::NotFromDrifts),
+            Solver::ClosedForm => {
+                if !turntable::is_standard_set(orientations) {
+                    return Err(CalibrationError::NotStandardSet);
+                }
+                let advice = "use solver \"least-squares\" or \"vector\"";
+                if (2.0 * phi).sin().abs() < SINGULAR_TOLERANCE {
+                    return Err(CalibrationError::SingularLatitude {
+                        solver,
+                        latitude_deg: lat,
+                        reason: "the bias formulas divide by cos(phi) sin(phi)",
+                        advice,
+                    });
+                }
+                if (phi.cos() + phi.sin()).abs() / 2f64.sqrt() < SINGULAR_TOLERANCE {
+                    return Err(CalibrationError::SingularLatitude {
+                        solver,
+                        latitude_deg: lat,
+                        reason: "the bias formulas divide by cos(phi) + sin(phi)",
+                        advice,
+                    });
+                }
+                if near_45 {
+                    return Err(CalibrationError::SingularLatitude {
+                        solver,
+                        latitude_deg: lat,
+                        reason: "the misalignment differences divide by cos^2(phi) - sin^2(phi)",
+                        advice: "the differences D_xy, D_yz, D_xz are unidentifiable from scalar products there; use solver \"vector\"",
+                    });
+                }
+                Ok(())
+            }
+            Solver::LeastSquares => {
+                if near_45 && turntable::is_standard_set(orientations) {
+                    return Err(CalibrationError::SingularLatitude {
+                        solver,
+                        latitude_deg: lat,
+                        reason: "the 12 scalar equations have rank 6 at |phi| = 45 deg",
+                        advice: "the differences D_xy, D_yz, D_xz are unidentifiable from scalar products there; use solver \"vector\"",
+                    });
+                }
+                self.scalar().as_ref().map(|_| ()).map_err(Clone::clone)
+            }
+            Solver::Vector => {
+                let mut missing = Vec::new();
+                for design in self.vector() {
+                    if let Err(CalibrationError::Unidentifiable { missing: m, .. }) = design {
+                        missing.extend(m.iter().cloned());
+                    }
+                }
+                if missing.is_empty() {
+                    Ok(())
+                } else {
+                    Err(CalibrationError::Unidentifiable { solver, missing })
+                }
+            }
+        }
+    }
+
     /// Run `solver` on the total drifts (body axes, rad/s) of the orientations.
     pub fn estimate(
         &self,
@@ -355,7 +360,7 @@ impl Designs {
             Solver::Filter => Err(CalibrationError::NotFromDrifts),
             Solver::ClosedForm => {
                 self.closed_form
-                    .get_or_init(|| check_solver(solver, site, &self.orientations))
+                    .get_or_init(|| self.check(solver))
                     .clone()?;
                 let s = scalar_products(site, n_d, drifts);
                 Ok(Estimate {

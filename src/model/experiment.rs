@@ -408,9 +408,10 @@ impl Experiment {
                 }
             })?;
         }
+        let designs = Designs::new(&spec.site, &spec.orientations);
         let solvers = Solver::FROM_DRIFTS
             .into_iter()
-            .filter(|&s| calibration::check_solver(s, &spec.site, &spec.orientations).is_ok())
+            .filter(|&s| designs.check(s).is_ok())
             .collect();
         Ok(Self {
             site: spec.site,
@@ -418,7 +419,7 @@ impl Experiment {
             accelerometer: spec.accelerometer,
             setups,
             orientations: spec.orientations.clone(),
-            designs: Designs::new(&spec.site, &spec.orientations),
+            designs,
             nav: NavParams::new(&spec.site, spec.dt(), spec.yaw_reset),
             fit,
             diagnostic_fit,
