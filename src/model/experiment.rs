@@ -572,10 +572,7 @@ impl Experiment {
         }
         let (mut rest, mut rest_index) = (&mut ready[..], &index[..]);
         while !rest.is_empty() {
-            let lanes = [8, 4, 2, 1]
-                .into_iter()
-                .find(|&n| n <= width.lanes() && n <= rest.len())
-                .expect("1 fits");
+            let lanes = width.batch(rest.len());
             let (batch, tail) = std::mem::take(&mut rest).split_at_mut(lanes);
             let (batch_index, tail_index) = rest_index.split_at(lanes);
             let batch_runs: Vec<&RunRequest> = batch_index.iter().map(|&i| &runs[i]).collect();

@@ -307,6 +307,15 @@ impl Width {
         self as usize
     }
 
+    /// The lanes of the next batch when `left` runs (at least one) remain: this width's, else
+    /// the widest of 8, 4, 2, 1 that `left` fills.
+    pub fn batch(self, left: usize) -> usize {
+        [8, 4, 2, 1]
+            .into_iter()
+            .find(|&n| n <= self.lanes() && n <= left)
+            .expect("1 fits")
+    }
+
     /// The width of `lanes` lanes, if there is one.
     pub fn from_lanes(lanes: usize) -> Option<Self> {
         Self::ALL.into_iter().find(|w| w.lanes() == lanes)
@@ -557,6 +566,10 @@ mod tests {
     fn widths_and_detection() {
         assert_eq!(Width::from_lanes(4), Some(Width::Four));
         assert_eq!(Width::from_lanes(3), None);
+        // 12 runs at 8 lanes: 8, then 4; 11 at 4 lanes: 4, 4, then 2 and 1.
+        assert_eq!((Width::Eight.batch(12), Width::Eight.batch(4)), (8, 4));
+        assert_eq!((Width::Four.batch(11), Width::Four.batch(3)), (4, 2));
+        assert_eq!((Width::Two.batch(9), Width::Eight.batch(1)), (2, 1));
         let w = Width::detect();
         // The detected width runs on its own instruction set, never on the portable code.
         assert_ne!(w.implementation(), "portable");

@@ -333,16 +333,13 @@ impl Plan {
     }
 
     /// The orientations in batches for [`Self::batch_sums`] at `width` lanes: as many as the
-    /// width holds, then the rest in the widest batches that fit (8, 4, 2, 1; as the sweep
+    /// width holds, then the rest in the widest batches that fit ([`Width::batch`], as the sweep
     /// batches its orientation runs).
     pub fn orientation_batches(&self, width: Width) -> Vec<Range<usize>> {
         let (mut k, end) = (0, self.orientation_count());
         let mut out = Vec::new();
         while k < end {
-            let lanes = [8, 4, 2, 1]
-                .into_iter()
-                .find(|&n| n <= width.lanes() && n <= end - k)
-                .expect("1 fits");
+            let lanes = width.batch(end - k);
             out.push(k..k + lanes);
             k += lanes;
         }
