@@ -3,6 +3,7 @@
 
 use crate::config::AxisValue;
 use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::sync::Arc;
@@ -349,7 +350,11 @@ pub(crate) fn write_frame(path: &Path, df: &mut DataFrame) -> Result<(), TableEr
         source,
     })?;
     write_atomic(path, |file| {
-        ParquetWriter::new(&mut *file)
+        // polars' writer hands every thrift field of the page headers and the footer to the
+        // file on its own (one system call per byte or so: ~5 000 for a summary table); the
+        // buffer makes them a few writes of the same bytes.
+        let mut buffered = BufWriter::with_capacity(WRITE_BUFFER_BYTES, &mut *file);
+        ParquetWriter::new(&mut buffered)
             .with_compression(ParquetCompression::Zstd(None))
             .with_key_value_metadata(Some(checksum_metadata(checksum)))
             .finish(df)
@@ -357,9 +362,13 @@ pub(crate) fn write_frame(path: &Path, df: &mut DataFrame) -> Result<(), TableEr
                 path: path.to_path_buf(),
                 source,
             })?;
+        buffered.flush().map_err(TableError::io(path, "write"))?;
         Ok(())
     })
 }
+
+/// The buffer between polars' Parquet writer and the file.
+const WRITE_BUFFER_BYTES: usize = 1 << 16;
 
 pub(crate) fn checksum_metadata(checksum: u64) -> KeyValueMetadata {
     KeyValueMetadata::from_static(vec![(CHECKSUM_KEY.to_string(), format!("{checksum:016x}"))])
