@@ -90,16 +90,8 @@ fn write_sorted_tables(
 ) -> Result<(), TableError> {
     merge_in_stages(runs_in, &out.runs(), scratch, "runs", sort_by)?;
     merge_in_stages(est_in, &out.estimates(), scratch, "estimates", sort_by)?;
-    // write_summary goes through polars' in-memory ParquetWriter, which stores the string columns
-    // as Utf8View (pyarrow's `string_view`, which pyarrow cannot compare or filter: `filters=`
-    // on `method` fails); the streaming sink of merge_parquet stores LargeUtf8, as for runs and
-    // estimates. So the summary is written next to the checkpoints and copied through it.
-    let summary_tmp = run_dir::summary_scratch_file(scratch);
     // merge_parquet has just verified the estimates' content checksum.
-    tables::write_summary_of_verified(&out.estimates(), &summary_tmp, predictions)?;
-    let copied = tables::merge_parquet(std::slice::from_ref(&summary_tmp), &out.summary(), &[]);
-    let _ = std::fs::remove_file(&summary_tmp);
-    copied
+    tables::write_summary_of_verified(&out.estimates(), &out.summary(), predictions)
 }
 
 /// polars' scan holds buffers for every input at once, so its memory grows with the number of

@@ -293,12 +293,6 @@ pub fn merge_stage_file(scratch: &Path, table: &str, inputs: usize, index: usize
     scratch.join(format!("merge-{table}-{inputs}-{index:05}.parquet"))
 }
 
-/// Where the summary is computed before it is copied into place (see
-/// [`crate::store::assemble::write_tables`]), in the scratch folder `scratch`.
-pub fn summary_scratch_file(scratch: &Path) -> PathBuf {
-    scratch.join(SUMMARY)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

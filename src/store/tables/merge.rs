@@ -9,7 +9,9 @@ use polars::prelude::*;
 
 use super::TableError;
 use super::atomic::write_atomic_with_path;
-use super::frame::{checksum_metadata, panic_message, read_footer, verify_streaming};
+use super::frame::{
+    check_finite, checksum_metadata, content_checksum, panic_message, read_footer, verify_streaming,
+};
 
 /// Concatenates the Parquet files `inputs` (partial files of one table, all with the same
 /// schema) into `output`, sorted by the columns `sort_by` (ascending, in that priority; rows with
@@ -132,6 +134,31 @@ fn sink_merged(
     };
     let sort_options = SortMultipleOptions::default().with_maintain_order(true);
     let sort_cols: Vec<PlSmallStr> = sort_by.iter().map(|s| PlSmallStr::from(*s)).collect();
+    let query = || -> PolarsResult<LazyFrame> {
+        let mut lf = LazyFrame::scan_parquet_files(paths.into(), args)?;
+        if !sort_cols.is_empty() {
+            lf = lf.sort(sort_cols, sort_options);
+        }
+        Ok(lf)
+    };
+    let what = format!("while merging {} files", inputs.len());
+    sink(query, output, tmp, checksum, &what)
+}
+
+/// Writes the rows of the query `query` with polars' streaming sink to the temporary file
+/// `tmp` of `output`, `checksum` in its metadata; `what` says what was being done in a panic's
+/// message. Every table fogcal writes into a run folder goes through here: the sink stores the
+/// strings as `LargeUtf8`, which pyarrow compares and filters (polars' in-memory writer stores
+/// `Utf8View`, pyarrow's `string_view`, which it cannot), and the row groups are of
+/// [`MERGED_ROW_GROUP_ROWS`].
+fn sink(
+    query: impl FnOnce() -> PolarsResult<LazyFrame>,
+    output: &Path,
+    tmp: &Path,
+    checksum: Option<u64>,
+    what: &str,
+) -> Result<(), TableError> {
+    let query_err = query_error(output);
     let format = FileWriteFormat::Parquet(Arc::new(ParquetWriteOptions {
         compression: ParquetCompression::Zstd(None),
         key_value_metadata: checksum.map(checksum_metadata),
@@ -148,11 +175,8 @@ fn sink_merged(
     };
     let target = SinkTarget::Path(PlRefPath::try_from_path(tmp).map_err(&query_err)?);
     let run = || -> PolarsResult<()> {
-        let mut lf = LazyFrame::scan_parquet_files(paths.into(), args)?;
-        if !sort_cols.is_empty() {
-            lf = lf.sort(sort_cols, sort_options);
-        }
-        lf.sink(SinkDestination::File { target }, format, sink_args)?
+        query()?
+            .sink(SinkDestination::File { target }, format, sink_args)?
             .collect_with_engine(Engine::Streaming)?;
         Ok(())
     };
@@ -160,13 +184,31 @@ fn sink_merged(
         Ok(r) => r.map_err(&query_err),
         Err(payload) => Err(TableError::ReaderPanic {
             path: output.to_path_buf(),
-            message: format!(
-                "while merging {} files: {}",
-                inputs.len(),
-                panic_message(payload.as_ref())
-            ),
+            message: format!("{what}: {}", panic_message(payload.as_ref())),
         }),
     }
+}
+
+/// Writes the frame `df` (its floats finite) to `path` atomically through the streaming sink
+/// of the merged tables ([`sink`]), with its content checksum: the bytes a merge of a file of
+/// these rows writes.
+pub(crate) fn sink_frame(path: &Path, df: DataFrame) -> Result<(), TableError> {
+    check_finite(path, &df)?;
+    let checksum = content_checksum(&df).map_err(|source| TableError::ParquetWrite {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let rows = df.height();
+    write_atomic_with_path(path, |_file, tmp| {
+        sink(|| Ok(df.lazy()), path, tmp, Some(checksum), "while writing")?;
+        let written = read_footer(tmp)?.rows;
+        if written != rows {
+            return Err(query_error(path)(PolarsError::ComputeError(
+                format!("the written file has {written} rows, the frame {rows}").into(),
+            )));
+        }
+        Ok(())
+    })
 }
 
 /// The sink wrote by name: checks what is about to be renamed into place, its row count and

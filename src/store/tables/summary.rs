@@ -331,7 +331,7 @@ fn summarise(
     let rows = compute_summary(estimates, output, verify)?;
     let mut df = summary_frame(output, &rows)?;
     super::predicted::insert_prediction_columns(output, &mut df, &rows, predictions)?;
-    write_frame(output, &mut df)
+    super::merge::sink_frame(output, df)
 }
 
 fn compute_summary(
