@@ -19,6 +19,7 @@ use crate::model::coefficients::Quantity;
 use crate::model::lanes::Width;
 use crate::model::names::Named;
 use crate::model::noise::NoiseModel;
+use crate::model::polyfit::Fits;
 use crate::model::prediction::covariance::correlation_times;
 use crate::model::prediction::{Plan, PredictError, QuantityPrediction};
 use crate::model::spec::ExperimentSpec;
@@ -51,7 +52,7 @@ fn chain_key(spec: &ExperimentSpec) -> ExperimentSpec {
 pub fn predict(cfg: &Config) -> Result<Vec<PredictedRow>, PointError> {
     let mut rows = Vec::new();
     for group in groups(cfg) {
-        for point in predict_group(cfg, &group)? {
+        for point in predict_group(cfg, &group, &mut Fits::default(), Width::detect())? {
             rows.extend(point?);
         }
     }
@@ -71,9 +72,16 @@ pub fn predict(cfg: &Config) -> Result<Vec<PredictedRow>, PointError> {
 /// The predictions for the summary of a run: those of [`predict`], leaving out the grid points
 /// whose noiseless chain cannot be computed (their summary rows get null prediction columns).
 pub fn summary_predictions(cfg: &Config) -> Vec<PredictedRow> {
+    summary_predictions_with(cfg, &mut Fits::default(), Width::detect())
+}
+
+/// [`summary_predictions`] beside the sweep's own units: the polynomial fits from `fits` (the
+/// experiments', [`crate::engine::plan::experiments_with_fits`]) and the kernels at the sweep's
+/// `width` (the same bits at every width).
+pub fn summary_predictions_with(cfg: &Config, fits: &mut Fits, width: Width) -> Vec<PredictedRow> {
     groups(cfg)
         .iter()
-        .filter_map(|g| predict_group(cfg, g).ok())
+        .filter_map(|g| predict_group(cfg, g, fits, width).ok())
         .flatten()
         .filter_map(Result::ok)
         .flatten()
@@ -107,17 +115,19 @@ fn groups(cfg: &Config) -> Vec<Vec<usize>> {
 fn predict_group(
     cfg: &Config,
     points: &[usize],
+    fits: &mut Fits,
+    width: Width,
 ) -> Result<Vec<Result<Vec<PredictedRow>, PointError>>, PointError> {
     let first = points[0];
     let err = |point: usize| move |source| PointError { point, source };
-    let plan = Plan::new(&cfg.points[first].spec).map_err(err(first))?;
+    let plan = Plan::with_fits(&cfg.points[first].spec, fits).map_err(err(first))?;
     let models: Vec<NoiseModel> = points
         .iter()
         .map(|&i| cfg.points[i].spec.noise_model)
         .collect();
     let taus = correlation_times(&models);
     let batches = plan
-        .orientation_batches(Width::detect())
+        .orientation_batches(width)
         .into_par_iter()
         .map(|ks| plan.batch_sums(ks, &taus))
         .collect::<Result<Vec<_>, _>>()
@@ -238,4 +248,41 @@ pub fn to_text(cfg: &Config, rows: &[PredictedRow]) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{PAPER_TOML, RawConfig, RawGrid};
+    use crate::engine::plan::experiments_with_fits;
+
+    /// Issue 18: the predictions beside a sweep's units take the experiments' polynomial fits
+    /// (they set up none of their own) and are the rows computed on their own, at any width.
+    #[test]
+    fn predictions_beside_a_sweep_share_its_fits_and_rows() {
+        let mut raw: RawConfig = toml::from_str(PAPER_TOML).unwrap();
+        raw.run.autonomous_s = 60.0;
+        raw.imu.rate_hz = 20.0;
+        raw.noise.sigma_rad_s = Some(RawGrid::List(vec![1e-8, 1e-7]));
+        let cfg = Config::validate(raw).unwrap();
+        let alone = summary_predictions(&cfg);
+        assert!(!alone.is_empty());
+        let mut fits = Fits::default();
+        experiments_with_fits(&cfg, &mut fits).unwrap();
+        let set_up = fits.len();
+        assert!(set_up > 0);
+        // Given none, the predictions set up their fits in the set they are given: the ones
+        // the experiments set up, as many.
+        let mut own = Fits::default();
+        assert_eq!(
+            summary_predictions_with(&cfg, &mut own, Width::detect()),
+            alone
+        );
+        assert_eq!(own.len(), set_up);
+        for width in Width::ALL {
+            let beside = summary_predictions_with(&cfg, &mut fits, width);
+            assert_eq!(fits.len(), set_up, "no fit set up again at {width:?}");
+            assert_eq!(beside, alone, "{width:?}");
+        }
+    }
 }

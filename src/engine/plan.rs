@@ -48,10 +48,15 @@ pub fn longest_first(cfg: &Config, mut units: Vec<UnitNoise>) -> Vec<UnitNoise> 
 /// The experiment of every grid point, indexed as the units' `sigma_index`; the points of one
 /// timing share their polynomial fits.
 pub fn experiments(cfg: &Config) -> Result<Vec<Chain>, RunError> {
-    let mut fits = Fits::default();
+    experiments_with_fits(cfg, &mut Fits::default())
+}
+
+/// [`experiments`], their fits taken from `fits` and those set up added to it (for the
+/// prediction plan of the same sweep, [`crate::analysis::predict::summary_predictions_with`]).
+pub fn experiments_with_fits(cfg: &Config, fits: &mut Fits) -> Result<Vec<Chain>, RunError> {
     cfg.points
         .iter()
-        .map(|p| Chain::with_fits(&p.spec, &mut fits))
+        .map(|p| Chain::with_fits(&p.spec, fits))
         .collect()
 }
 

@@ -78,7 +78,7 @@ fn chebyshev(tau: f64, out: &mut [f64]) {
 /// a sweep's grid points that share their timing share their fits (setting up a fit of 60 001
 /// samples is a QR factorisation of milliseconds; a sweep over sigma has many points of one
 /// timing). A fit is a pure function of its grid, so a shared one is the one a fresh set-up gives.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone)]
 pub struct Fits {
     made: Vec<((usize, usize, u64), Arc<ChebyshevFit>)>,
 }
@@ -98,6 +98,16 @@ impl Fits {
         let fit = Arc::new(ChebyshevFit::new(samples, degree, duration_s)?);
         self.made.push((key, Arc::clone(&fit)));
         Ok(fit)
+    }
+
+    /// The number of fits set up.
+    pub fn len(&self) -> usize {
+        self.made.len()
+    }
+
+    /// Whether no fit is set up yet.
+    pub fn is_empty(&self) -> bool {
+        self.made.is_empty()
     }
 }
 

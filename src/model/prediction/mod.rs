@@ -222,10 +222,15 @@ pub struct Plan {
 impl Plan {
     /// Runs the noiseless chain of `spec` and reads off the solvers' linear maps.
     pub fn new(spec: &ExperimentSpec) -> Result<Self, PredictError> {
+        Self::with_fits(spec, &mut Fits::default())
+    }
+
+    /// [`Self::new`], its polynomial fits taken from `fits` (those of the sweep's experiments:
+    /// the noiseless chain and the linear chain have their timing) and those set up added to it.
+    pub fn with_fits(spec: &ExperimentSpec, fits: &mut Fits) -> Result<Self, PredictError> {
         let mut noiseless = spec.clone();
         noiseless.noise_model = NoiseModel::white();
-        let mut fits = Fits::default();
-        let exp = Experiment::with_fits(&noiseless, &mut fits)?;
+        let exp = Experiment::with_fits(&noiseless, fits)?;
         let passes = exp.run_unit(&UnitNoise {
             sigma_index: 0,
             sigma_rad_s: 0.0,
@@ -239,7 +244,7 @@ impl Plan {
         Ok(Self {
             feedback: feedback_map(&exp, spec)?,
             spec: noiseless,
-            chain: LinearChain::with_fits(spec, &mut fits)?,
+            chain: LinearChain::with_fits(spec, fits)?,
             noiseless: passes,
             maps,
         })

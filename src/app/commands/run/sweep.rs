@@ -18,7 +18,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime};
 
-use crate::analysis::predict::summary_predictions;
+use crate::analysis::predict::summary_predictions_with;
 use crate::app::commands::run::select::UnitSelector;
 use crate::app::commands::run::throughput::{self, Measured};
 use crate::app::error::Error;
@@ -31,6 +31,7 @@ use crate::model::chain::Chain;
 use crate::model::experiment::UnitNoise;
 use crate::model::lanes::Width;
 use crate::model::names::counted;
+use crate::model::polyfit::Fits;
 use crate::store::StoreError;
 use crate::store::assemble::write_run_tables;
 use crate::store::checkpoint::{self, Batch, Checkpointer, Limits, Scan};
@@ -184,6 +185,8 @@ struct Run<'a> {
     opts: &'a RunOptions,
     dir: RunDir,
     exps: Vec<Chain>,
+    /// The experiments' polynomial fits, shared with the prediction plan.
+    fits: Fits,
     units: Vec<UnitNoise>,
     size: Size<'a>,
     start_time: SystemTime,
@@ -222,11 +225,13 @@ pub fn run_units(
         0 => rayon::current_num_threads(),
         n => n,
     };
+    let mut fits = Fits::default();
     let mut run = Run {
         cfg,
         opts,
         dir: RunDir::new(&opts.out),
-        exps: plan::experiments(cfg)?,
+        exps: plan::experiments_with_fits(cfg, &mut fits)?,
+        fits,
         units,
         size: Size { cfg, threads },
         start_time,
@@ -294,9 +299,9 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
     }
     // Computed beside the units, unless this run was not expected to write the tables (or they
     // panicked there).
-    let predictions = sim
-        .predictions
-        .unwrap_or_else(|| summary_predictions(run.cfg));
+    let predictions = sim.predictions.unwrap_or_else(|| {
+        summary_predictions_with(run.cfg, &mut run.fits.clone(), run.opts.lanes)
+    });
     write_run_tables(&run.dir, &batches, &predictions)
         .map_err(|e| storage_failure(e.into(), run, kept))?;
     memory.record(100, MemoryStage::TablesWritten);
@@ -602,11 +607,18 @@ fn simulate(
     let pool = std::thread::scope(|s| {
         let exps = &run.exps;
         let (cfg, counters) = (run.cfg, &progress);
+        let mut fits = run.fits.clone();
         // A panic here must not take the units' checkpoints with it: caught, the predictions
         // are then computed again after the checkpoints are written, as before they ran beside.
         let predictions = move || {
             predict
-                .then(|| catch_unwind(AssertUnwindSafe(|| summary_predictions(cfg))).ok())
+                .then(|| {
+                    let width = options.lanes;
+                    catch_unwind(AssertUnwindSafe(|| {
+                        summary_predictions_with(cfg, &mut fits, width)
+                    }))
+                    .ok()
+                })
                 .flatten()
         };
         let worker = s.spawn(move || {
