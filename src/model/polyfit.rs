@@ -126,7 +126,10 @@ impl ChebyshevFit {
                 phi[(i, m)] = row[m];
             }
         }
-        let r = phi.clone().qr().r();
+        let n = samples as f64;
+        let mean_value: Vec<f64> = (0..cols).map(|m| phi.column(m).sum() / n).collect();
+        // The design is factorised in place: only R is kept.
+        let r = phi.qr().r();
         let diag_min = r
             .diagonal()
             .iter()
@@ -135,8 +138,6 @@ impl ChebyshevFit {
         if diag_min.is_nan() || diag_min <= 1e-10 * diag_max {
             return Err(FitError::Singular { degree });
         }
-        let n = samples as f64;
-        let mean_value: Vec<f64> = (0..cols).map(|m| phi.column(m).sum() / n).collect();
         // T_m' by the recurrence T_m' = 2 T_{m-1} + (m/(m-2)) T_{m-2}', in tau; then d tau/dt = 2/T.
         let mut mean_derivative = vec![0.0; cols];
         let mut dt = vec![0.0; cols];
