@@ -255,8 +255,6 @@ pub(crate) fn verify_streaming(path: &Path, columns: &[&str]) -> Result<(), Tabl
     Ok(())
 }
 
-/// Writes a frame to `path` atomically as zstd-compressed Parquet with its content checksum,
-/// after checking that every float column is finite (or null).
 /// Prefix of the sweep-axis columns, `axis_<name>` (Float64, Boolean or String), one per axis
 /// beyond sigma.
 pub(crate) const AXIS_PREFIX: &str = "axis_";
@@ -343,6 +341,9 @@ pub(crate) fn column_of<'a, R, T>(rows: &'a [R], f: impl Fn(&'a R) -> T) -> Vec<
     rows.iter().map(f).collect()
 }
 
+/// Writes a frame to `path` atomically as zstd-compressed Parquet with its content checksum,
+/// after checking that every float column is finite (or null), with polars' in-memory writer
+/// (the checkpoints; the tables of a run folder go through [`super::merge`]'s sink).
 pub(crate) fn write_frame(path: &Path, df: &mut DataFrame) -> Result<(), TableError> {
     check_finite(path, df)?;
     let checksum = content_checksum(df).map_err(|source| TableError::ParquetWrite {

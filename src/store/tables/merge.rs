@@ -99,8 +99,18 @@ impl Footers {
 }
 
 fn query_error(output: &Path) -> impl Fn(PolarsError) -> TableError + '_ {
+    query_error_of(MERGING, output)
+}
+
+/// What a merge does, in its errors.
+const MERGING: &str = "merging Parquet files";
+
+fn query_error_of<'a>(
+    what: &'static str,
+    output: &'a Path,
+) -> impl Fn(PolarsError) -> TableError + 'a {
     move |source| TableError::Query {
-        what: "merging Parquet files",
+        what,
         output: output.to_path_buf(),
         source,
     }
@@ -141,24 +151,24 @@ fn sink_merged(
         }
         Ok(lf)
     };
-    let what = format!("while merging {} files", inputs.len());
-    sink(query, output, tmp, checksum, &what)
+    let context = format!("while merging {} files", inputs.len());
+    sink(query, output, tmp, checksum, (MERGING, &context))
 }
 
 /// Writes the rows of the query `query` with polars' streaming sink to the temporary file
-/// `tmp` of `output`, `checksum` in its metadata; `what` says what was being done in a panic's
-/// message. Every table fogcal writes into a run folder goes through here: the sink stores the
-/// strings as `LargeUtf8`, which pyarrow compares and filters (polars' in-memory writer stores
-/// `Utf8View`, pyarrow's `string_view`, which it cannot), and the row groups are of
-/// [`MERGED_ROW_GROUP_ROWS`].
+/// `tmp` of `output`, `checksum` in its metadata; `what` names the query in its errors and
+/// says what was being done in a panic's message. The final tables of a run folder (`runs`,
+/// `estimates`, `summary`) go through here: the sink stores the strings as `LargeUtf8`, which
+/// pyarrow compares and filters (polars' in-memory writer stores `Utf8View`, pyarrow's
+/// `string_view`, which it cannot), and the row groups are of [`MERGED_ROW_GROUP_ROWS`].
 fn sink(
     query: impl FnOnce() -> PolarsResult<LazyFrame>,
     output: &Path,
     tmp: &Path,
     checksum: Option<u64>,
-    what: &str,
+    (what, context): (&'static str, &str),
 ) -> Result<(), TableError> {
-    let query_err = query_error(output);
+    let query_err = query_error_of(what, output);
     let format = FileWriteFormat::Parquet(Arc::new(ParquetWriteOptions {
         compression: ParquetCompression::Zstd(None),
         key_value_metadata: checksum.map(checksum_metadata),
@@ -184,7 +194,7 @@ fn sink(
         Ok(r) => r.map_err(&query_err),
         Err(payload) => Err(TableError::ReaderPanic {
             path: output.to_path_buf(),
-            message: format!("{what}: {}", panic_message(payload.as_ref())),
+            message: format!("{context}: {}", panic_message(payload.as_ref())),
         }),
     }
 }
@@ -193,6 +203,7 @@ fn sink(
 /// of the merged tables ([`sink`]), with its content checksum: the bytes a merge of a file of
 /// these rows writes.
 pub(crate) fn sink_frame(path: &Path, df: DataFrame) -> Result<(), TableError> {
+    const WRITING: &str = "writing a table";
     check_finite(path, &df)?;
     let checksum = content_checksum(&df).map_err(|source| TableError::ParquetWrite {
         path: path.to_path_buf(),
@@ -200,10 +211,11 @@ pub(crate) fn sink_frame(path: &Path, df: DataFrame) -> Result<(), TableError> {
     })?;
     let rows = df.height();
     write_atomic_with_path(path, |_file, tmp| {
-        sink(|| Ok(df.lazy()), path, tmp, Some(checksum), "while writing")?;
+        let what = (WRITING, "while writing the table");
+        sink(|| Ok(df.lazy()), path, tmp, Some(checksum), what)?;
         let written = read_footer(tmp)?.rows;
         if written != rows {
-            return Err(query_error(path)(PolarsError::ComputeError(
+            return Err(query_error_of(WRITING, path)(PolarsError::ComputeError(
                 format!("the written file has {written} rows, the frame {rows}").into(),
             )));
         }
