@@ -51,8 +51,9 @@ fn chain_key(spec: &ExperimentSpec) -> ExperimentSpec {
 /// the keys of `predicted.parquet`.
 pub fn predict(cfg: &Config) -> Result<Vec<PredictedRow>, PointError> {
     let mut rows = Vec::new();
+    let mut fits = Fits::default();
     for group in groups(cfg) {
-        for point in predict_group(cfg, &group, &mut Fits::default(), Width::detect())? {
+        for point in predict_group(cfg, &group, &mut fits, Width::detect())? {
             rows.extend(point?);
         }
     }

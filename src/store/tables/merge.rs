@@ -200,8 +200,8 @@ fn sink(
 }
 
 /// Writes the frame `df` (its floats finite) to `path` atomically through the streaming sink
-/// of the merged tables ([`sink`]), with its content checksum: the bytes a merge of a file of
-/// these rows writes.
+/// of the merged tables ([`sink`]), with its content checksum, verified like a merge's before the
+/// file is renamed into place: the bytes a merge of a file of these rows writes.
 pub(crate) fn sink_frame(path: &Path, df: DataFrame) -> Result<(), TableError> {
     const WRITING: &str = "writing a table";
     check_finite(path, &df)?;
@@ -210,17 +210,31 @@ pub(crate) fn sink_frame(path: &Path, df: DataFrame) -> Result<(), TableError> {
         source,
     })?;
     let rows = df.height();
+    let columns: Vec<String> = df.schema().iter_names().map(|n| n.to_string()).collect();
     write_atomic_with_path(path, |_file, tmp| {
         let what = (WRITING, "while writing the table");
         sink(|| Ok(df.lazy()), path, tmp, Some(checksum), what)?;
-        let written = read_footer(tmp)?.rows;
-        if written != rows {
-            return Err(query_error_of(WRITING, path)(PolarsError::ComputeError(
-                format!("the written file has {written} rows, the frame {rows}").into(),
-            )));
-        }
-        Ok(())
+        check_rows_written(query_error_of(WRITING, path), tmp, rows, "the frame")?;
+        let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
+        verify_streaming(tmp, &columns)
     })
+}
+
+/// The sink wrote `tmp` by name: an error (made by `error`) unless its footer counts `expected`
+/// rows, those of `source` (named in the message).
+fn check_rows_written(
+    error: impl Fn(PolarsError) -> TableError,
+    tmp: &Path,
+    expected: usize,
+    source: &str,
+) -> Result<(), TableError> {
+    let rows = read_footer(tmp)?.rows;
+    if rows != expected {
+        return Err(error(PolarsError::ComputeError(
+            format!("the file written has {rows} rows, {source} {expected}").into(),
+        )));
+    }
+    Ok(())
 }
 
 /// The sink wrote by name: checks what is about to be renamed into place, its row count and
@@ -231,16 +245,7 @@ fn verify_merged(
     tmp: &Path,
     footers: &Footers,
 ) -> Result<(), TableError> {
-    let rows = read_footer(tmp)?.rows;
-    if rows != footers.total_rows {
-        return Err(query_error(output)(PolarsError::ComputeError(
-            format!(
-                "the merged file has {rows} rows, the inputs {}",
-                footers.total_rows
-            )
-            .into(),
-        )));
-    }
+    check_rows_written(query_error(output), tmp, footers.total_rows, "the inputs")?;
     let columns: Vec<String> = footers.schema.iter_names().map(|n| n.to_string()).collect();
     let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
     // The merged file carries the sum of the inputs' checksums: verifying it checks every
