@@ -88,10 +88,77 @@ fn write_sorted_tables(
     predictions: &[PredictedRow],
     sort_by: &[&str],
 ) -> Result<(), TableError> {
-    merge_in_stages(runs_in, &out.runs(), scratch, "runs", sort_by)?;
-    merge_in_stages(est_in, &out.estimates(), scratch, "estimates", sort_by)?;
-    // merge_parquet has just verified the estimates' content checksum.
-    tables::write_summary_of_verified(&out.estimates(), &out.summary(), predictions)
+    let rows = tables::parquet_rows(runs_in)? + tables::parquet_rows(est_in)?;
+    let tables = Tables {
+        runs_in,
+        est_in,
+        out,
+        scratch,
+        predictions,
+        sort_by,
+    };
+    tables.write(rows <= SIDE_BY_SIDE_ROWS)
+}
+
+/// Up to this many rows in the inputs of `runs` and `estimates` together, `runs` is merged on
+/// a thread of its own while `estimates` and then the summary are written: each table is a
+/// chain of fixed costs and stretches on one core (opening, decoding, encoding, the read-back
+/// check), so the two overlap (the soak, 750 000 rows: about 0.1 s of its ~1 s of tables, for
+/// ~60 MB more at its peak). Beyond it they go one after the other, so that the peak memory
+/// stays that of the larger sorted merge alone (10^6 `estimates` rows: 430 MiB one after the
+/// other, 541 MiB side by side; issue 18's target is 500 MB).
+const SIDE_BY_SIDE_ROWS: usize = 800_000;
+
+/// What [`write_sorted_tables`] writes, from what.
+struct Tables<'a> {
+    runs_in: &'a [PathBuf],
+    est_in: &'a [PathBuf],
+    out: &'a RunDir,
+    scratch: &'a Path,
+    predictions: &'a [PredictedRow],
+    sort_by: &'a [&'a str],
+}
+
+impl Tables<'_> {
+    /// The three tables, `runs` beside the other two if `side_by_side`: the same bytes either
+    /// way, each file being a function of its inputs alone.
+    fn write(&self, side_by_side: bool) -> Result<(), TableError> {
+        if !side_by_side {
+            self.runs()?;
+            return self.estimates_and_summary();
+        }
+        let (runs, rest) = std::thread::scope(|s| {
+            let runs = s.spawn(|| self.runs());
+            let rest = self.estimates_and_summary();
+            (runs.join(), rest)
+        });
+        // The error of `runs` first, as when they go one after the other.
+        runs.unwrap_or_else(|panic| std::panic::resume_unwind(panic))?;
+        rest
+    }
+
+    fn runs(&self) -> Result<(), TableError> {
+        merge_in_stages(
+            self.runs_in,
+            &self.out.runs(),
+            self.scratch,
+            "runs",
+            self.sort_by,
+        )
+    }
+
+    fn estimates_and_summary(&self) -> Result<(), TableError> {
+        let estimates = self.out.estimates();
+        merge_in_stages(
+            self.est_in,
+            &estimates,
+            self.scratch,
+            "estimates",
+            self.sort_by,
+        )?;
+        // merge_parquet has just verified the estimates' content checksum.
+        tables::write_summary_of_verified(&estimates, &self.out.summary(), self.predictions)
+    }
 }
 
 /// polars' scan holds buffers for every input at once, so its memory grows with the number of
@@ -220,5 +287,57 @@ mod tests {
         let (interleaved, ordered, _) = write("ordered", &[&[0, 1, 2], &[3, 4, 5]]);
         assert!(!interleaved);
         assert_eq!(bytes, ordered);
+    }
+
+    #[test]
+    fn tables_side_by_side_are_the_bytes_of_tables_one_after_the_other() {
+        let tmp = tempfile::tempdir().unwrap();
+        let source = RunDir::new(tmp.path().join("source"));
+        std::fs::create_dir_all(source.checkpoints()).unwrap();
+        let batches = [batch(&source, 0, &[2, 0]).0, batch(&source, 1, &[1, 3]).0];
+        let runs_in: Vec<PathBuf> = batches.iter().map(|b| b.files.runs.clone()).collect();
+        let est_in: Vec<PathBuf> = batches.iter().map(|b| b.files.estimates.clone()).collect();
+        let written = |name: &str, side_by_side: bool| {
+            let out = RunDir::new(tmp.path().join(name));
+            std::fs::create_dir_all(out.checkpoints()).unwrap();
+            let tables = Tables {
+                runs_in: &runs_in,
+                est_in: &est_in,
+                out: &out,
+                scratch: &out.checkpoints(),
+                predictions: &[],
+                sort_by: UNIT_KEY,
+            };
+            tables.write(side_by_side).unwrap();
+            [out.runs(), out.estimates(), out.summary()].map(|p| std::fs::read(p).unwrap())
+        };
+        let apart = written("apart", false);
+        assert_eq!(written("beside", true), apart);
+        let expected: Vec<RunRow> = (0..4).flat_map(|s| [row(s, 1), row(s, 2)]).collect();
+        assert_eq!(
+            tables::read_runs(&tmp.path().join("beside/runs.parquet")).unwrap(),
+            expected
+        );
+    }
+
+    #[test]
+    fn a_failed_runs_merge_is_reported_when_the_tables_go_side_by_side() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = RunDir::new(tmp.path().join("run"));
+        std::fs::create_dir_all(dir.checkpoints()).unwrap();
+        let (good, _) = batch(&dir, 0, &[0, 1]);
+        let missing = dir.checkpoints().join("b-000009.runs.parquet");
+        let runs_in = vec![good.files.runs.clone(), missing.clone()];
+        let tables = Tables {
+            runs_in: &runs_in,
+            est_in: std::slice::from_ref(&good.files.estimates),
+            out: &dir,
+            scratch: &dir.checkpoints(),
+            predictions: &[],
+            sort_by: &[],
+        };
+        let err = tables.write(true).unwrap_err().to_string();
+        assert!(err.contains("b-000009.runs.parquet"), "{err}");
+        assert!(!dir.runs().exists());
     }
 }

@@ -160,6 +160,14 @@ pub(crate) fn read_footer(path: &Path) -> Result<Footer, TableError> {
     open_footer(path).map(|(footer, _)| footer)
 }
 
+/// The rows of the Parquet files `paths` together, read from their footers.
+pub fn parquet_rows(paths: &[impl AsRef<Path>]) -> Result<usize, TableError> {
+    paths
+        .iter()
+        .map(|p| read_footer(p.as_ref()).map(|f| f.rows))
+        .sum()
+}
+
 /// Columns fogcal writes that the tables written before them lack, so that those still read:
 /// `unit` (issue 13, follows from `quantity`), `filter_std` (issue 17, null but on the Kalman
 /// filter's rows). The checksum covers them when present.

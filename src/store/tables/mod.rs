@@ -87,6 +87,7 @@ pub use atomic::{write_atomic, write_bytes_atomic};
 pub use axes::{AXIS_PREFIX, AxisColumn, read_axis_columns};
 pub use error::TableError;
 pub use estimates::{ESTIMATES_KEY, EstimateRow, UNIT_COLUMN, read_estimates, write_estimates};
+pub use frame::parquet_rows;
 pub use merge::merge_parquet;
 pub use named::by_spelling;
 pub use partial::{UnitPart, write_parts};
