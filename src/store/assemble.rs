@@ -327,7 +327,7 @@ mod tests {
         std::fs::create_dir_all(dir.checkpoints()).unwrap();
         let (good, _) = batch(&dir, 0, &[0, 1]);
         let missing = dir.checkpoints().join("b-000009.runs.parquet");
-        let runs_in = vec![good.files.runs.clone(), missing.clone()];
+        let runs_in = vec![good.files.runs.clone(), missing];
         let tables = Tables {
             runs_in: &runs_in,
             est_in: std::slice::from_ref(&good.files.estimates),
