@@ -2,7 +2,7 @@
 //!
 //! [`cli`] parses the command line and dispatches to [`commands`] (one file per command);
 //! [`progress`] draws progress on stderr, [`memory`] samples the process's memory for the
-//! manifest, [`env`] reads the host name and Slurm's variables, [`slurm`] writes and submits
+//! manifest, [`env`](mod@env) reads the host name and Slurm's variables, [`slurm`] writes and submits
 //! sbatch scripts; [`error`] is the error of the binary, into which every layer's error
 //! converts. Everything printed goes through [`output`] (a closed stdout ends the output
 //! quietly); the commands that fogcal prints for the user to paste are built by [`invocation`]

@@ -1,5 +1,5 @@
-//! Everything fogcal prints goes through here: the results on stdout ([`outln!`], [`out!`]),
-//! the messages on stderr ([`errln!`]).
+//! Everything fogcal prints goes through here: the results on stdout (`outln!`, `out!`),
+//! the messages on stderr (`errln!`).
 //!
 //! A closed stdout (`fogcal compare A B | head -1`) is the reader saying it has read enough, not
 //! an error: the first write that meets `BrokenPipe` marks stdout closed, and every later write

@@ -7,8 +7,8 @@
 //! value per key; a value has the key's own type (a number, a whole number for an integer key, a
 //! boolean, a string). The file's own value of a swept key is replaced, so the file must give it
 //! (an optional key the axis sets must be written). A grid point is the file with its axes'
-//! values set: it is parsed and validated as a file of its own ([`raw_at`]), and an error names
-//! the axes' values and keys of the point ([`at_point`]).
+//! values set: it is parsed and validated as a file of its own (`raw_at`), and an error names
+//! the axes' values and keys of the point (`at_point`).
 //!
 //! The table column `axis_<name>` holds, per grid point, the step's value of the axis's first
 //! key ([`Axis::value`]), in the type of that value (Float64, Boolean or String).

@@ -8,7 +8,7 @@
 //! orientation runs). Units of one grid point open in *groups* whose passes run in step, their
 //! runs tiled into tasks together, so that lanes are not left idle: 12 orientations on 8 lanes
 //! are a task of 8 and one of 4 for a unit alone, three tasks of 8 for two units
-//! ([`units_per_group`]). The scheduler spawns the tasks of a group's pass; the task that
+//! (`units_per_group`). The scheduler spawns the tasks of a group's pass; the task that
 //! finishes last reduces each unit's pass ([`Experiment::reduce`]) and spawns the next pass of
 //! the group at once: there is no barrier between groups, so every core stays busy to the end.
 //! At most [`SweepOptions::max_units_in_flight`] units are open at a time (bounded memory); a

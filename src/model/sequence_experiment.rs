@@ -23,8 +23,8 @@
 //! One continuous record per unit, regenerated from its keys in every pass (`sequence_experiment/record.rs`):
 //! the gyro stream is the key of orientation number **0** (the static runs number theirs from 1)
 //! and phase [`Phase::Autonomous`], the accelerometers' that of orientation 0 and
-//! [`Phase::AccelerometerAutonomous`](crate::model::streams::Phase::AccelerometerAutonomous); the other gyro noise processes draw from the key's process
-//! streams. Per IMU step `k` over `[k dt, (k+1) dt]` the true mean rate and specific force are
+//! [`Phase::AccelerometerAutonomous`]; the other gyro noise processes draw from the key's
+//! process streams. Per IMU step `k` over `[k dt, (k+1) dt]` the true mean rate and specific force are
 //! the exact increments of [`TableMotion`] divided by `dt` (computed once per experiment, with
 //! the mid-step attitude), the outputs add the truth's `N omega + b` at that rate and the noise.
 //! The record covers `round(duration / dt)` steps: a sequence whose duration is not a whole

@@ -22,7 +22,7 @@
 //!
 //! These are the exactly discretised processes of [`crate::model::noise`]. The rounding errors
 //! of quantization are not Gaussian: their fourth cumulant (`-1.2 var^2` for a uniform error)
-//! adds a term of its own ([`rounding_fourth_cumulant`]). By stationarity the
+//! adds a term of its own (`rounding_fourth_cumulant`). By stationarity the
 //! double sum over starts is a single sum over the lag `k` between starts, weighted by the number
 //! of start pairs at that lag. The summand is smooth between the 13 lags where a phase point of
 //! one difference meets one of the other or the count of pairs bends; it is summed exactly near

@@ -40,6 +40,8 @@ pub enum Gaps {
 }
 
 /// The arguments of `fogcal allan`.
+// The field docs are clap's --help text, where `<sweep name>` is plain text, not HTML.
+#[allow(rustdoc::invalid_html_tags)]
 #[derive(Debug, clap::Args)]
 pub struct AllanArgs {
     /// Sweep/configuration file whose gyro noise is simulated (or give --input).

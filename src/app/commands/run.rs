@@ -37,6 +37,8 @@ use crate::store::tables;
 // No `Default`: a derived one would not be clap's defaults (it gave `--max-minutes 0`); the
 // defaults are those of `fogcal run` as parsed.
 /// The arguments of `fogcal run`.
+// The field docs are clap's --help text, where `<sweep name>` is plain text, not HTML.
+#[allow(rustdoc::invalid_html_tags)]
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// Sweep file (default: the embedded sweeps/default.toml).

@@ -12,6 +12,8 @@ use crate::engine::plan;
 use crate::store::shell::quote_os;
 
 /// The arguments of `fogcal slurm`.
+// The field docs are clap's --help text, where `<sweep name>` is plain text, not HTML.
+#[allow(rustdoc::invalid_html_tags)]
 #[derive(Debug, clap::Args)]
 pub struct SlurmArgs {
     /// Sweep file (TOML).

@@ -36,7 +36,7 @@
 //! A closure is a function of its own, compiled for the baseline instruction set whatever the
 //! kernel that calls it: an intrinsic in it becomes a call, hundreds per step (it still computes
 //! the right bits, at a tenth of the speed). Kernels therefore write their small arrays out,
-//! [`each3!`] for the 3-vectors, and loop over indices elsewhere; closures only move lanes in and
+//! `each3!` for the 3-vectors, and loop over indices elsewhere; closures only move lanes in and
 //! out of arrays (`from_fn`, `to_array`, which compile to plain loads and stores).
 //!
 //! # Why the `unsafe` is sound

@@ -23,7 +23,7 @@
 //!   ([`crate::model::navigator::step`]) is linearised about the noiseless trajectory of the pass
 //!   (its tilts reach 1e-3 rad in the first pass: the linearisation is taken along it, not at
 //!   rest); the output errors `X(i)` enter `F = sum_i (wd_i X(i)) - A sum_i (wv_i X(i))` through
-//!   the fit's per-sample weights ([`ChebyshevFit::sample_value_weights`]); the north and east
+//!   the fit's per-sample weights ([`crate::model::polyfit::ChebyshevFit::sample_value_weights`]); the north and east
 //!   drifts are `F_1`, `F_3` (and the up drift `F_6` without yaw reset; with it, the up drift is
 //!   the mean compensated gyro output, weight `e_up e_up^T C_t (I + N^)^-1 / N`); back in body axes
 //!   the drift is rebuilt as `(I + N^) C_t^T d^n + ...`. The weights of `F` on every `dn(i)` come

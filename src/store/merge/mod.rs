@@ -1,6 +1,6 @@
 //! `fogcal merge DIR`: the shards of `DIR/shards/` into the tables of a single-machine run.
 //!
-//! Everything is checked before anything is written ([`check`]): every folder under
+//! Everything is checked before anything is written (`check`): every folder under
 //! `DIR/shards/` (hidden entries aside) must be a complete shard (`shard.json`, see
 //! [`crate::store::shard::ShardManifest`]) named `I-of-N`; all of one configuration hash and one
 //! N; shards 0..N-1 all present; each holding exactly the units of its block of the planned unit

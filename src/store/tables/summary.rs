@@ -293,7 +293,7 @@ pub fn write_summary(estimates: &Path, output: &Path) -> Result<(), TableError> 
 
 /// [`write_summary`], with the prediction columns taken from `predictions` (matched on grid
 /// point, pass, method, solver and quantity; null for a row without one):
-/// [`super::predicted::insert_prediction_columns`].
+/// `predicted::insert_prediction_columns`.
 pub fn write_summary_with_predictions(
     estimates: &Path,
     output: &Path,
