@@ -379,6 +379,7 @@ mod tests {
             abs_error_median: Some(1.0),
             abs_error_p95: Some(1.0),
             abs_error_max: Some(1.0),
+            filter_std_mean: None,
             axes: Vec::new(),
         }
     }

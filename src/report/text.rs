@@ -272,6 +272,7 @@ mod tests {
             abs_error_median: some,
             abs_error_p95: some,
             abs_error_max: some,
+            filter_std_mean: None,
             axes: Vec::new(),
         }
     }

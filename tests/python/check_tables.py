@@ -18,7 +18,8 @@ Checks, for runs.parquet, estimates.parquet and summary.parquet in DIR:
   for the paper method, all or none);
 - summary: one row per (sigma, pass, method, solver, quantity) group of estimates, n_total
   and n count its rows and non-null rel_error values, min <= p05 <= median <= p95 <= max,
-  mean, min and max of abs_error agree with the estimates.
+  mean, min and max of abs_error agree with the estimates, filter_std_mean is the mean of the
+  group's filter_std (null where it has none).
 
 Prints one line starting with "OK" and exits 0, or lists every failure and exits 1.
 Needs only pyarrow (no numpy, no pandas).
@@ -74,6 +75,8 @@ SUMMARY = KEYS + [
     ("n", U32),
     ("n_total", U32),
 ] + [(f"{c}_{s}", OPT_F64) for c in ["rel_error", "abs_error"] for s in STATS] + [
+    # the mean of the Kalman filter's own std over the group's seeds
+    ("filter_std_mean", OPT_F64),
     # issue 15: the predicted spread and the Cramer-Rao bound
     ("abs_error_std_predicted", OPT_F64),
     ("rel_error_std_predicted", OPT_F64),
@@ -266,6 +269,14 @@ def main(folder):
                 fail(f"summary {k}: {c}_mean {st['mean']} != {math.fsum(xs) / len(xs)}")
             if st["min"] != min(xs) or st["max"] != max(xs):
                 fail(f"summary {k}: {c} min/max {st['min']}/{st['max']} != {min(xs)}/{max(xs)}")
+        stds = [r["filter_std"] for r in g if r["filter_std"] is not None]
+        if not stds:
+            if s["filter_std_mean"] is not None:
+                fail(f"summary {k}: filter_std_mean {s['filter_std_mean']} of no filter_std")
+        elif s["filter_std_mean"] is None or not close(
+            s["filter_std_mean"], math.fsum(stds) / len(stds), max(stds)
+        ):
+            fail(f"summary {k}: filter_std_mean {s['filter_std_mean']} != {math.fsum(stds) / len(stds)}")
         if len(failures) > 20:
             return
 

@@ -14,10 +14,10 @@ use crate::store::tables;
 pub struct SummaryArgs {
     /// The run's output folder.
     pub dir: PathBuf,
-    /// Only this method (paper, traditional).
+    /// Only this method (paper, traditional, kalman).
     #[arg(long)]
     pub method: Option<String>,
-    /// Only this solver (closed-form, least-squares, vector).
+    /// Only this solver (closed-form, least-squares, vector, filter).
     #[arg(long)]
     pub solver: Option<String>,
     /// This feedback pass, 0 = the first identification (default: the last).
@@ -37,4 +37,30 @@ pub fn run(args: SummaryArgs) -> Result<ExitCode, Error> {
     let text = summary::render(&rows, &filter).map_err(|source| Error::Summary { path, source })?;
     out!("{text}")?;
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::calibration::Solver;
+    use crate::model::names::Named;
+    use crate::model::spec::Method;
+
+    /// The help of `--method` and `--solver` lists what they accept (it once lacked `kalman`
+    /// and `filter`, issue 17's).
+    #[test]
+    fn the_help_names_every_method_and_solver() {
+        let cmd = <SummaryArgs as clap::Args>::augment_args(clap::Command::new("summary"));
+        let help_of = |id: &str| {
+            let arg = cmd.get_arguments().find(|a| a.get_id() == id).unwrap();
+            arg.get_help().unwrap().to_string()
+        };
+        let (methods, solvers) = (help_of("method"), help_of("solver"));
+        for m in Method::spellings() {
+            assert!(methods.contains(m), "{m} not in {methods:?}");
+        }
+        for s in Solver::spellings() {
+            assert!(solvers.contains(s), "{s} not in {solvers:?}");
+        }
+    }
 }

@@ -15,7 +15,7 @@ use polars::io::HiveOptions;
 use polars::prelude::*;
 
 use super::TableError;
-use super::estimates::{SPEC as ESTIMATES_SPEC, UNIT_COLUMN};
+use super::estimates::{FILTER_STD_COLUMN, SPEC as ESTIMATES_SPEC, UNIT_COLUMN};
 use super::frame::{
     ColumnSpec, Columns, Kind, axis_columns, axis_names, checksum_columns, column_of, frame,
     panic_message, read_axes, read_footer, read_frame, validate_schema, verify_streaming,
@@ -90,6 +90,11 @@ pub struct SummaryRow {
     pub abs_error_p95: Option<f64>,
     /// Largest `abs_error`.
     pub abs_error_max: Option<f64>,
+    /// Mean over the group's rows of the Kalman filter's own standard deviation of the estimate
+    /// (`filter_std` of `estimates`, unit of the quantity): set beside `abs_error_std`, the Monte
+    /// Carlo spread, it says whether the filter knows its error. `None` for every method but
+    /// `kalman`, and for a summary written before this column.
+    pub filter_std_mean: Option<f64>,
     /// The sweep axes beyond sigma of the group's grid point: `(axis_<name>, value)`.
     pub axes: Vec<(String, AxisValue)>,
 }
@@ -104,6 +109,9 @@ pub const SUMMARY_KEY: &[&str] = &[
     "solver",
     "quantity",
 ];
+
+/// The summary column of the mean of the estimates' `filter_std` ([`SummaryRow::filter_std_mean`]).
+pub const FILTER_STD_MEAN_COLUMN: &str = "filter_std_mean";
 
 /// The error columns summarised, and the summary columns of each: `<column>_<statistic>`.
 const ERROR_COLUMNS: [&str; 2] = ["rel_error", "abs_error"];
@@ -183,8 +191,13 @@ fn read_heads(
 
 impl SummaryRow {
     /// The row of a group: its head, the statistics of `rel_error` (`r`) and `abs_error`
-    /// (`a`), its axis values.
-    fn new(h: Head, r: Stats, a: Stats, axes: Vec<(String, AxisValue)>) -> Self {
+    /// (`a`), the mean filter std, its axis values.
+    fn new(
+        h: Head,
+        (r, a): (Stats, Stats),
+        filter_std_mean: Option<f64>,
+        axes: Vec<(String, AxisValue)>,
+    ) -> Self {
         Self {
             sigma_index: h.sigma_index,
             sigma_rad_s: h.sigma_rad_s,
@@ -214,6 +227,7 @@ impl SummaryRow {
             abs_error_median: a[6],
             abs_error_p95: a[7],
             abs_error_max: a[8],
+            filter_std_mean,
             axes,
         }
     }
@@ -339,17 +353,25 @@ fn compute_summary(
     output: &Path,
     verify: Verify,
 ) -> Result<Vec<SummaryRow>, TableError> {
-    let axes = checked_axes(estimates, verify)?;
-    let agg = aggregate(estimates, output, &axes)?;
+    let columns = checked_columns(estimates, verify)?;
+    let agg = aggregate(estimates, output, &columns)?;
     let mut rows = rows_of_aggregate(estimates, &agg)?;
     rows.sort_by(SummaryRow::key_cmp);
     check_finite_statistics(estimates, &rows)?;
     Ok(rows)
 }
 
+/// The columns of an `estimates` file that the summary reads beyond those every such file has.
+struct EstimatesColumns {
+    /// Its sweep-axis columns.
+    axes: Vec<String>,
+    /// Whether it has `filter_std` (the tables written before issue 17 have not).
+    filter_std: bool,
+}
+
 /// Checks the schema and (with [`Verify::Content`]) the content checksum of an `estimates` file
-/// (the lazy scan of [`aggregate`] sees neither); its sweep-axis columns.
-fn checked_axes(estimates: &Path, verify: Verify) -> Result<Vec<String>, TableError> {
+/// (the lazy scan of [`aggregate`] sees neither); the columns it has beyond the spec's.
+fn checked_columns(estimates: &Path, verify: Verify) -> Result<EstimatesColumns, TableError> {
     let footer = read_footer(estimates)?;
     validate_schema(estimates, "estimates", &footer.schema, ESTIMATES_SPEC)?;
     if verify == Verify::Content {
@@ -357,11 +379,15 @@ fn checked_axes(estimates: &Path, verify: Verify) -> Result<Vec<String>, TableEr
         let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
         verify_streaming(estimates, &columns)?;
     }
-    Ok(axis_names(&footer.schema))
+    Ok(EstimatesColumns {
+        axes: axis_names(&footer.schema),
+        filter_std: footer.schema.get(FILTER_STD_COLUMN).is_some(),
+    })
 }
 
-/// The aggregations of a group: the truth, the counts, and per error column its count, mean,
-/// std (ddof 1), mean of squares, min, p05, median, p95 and max as `<column>__<statistic>`.
+/// The aggregations of a group: the truth, the counts, per error column its count, mean, std
+/// (ddof 1), mean of squares, min, p05, median, p95 and max as `<column>__<statistic>`, and the
+/// mean of `filter_std` (null where the group has none).
 fn aggregations() -> Vec<Expr> {
     let mut aggs = vec![
         col("truth").first().alias("truth"),
@@ -386,23 +412,39 @@ fn aggregations() -> Vec<Expr> {
             x().max().alias(format!("{c}__max")),
         ]);
     }
+    aggs.push(col(FILTER_STD_COLUMN).mean().alias(FILTER_STD_MEAN_AGG));
     aggs
 }
+
+/// The aggregate's column of the mean filter std.
+const FILTER_STD_MEAN_AGG: &str = "filter_std__mean";
 
 /// Groups the estimates by [`SUMMARY_KEY`] (and the sweep-axis columns `axes`, functions of
 /// `sigma_index`: grouping by them changes no group and carries them into the summary) with a
 /// streaming polars query; one row per group, in no particular order.
-fn aggregate(estimates: &Path, output: &Path, axes: &[String]) -> Result<DataFrame, TableError> {
+fn aggregate(
+    estimates: &Path,
+    output: &Path,
+    found: &EstimatesColumns,
+) -> Result<DataFrame, TableError> {
+    let axes = &found.axes;
     let keys: Vec<Expr> = SUMMARY_KEY
         .iter()
         .map(|k| col(*k))
         .chain(axes.iter().map(|a| col(a.as_str())))
         .collect();
+    // A file without `filter_std` has the nulls it stands for.
+    let filter_std = if found.filter_std {
+        col(FILTER_STD_COLUMN)
+    } else {
+        lit(NULL).cast(DataType::Float64).alias(FILTER_STD_COLUMN)
+    };
     let columns: Vec<Expr> = SUMMARY_KEY
         .iter()
         .chain(&["truth", "abs_error", "rel_error"])
         .map(|k| col(*k))
         .chain(axes.iter().map(|a| col(a.as_str())))
+        .chain([filter_std])
         .collect();
     let args = ScanArgsParquet {
         glob: false,
@@ -474,10 +516,12 @@ fn rows_of_aggregate(estimates: &Path, agg: &DataFrame) -> Result<Vec<SummaryRow
     let mut axis_values = read_axes(&c)?.into_iter();
     let rel = statistics(&c, ERROR_COLUMNS[0])?;
     let abs = statistics(&c, ERROR_COLUMNS[1])?;
+    let filter_std = c.raw_f64(FILTER_STD_MEAN_AGG)?;
     Ok(heads
         .into_iter()
         .zip(rel.into_iter().zip(abs))
-        .map(|(h, (r, a))| SummaryRow::new(h, r, a, axis_values.next().unwrap_or_default()))
+        .zip(filter_std)
+        .map(|((h, stats), f)| SummaryRow::new(h, stats, f, axis_values.next().unwrap_or_default()))
         .collect())
 }
 
@@ -489,7 +533,8 @@ fn check_finite_statistics(estimates: &Path, rows: &[SummaryRow]) -> Result<(), 
             .iter()
             .enumerate()
             .flat_map(|(ci, names)| names.iter().copied().zip(row.stats(ci)));
-        for (name, v) in truth.into_iter().chain(stats) {
+        let filter_std = [(FILTER_STD_MEAN_COLUMN, row.filter_std_mean)];
+        for (name, v) in truth.into_iter().chain(stats).chain(filter_std) {
             if let Some(v) = v.filter(|v| !v.is_finite()) {
                 return Err(TableError::NonFiniteStatistic {
                     path: estimates.to_path_buf(),
@@ -544,6 +589,10 @@ fn summary_frame(path: &Path, rows: &[SummaryRow]) -> Result<DataFrame, TableErr
             columns.push(Column::new((*name).into(), values));
         }
     }
+    columns.push(Column::new(
+        FILTER_STD_MEAN_COLUMN.into(),
+        column_of(rows, |r| r.filter_std_mean),
+    ));
     columns.extend(axis_columns(rows, |r| &r.axes));
     frame(path, h, columns)
 }
@@ -565,9 +614,18 @@ pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, TableError> {
         stats.push(per_stat);
     }
     let of = |ci: usize, i: usize| -> Stats { std::array::from_fn(|si| stats[ci][si][i]) };
+    // A summary written before the column has none: null, as for every method but `kalman`.
+    let filter_std = match df.column(FILTER_STD_MEAN_COLUMN) {
+        Ok(_) => c.opt_f64(FILTER_STD_MEAN_COLUMN)?,
+        Err(_) => vec![None; df.height()],
+    };
     Ok(heads
         .into_iter()
+        .zip(filter_std)
         .enumerate()
-        .map(|(i, h)| SummaryRow::new(h, of(0, i), of(1, i), axes.next().unwrap_or_default()))
+        .map(|(i, (h, f))| {
+            let stats = (of(0, i), of(1, i));
+            SummaryRow::new(h, stats, f, axes.next().unwrap_or_default())
+        })
         .collect())
 }

@@ -716,6 +716,65 @@ fn summary_matches_plain_rust() {
     assert!(df.column("rel_error_std").unwrap().null_count() >= 2);
 }
 
+/// The summary's `filter_std_mean`: the mean of the group's `filter_std` for the Kalman filter's
+/// rows, null for the other methods' and for estimates written before the column existed.
+#[test]
+fn summary_has_the_mean_filter_std_of_the_kalman_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let stds = [2.5e-6, 3.0e-6, 4.25e-6];
+    let mut rows = Vec::new();
+    for (seed, &std) in (0u32..).zip(&stds) {
+        let kalman = (0, seed, 0, Method::Kalman, Solver::Filter, Quantity::DkX);
+        rows.push(EstimateRow {
+            filter_std: Some(std),
+            ..estimate_row(kalman, 3e-5, 3e-5 + 1e-6 * f64::from(seed))
+        });
+        let paper = (0, seed, 0, Method::Paper, Solver::ClosedForm, Quantity::DkX);
+        rows.push(estimate_row(paper, 3e-5, 3.1e-5));
+    }
+    let est = dir.path().join("estimates.parquet");
+    write_estimates(&est, &rows).unwrap();
+    let summary_of = |est: &Path, name: &str| {
+        let out = dir.path().join(name);
+        write_summary(est, &out).unwrap();
+        read_summary(&out).unwrap()
+    };
+    let summary = summary_of(&est, "summary.parquet");
+    let of = |s: &[SummaryRow], m: Method| s.iter().find(|r| r.method == m).unwrap().clone();
+    let want = stds.iter().sum::<f64>() / 3.0;
+    let got = of(&summary, Method::Kalman).filter_std_mean.unwrap();
+    assert!((got - want).abs() <= 1e-15 * want, "{got} vs {want}");
+    assert_eq!(of(&summary, Method::Paper).filter_std_mean, None);
+
+    // Estimates of fogcal before issue 17 have no `filter_std`: every mean is null.
+    let mut df = ParquetReader::new(std::fs::File::open(&est).unwrap())
+        .finish()
+        .unwrap()
+        .drop("filter_std")
+        .unwrap();
+    let old = dir.path().join("old-estimates.parquet");
+    super::frame::write_frame(&old, &mut df).unwrap();
+    let old_summary = summary_of(&old, "old-summary.parquet");
+    assert!(old_summary.iter().all(|r| r.filter_std_mean.is_none()));
+    assert_eq!(
+        of(&old_summary, Method::Kalman).abs_error_mean,
+        of(&summary, Method::Kalman).abs_error_mean
+    );
+
+    // A summary written before the column reads with it null.
+    let mut df =
+        ParquetReader::new(std::fs::File::open(dir.path().join("summary.parquet")).unwrap())
+            .finish()
+            .unwrap()
+            .drop("filter_std_mean")
+            .unwrap();
+    let before = dir.path().join("summary-before.parquet");
+    super::frame::write_frame(&before, &mut df).unwrap();
+    let read = read_summary(&before).unwrap();
+    assert_eq!(of(&read, Method::Kalman).filter_std_mean, None);
+    assert_eq!(read.len(), summary.len());
+}
+
 #[test]
 fn summary_of_foreign_nan_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
