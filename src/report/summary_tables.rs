@@ -1,7 +1,8 @@
 //! The report's summary tables: the last pass, one table per (solver, method), a row per
 //! quantity and a column per noise level; each cell the rms over seeds of the relative error in
 //! %, then the mean and ± the std (the absolute error, in the quantity's unit, where the truth
-//! is 0). Solvers, methods and quantities are in the model's order.
+//! is 0), and for the Kalman filter its own std (the summary's `filter_std_mean`, in the same
+//! unit). Solvers, methods and quantities are in the model's order.
 
 use std::collections::BTreeSet;
 
@@ -23,6 +24,7 @@ pub(super) fn blocks(rows: &[SummaryRow]) -> Vec<Block> {
     let mut blocks = vec![Block::Paragraph(format!(
         "Pass {pass} (the last). Each cell: the rms over seeds of the relative error in %, then the mean and ± the std (below it, or in parentheses). \
          Where the truth is 0 (unit marked abs) the absolute error in the quantity's unit. \
+         For the Kalman filter a fourth line, filter ±: the filter's own std of the estimate (the mean over seeds of what it reports), to set beside the ± std over seeds. \
          Extra sweep axes, if any, are not separated here: see the tables."
     ))];
     for &solver in &solvers {
@@ -87,17 +89,46 @@ fn quantity_row(q: Quantity, sel: &[&SummaryRow], sigmas: &[(u32, f64)]) -> Vec<
     row
 }
 
-/// A cell: rms, mean and ± std, of the relative error in % or of the absolute error.
+/// A cell: rms, mean and ± std, of the relative error in % or of the absolute error; for the
+/// Kalman filter's rows its own std as a fourth line, in the same unit (relative: over |truth|,
+/// as the relative error's std is the absolute one's).
 fn cell_text(r: &SummaryRow, relative: bool) -> String {
     let (rms, mean, std, scale) = if relative {
         (r.rel_error_rms, r.rel_error_mean, r.rel_error_std, 100.0)
     } else {
         (r.abs_error_rms, r.abs_error_mean, r.abs_error_std, 1.0)
     };
-    format!(
+    let mut text = format!(
         "{}\n{}\n± {}",
         rms.map_or("-".into(), |v| format!("{:.2e}", scale * v)),
         mean.map_or("-".into(), |v| format!("{:+.1e}", scale * v)),
         std.map_or("-".into(), |v| format!("{:.1e}", scale * v)),
-    )
+    );
+    if let Some(f) = r.filter_std_mean {
+        let f = if relative { f / r.truth.abs() } else { f };
+        text.push_str(&format!("\nfilter ± {:.1e}", scale * f));
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::text::tests::row;
+
+    #[test]
+    fn the_kalman_filters_own_std_is_a_fourth_line_in_the_unit_of_the_std() {
+        let mut kalman = row(Method::Kalman, Solver::Filter, Quantity::DkX, 0);
+        kalman.truth = -2e-5;
+        kalman.rel_error_std = Some(0.05);
+        kalman.abs_error_std = Some(1e-6);
+        kalman.filter_std_mean = Some(1.2e-6);
+        assert_eq!(
+            cell_text(&kalman, true).lines().collect::<Vec<_>>()[2..],
+            ["± 5.0e0", "filter ± 6.0e0"]
+        );
+        assert!(cell_text(&kalman, false).ends_with("± 1.0e-6\nfilter ± 1.2e-6"));
+        let paper = row(Method::Paper, Solver::Vector, Quantity::DkX, 0);
+        assert!(!cell_text(&paper, true).contains("filter"));
+    }
 }

@@ -238,10 +238,16 @@ fn mean_std(mean: Option<f64>, std: Option<f64>, scale: f64) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn row(method: Method, solver: Solver, quantity: Quantity, sigma_index: u32) -> SummaryRow {
+    /// A summary row of unit truth whose statistics are all 1e-3 (no filter std).
+    pub(in crate::report) fn row(
+        method: Method,
+        solver: Solver,
+        quantity: Quantity,
+        sigma_index: u32,
+    ) -> SummaryRow {
         let some = Some(1e-3);
         SummaryRow {
             sigma_index,
