@@ -284,14 +284,20 @@ fn tables_without_the_unit_column_still_read() {
     let p = dir.path().join("estimates.parquet");
     let rows = estimate_rows(&mut Lcg(3));
     write_estimates(&p, &rows).unwrap();
-    let mut df = ParquetReader::new(std::fs::File::open(&p).unwrap())
+    let old = dir.path().join("old.parquet");
+    write_without(&p, "unit", &old);
+    assert_eq!(read_estimates(&old).unwrap(), rows);
+}
+
+/// Writes the table `from` without its column `column` to `to`, as fogcal wrote it before the
+/// column existed.
+fn write_without(from: &Path, column: &str, to: &Path) {
+    let mut df = ParquetReader::new(std::fs::File::open(from).unwrap())
         .finish()
         .unwrap()
-        .drop("unit")
+        .drop(column)
         .unwrap();
-    let old = dir.path().join("old.parquet");
-    super::frame::write_frame(&old, &mut df).unwrap();
-    assert_eq!(read_estimates(&old).unwrap(), rows);
+    super::frame::write_frame(to, &mut df).unwrap();
 }
 
 #[test]
@@ -747,13 +753,8 @@ fn summary_has_the_mean_filter_std_of_the_kalman_rows() {
     assert_eq!(of(&summary, Method::Paper).filter_std_mean, None);
 
     // Estimates of fogcal before issue 17 have no `filter_std`: every mean is null.
-    let mut df = ParquetReader::new(std::fs::File::open(&est).unwrap())
-        .finish()
-        .unwrap()
-        .drop("filter_std")
-        .unwrap();
     let old = dir.path().join("old-estimates.parquet");
-    super::frame::write_frame(&old, &mut df).unwrap();
+    write_without(&est, "filter_std", &old);
     let old_summary = summary_of(&old, "old-summary.parquet");
     assert!(old_summary.iter().all(|r| r.filter_std_mean.is_none()));
     assert_eq!(
@@ -762,14 +763,12 @@ fn summary_has_the_mean_filter_std_of_the_kalman_rows() {
     );
 
     // A summary written before the column reads with it null.
-    let mut df =
-        ParquetReader::new(std::fs::File::open(dir.path().join("summary.parquet")).unwrap())
-            .finish()
-            .unwrap()
-            .drop("filter_std_mean")
-            .unwrap();
     let before = dir.path().join("summary-before.parquet");
-    super::frame::write_frame(&before, &mut df).unwrap();
+    write_without(
+        &dir.path().join("summary.parquet"),
+        "filter_std_mean",
+        &before,
+    );
     let read = read_summary(&before).unwrap();
     assert_eq!(of(&read, Method::Kalman).filter_std_mean, None);
     assert_eq!(read.len(), summary.len());
