@@ -4,8 +4,9 @@
 //! [`write_summary`] checks the estimates file, groups it with a streaming polars query,
 //! completes the statistics polars does not give (sem, rms; std undefined below two values),
 //! sorts the groups by [`SUMMARY_KEY`] (method and solver by their spellings, quantities in the
-//! model's order), adds the quantity's `unit` column and
-//! refuses any NaN or infinity before writing; [`read_summary`] reads the file back.
+//! model's order), adds the quantity's `unit` column and the mean of the Kalman filter's own std
+//! (`filter_std_mean`) and refuses any NaN or infinity before writing; [`read_summary`] reads
+//! the file back.
 
 use crate::config::AxisValue;
 use std::cmp::Ordering;
@@ -111,7 +112,7 @@ pub const SUMMARY_KEY: &[&str] = &[
 ];
 
 /// The summary column of the mean of the estimates' `filter_std` ([`SummaryRow::filter_std_mean`]).
-pub const FILTER_STD_MEAN_COLUMN: &str = "filter_std_mean";
+const FILTER_STD_MEAN_COLUMN: &str = "filter_std_mean";
 
 /// The error columns summarised, and the summary columns of each: `<column>_<statistic>`.
 const ERROR_COLUMNS: [&str; 2] = ["rel_error", "abs_error"];
