@@ -153,10 +153,7 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>, TableError> {
     let estimate = c.f64("estimate")?;
     let abs_error = c.f64("abs_error")?;
     let rel_error = c.opt_f64("rel_error")?;
-    let filter_std = match df.column(FILTER_STD_COLUMN) {
-        Ok(_) => c.opt_f64(FILTER_STD_COLUMN)?,
-        Err(_) => vec![None; df.height()],
-    };
+    let filter_std = c.opt_f64_or_null(FILTER_STD_COLUMN)?;
     let mut axes = read_axes(&c)?.into_iter();
     Ok(method
         .into_iter()

@@ -607,6 +607,14 @@ impl Columns<'_> {
             .collect()
     }
 
+    /// [`Self::opt_f64`] of a column that the tables written before it lack: all null there.
+    pub fn opt_f64_or_null(&self, name: &str) -> Result<Vec<Option<f64>>, TableError> {
+        match self.df.column(name) {
+            Ok(_) => self.opt_f64(name),
+            Err(_) => Ok(vec![None; self.df.height()]),
+        }
+    }
+
     pub fn f64(&self, name: &str) -> Result<Vec<f64>, TableError> {
         self.opt_f64(name)?
             .into_iter()

@@ -615,11 +615,8 @@ pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, TableError> {
         stats.push(per_stat);
     }
     let of = |ci: usize, i: usize| -> Stats { std::array::from_fn(|si| stats[ci][si][i]) };
-    // A summary written before the column has none: null, as for every method but `kalman`.
-    let filter_std = match df.column(FILTER_STD_MEAN_COLUMN) {
-        Ok(_) => c.opt_f64(FILTER_STD_MEAN_COLUMN)?,
-        Err(_) => vec![None; df.height()],
-    };
+    // A summary written before the column reads as null, as for every method but `kalman`.
+    let filter_std = c.opt_f64_or_null(FILTER_STD_MEAN_COLUMN)?;
     Ok(heads
         .into_iter()
         .zip(filter_std)
