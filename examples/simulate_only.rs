@@ -19,7 +19,7 @@ fn main() {
         .expect("usage: simulate_only SWEEP [THREADS] [LANES]");
     let threads: usize = args.get(2).map_or(0, |s| s.parse().expect("THREADS"));
     let lanes = args.get(3).map_or_else(Width::detect, |s| {
-        Width::from_lanes(s.parse().expect("LANES")).expect("LANES: 2, 4 or 8")
+        Width::from_lanes(s.parse().expect("LANES")).expect("LANES: 2, 4, 8 or 16")
     });
     let cfg = Config::from_file(std::path::Path::new(path)).expect("sweep file");
     let exps = plan::experiments(&cfg).expect("experiments");

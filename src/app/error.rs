@@ -47,7 +47,9 @@ pub enum Error {
     #[error(transparent)]
     Slurm(#[from] SlurmError),
     /// `FOGCAL_LANES` is not a width of the kernels.
-    #[error("FOGCAL_LANES={value:?}: vector lanes are 2, 4 or 8 (unset it for the CPU's widest)")]
+    #[error(
+        "FOGCAL_LANES={value:?}: vector lanes are 2, 4, 8 or 16 (unset it for the CPU's widest)"
+    )]
     Lanes {
         /// The variable's value.
         value: String,

@@ -7,8 +7,8 @@
 //! and whatever runs share a batch; the last task of a pass takes what is left; progress counts
 //! orientation runs). Units of one grid point open in *groups* whose passes run in step, their
 //! runs tiled into tasks together, so that lanes are not left idle: 12 orientations on 8 lanes
-//! are a task of 8 and one of 4 for a unit alone, three tasks of 8 for two units
-//! (`units_per_group`). The scheduler spawns the tasks of a group's pass; the task that
+//! are a task of 8 and one of 4 for a unit alone, three tasks of 8 for two units; on 16 lanes
+//! four units make three tasks of 16 (`units_per_group`). The scheduler spawns the tasks of a group's pass; the task that
 //! finishes last reduces each unit's pass ([`Experiment::reduce`]) and spawns the next pass of
 //! the group at once: there is no barrier between groups, so every core stays busy to the end.
 //! At most [`SweepOptions::max_units_in_flight`] units are open at a time (bounded memory); a
@@ -110,7 +110,8 @@ impl UnitState {
 
 /// Units of one grid point whose passes run in step, their orientation runs tiled into tasks
 /// together: with 12 orientations and 8 lanes, two units fill three tasks of 8 where each alone
-/// would leave a task of 4 (a 4-lane batch costs about three quarters of an 8-lane one).
+/// would leave a task of 4 (a 4-lane batch costs about three quarters of an 8-lane one); at 16
+/// lanes four units fill three tasks of 16.
 struct Group {
     units: Vec<UnitState>,
     /// The units still running (not failed, passes left), by index in `units`.

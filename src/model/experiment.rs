@@ -11,7 +11,7 @@
 //! 2. the computer navigates the autonomous interval on the compensated outputs
 //!    ([`crate::model::navigator`]); the output errors `X(t)` ([`crate::model::output_errors`]) are accumulated
 //!    into the least-squares means of the fitted polynomial and its derivative, and every 10th
-//!    sample is kept for the fit-residual diagnostic (`experiment/batch.rs`: 1, 2, 4 or 8
+//!    sample is kept for the fit-residual diagnostic (`experiment/batch.rs`: 1 to 16
 //!    orientations at once, one per vector lane, with the bits of one at a time);
 //! 3. `F = dX/dt - A X` is fitted ([`crate::model::identification`]); the residual drift in navigation
 //!    axes is `(F_1, dw_up, F_3)` with `dw_up` from the gyros (reduced model) or `F_6` (full model);
@@ -1077,8 +1077,8 @@ pub(crate) mod tests {
                         .unwrap()
                 })
                 .collect();
-            // From orientation 1 on, 11 runs: at 8 lanes a batch of 8 and the rest in 2 + 1;
-            // at 4, two of 4 and 2 + 1.
+            // From orientation 1 on, 11 runs: at 8 lanes (and 16) a batch of 8 and the rest in
+            // 2 + 1; at 4, two of 4 and 2 + 1. Sixteen lanes in one batch: the next test.
             for width in Width::ALL {
                 let batched = exp
                     .run_orientations(1, 11, width, 0, &noise, &used, &mut scratch)
@@ -1119,11 +1119,18 @@ pub(crate) mod tests {
             noise: &b,
             used: &singular,
         });
-        runs.extend((3..10).map(|k| RunRequest {
+        runs.extend((3..12).map(|k| RunRequest {
             k,
             pass: 1,
             noise: &b,
             used: &second,
+        }));
+        // 22 runs: 16 lanes take a batch of 16 (5 of unit a, 11 of unit b), then 4 and 2.
+        runs.extend((5..12).map(|k| RunRequest {
+            k,
+            pass: 0,
+            noise: &a,
+            used: &first,
         }));
         let mut scratch = Scratch::default();
         for width in Width::ALL {

@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::model::lanes::Lanes;
+use crate::model::lanes::{Lanes, MAX_LANES};
 
 /// Why a polynomial fit cannot be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -300,7 +300,7 @@ impl ChebyshevFit {
             }
         }
         let b: Vec<[V::Array; C]> = b.iter().map(|bm| bm.map(V::to_array)).collect();
-        let mut c = vec![[[0.0; C]; 8]; cols];
+        let mut c = vec![[[0.0; C]; MAX_LANES]; cols];
         for l in 0..V::N {
             let bl: Vec<[f64; C]> = b
                 .iter()
@@ -432,7 +432,7 @@ mod tests {
     use super::*;
     use crate::model::lanes::{Kernel, dispatch, dispatch_portable};
 
-    /// The residual RMS of eight records, `V::N` at a time in lanes, as bits.
+    /// The residual RMS of sixteen records, `V::N` at a time in lanes, as bits.
     struct Rms<'a> {
         fit: &'a ChebyshevFit,
         records: &'a [Vec<[f64; 3]>],
@@ -461,7 +461,7 @@ mod tests {
     fn residuals_in_lanes_are_the_bits_of_fit() {
         let n = 601;
         let fit = ChebyshevFit::new(n, 12, 60.0).unwrap();
-        let records: Vec<Vec<[f64; 3]>> = (0..8)
+        let records: Vec<Vec<[f64; 3]>> = (0..MAX_LANES)
             .map(|l| {
                 (0..n)
                     .map(|k| {
@@ -483,7 +483,7 @@ mod tests {
             fit: &fit,
             records: &records,
         };
-        for lanes in [1, 2, 4, 8] {
+        for lanes in [1, 2, 4, 8, 16] {
             assert_eq!(dispatch(lanes, &rms), expected, "{lanes} lanes");
             assert_eq!(
                 dispatch_portable(lanes, &rms),

@@ -40,7 +40,7 @@ fn issue_16_every_width_writes_the_same_tables_with_accelerometer_errors() {
     let reference_dir = dir.path().join("lanes-2");
     run_sweep(&sweep, &reference_dir, &["--lanes", "2"]);
     let reference = tables(&reference_dir);
-    for lanes in ["4", "8"] {
+    for lanes in ["4", "8", "16"] {
         let out = dir.path().join(format!("lanes-{lanes}"));
         run_sweep(&sweep, &out, &["--lanes", lanes]);
         assert_same_tables(&reference, &tables(&out), &format!("--lanes {lanes} vs 2"));

@@ -1,5 +1,5 @@
 //! Issue 18: the vector width of the simulation kernels, end to end. `fogcal run --lanes 2`,
-//! `--lanes 4`, `--lanes 8`, `FOGCAL_LANES` and the default (the CPU's widest) write the same
+//! `--lanes 4`, `--lanes 8`, `--lanes 16`, `FOGCAL_LANES` and the default (the CPU's) write the same
 //! tables, bit for bit, and `manifest.json` records the width each used; bad widths are refused.
 
 use std::path::Path;
@@ -47,7 +47,7 @@ fn issue_18_every_width_writes_the_same_tables() {
     run_ok(&default, &[], None);
     assert_eq!(lanes_of(&default), Width::detect().lanes() as u64);
     let reference = tables(&default);
-    for lanes in ["2", "4", "8"] {
+    for lanes in ["2", "4", "8", "16"] {
         let out = dir.path().join(format!("lanes-{lanes}"));
         run_ok(&out, &["--lanes", lanes], None);
         assert_eq!(lanes_of(&out).to_string(), lanes);
@@ -72,13 +72,17 @@ fn issue_18_bad_widths_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let o = run(&dir.path().join("flag"), &["--lanes", "3"], None);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
-    assert!(text(&o.stderr).contains("2, 4 or 8"), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("2, 4, 8 or 16"),
+        "{}",
+        text(&o.stderr)
+    );
     let out = dir.path().join("env");
-    let o = run(&out, &[], Some("16"));
+    let o = run(&out, &[], Some("32"));
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     let err = text(&o.stderr);
     assert!(
-        err.contains("FOGCAL_LANES") && err.contains("2, 4 or 8"),
+        err.contains("FOGCAL_LANES") && err.contains("2, 4, 8 or 16"),
         "{err}"
     );
     assert!(!out.exists(), "nothing is written for a bad width");

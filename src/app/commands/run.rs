@@ -49,9 +49,10 @@ pub struct RunArgs {
     /// Worker threads (default: 0 = all cores).
     #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole_number::<usize>)]
     pub threads: usize,
-    /// Vector lanes of the simulation kernels, 2, 4 or 8: orientation runs stepped together per
-    /// task (default: the environment variable FOGCAL_LANES, else the CPU's widest: 8 with
-    /// AVX-512F, 4 with AVX2, else 2). The tables are the same bits at every width.
+    /// Vector lanes of the simulation kernels, 2, 4, 8 or 16: orientation runs stepped together
+    /// per task (default: the environment variable FOGCAL_LANES, else two registers of the CPU's
+    /// widest: 16 with AVX-512F, 8 with AVX2, else 2). The tables are the same bits at every
+    /// width.
     #[arg(long, value_parser = parse_lanes)]
     pub lanes: Option<Width>,
     /// Finish an interrupted run in the output folder.
@@ -86,7 +87,7 @@ fn parse_lanes(s: &str) -> Result<Width, String> {
         .parse::<usize>()
         .ok()
         .and_then(Width::from_lanes)
-        .ok_or_else(|| format!("{s:?}: vector lanes are 2, 4 or 8"))
+        .ok_or_else(|| format!("{s:?}: vector lanes are 2, 4, 8 or 16"))
 }
 
 /// The kernels' width: `--lanes`, else `FOGCAL_LANES`, else the CPU's widest.

@@ -22,7 +22,7 @@ use super::{Experiment, Prepared, Simulated};
 #[cfg(test)]
 use crate::model::accelerometer::AccelerometerRecord;
 use crate::model::imu::GyroRecord;
-use crate::model::lanes::{Kernel, Lanes, each3};
+use crate::model::lanes::{Kernel, Lanes, MAX_LANES, each3};
 use crate::model::navigator::{NavLanes, NavState};
 use crate::model::output_errors;
 use crate::model::rng::normals::NormalLanes;
@@ -362,7 +362,7 @@ const DRIFT_BLOCK: usize = 64;
 /// The drifts of the next sample lane by lane on the scalar path ([`Drift::drift`]).
 #[inline(always)]
 fn scalar_drifts<V: Lanes>(drifts: &mut [Drift], runs: &mut [Prepared]) -> [V; 3] {
-    let mut d = [Vector3::zeros(); 8];
+    let mut d = [Vector3::zeros(); MAX_LANES];
     for ((d, drift), run) in d.iter_mut().zip(drifts.iter_mut()).zip(runs.iter_mut()) {
         *d = drift.drift(&mut run.rec);
     }
@@ -423,8 +423,19 @@ mod tests {
         }
     }
 
-    /// Simulates orientations `0..8` in batches of `lanes` (`portable`: on the portable lanes)
-    /// and returns what each leaves, as bits.
+    /// Run `r` of the checks: orientation `r mod K` of the unit of seed `seed + r div K`, for an
+    /// experiment of `K` orientations (sixteen runs span two units).
+    fn prepare_run(exp: &Experiment, r: usize, noise: &UnitNoise, used: &Estimates) -> Prepared {
+        let k = exp.orientation_count();
+        let noise = UnitNoise {
+            seed: noise.seed + (r / k) as u32,
+            ..*noise
+        };
+        exp.prepare(r % k, 0, &noise, used).unwrap()
+    }
+
+    /// Simulates runs `0..16` ([`prepare_run`]) in batches of `lanes` (`portable`: on the
+    /// portable lanes) and returns what each leaves, as bits.
     fn batches<const C: usize>(
         exp: &Experiment,
         noise: &UnitNoise,
@@ -434,9 +445,9 @@ mod tests {
     ) -> Vec<Vec<u64>> {
         let mut out = Vec::new();
         let mut kept = Vec::new();
-        for first in (0..8).step_by(lanes) {
+        for first in (0..MAX_LANES).step_by(lanes) {
             let mut runs: Vec<Prepared> = (first..first + lanes)
-                .map(|k| exp.prepare(k, 0, noise, used).unwrap())
+                .map(|r| prepare_run(exp, r, noise, used))
                 .collect();
             let batch = Batch::<C> {
                 exp,
@@ -472,13 +483,15 @@ mod tests {
             seed: 3,
         };
         let used = Estimates::initial();
-        let expected: Vec<_> = (0..8)
-            .map(|k| {
-                let mut run = exp.prepare(k, 0, &noise, &used).unwrap();
-                bits(&reference::<C>(&exp, &mut run))
+        let expected: Vec<_> = (0..MAX_LANES)
+            .map(|r| {
+                bits(&reference::<C>(
+                    &exp,
+                    &mut prepare_run(&exp, r, &noise, &used),
+                ))
             })
             .collect();
-        for lanes in [1, 2, 4, 8] {
+        for lanes in [1, 2, 4, 8, 16] {
             assert!(
                 expected == batches::<C>(&exp, &noise, &used, lanes, false),
                 "{what}: {lanes} lanes"

@@ -1,8 +1,8 @@
-//! Four lanes in AVX2 registers (`__m256d`, `__m256i`), and eight as two such halves
-//! ([`Avx2x2`]: what eight lanes run on where the CPU has AVX2 but not AVX-512F; two independent
-//! halves also keep two dependency chains in flight).
+//! Four lanes in AVX2 registers (`__m256d`, `__m256i`), eight as two such halves ([`Avx2x2`]:
+//! what eight lanes run on where the CPU has AVX2 but not AVX-512F, two dependency chains in
+//! flight) and sixteen as two of those ([`Avx2x4`]).
 //!
-//! The types are made only inside [`run4`] and [`run8`], which [`super::dispatch`] calls after
+//! The types are made only inside [`run4`], [`run8`] and [`run16`], which [`super::dispatch`] calls after
 //! detecting AVX2 (module doc of [`super`]): every `unsafe` block below calls AVX/AVX2 intrinsics
 //! under that invariant, and the table loads read inside their table (see there).
 
@@ -27,6 +27,15 @@ pub(super) unsafe fn run4<K: Kernel>(kernel: K) -> K::Output {
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn run8<K: Kernel>(kernel: K) -> K::Output {
     kernel.run::<Avx2x2>()
+}
+
+/// Runs `kernel` on sixteen lanes as four AVX2 quarters.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn run16<K: Kernel>(kernel: K) -> K::Output {
+    kernel.run::<Avx2x4>()
 }
 
 /// All ones in lane `l` (0..4), zeros elsewhere: the mask of a one-lane blend.
@@ -214,144 +223,5 @@ impl Bits for Avx2Bits {
     }
 }
 
-/// Eight `f64` lanes as two [`Avx2`] halves: lanes 0-3, then 4-7.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Avx2x2([Avx2; 2]);
-
-/// Eight `u64` lanes as two [`Avx2Bits`] halves.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Avx2x2Bits([Avx2Bits; 2]);
-
-macro_rules! halves {
-    ($trait:ident, $method:ident) => {
-        impl $trait for Avx2x2 {
-            type Output = Self;
-            #[inline(always)]
-            fn $method(self, o: Self) -> Self {
-                let ([a, b], [c, d]) = (self.0, o.0);
-                Self([a.$method(c), b.$method(d)])
-            }
-        }
-    };
-}
-
-halves!(Add, add);
-halves!(Sub, sub);
-halves!(Mul, mul);
-halves!(Div, div);
-
-impl Neg for Avx2x2 {
-    type Output = Self;
-    #[inline(always)]
-    fn neg(self) -> Self {
-        Self([-self.0[0], -self.0[1]])
-    }
-}
-
-impl Lanes for Avx2x2 {
-    const N: usize = 8;
-    type Array = [f64; 8];
-    type Bits = Avx2x2Bits;
-
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        Self([Avx2::splat(x); 2])
-    }
-    #[inline(always)]
-    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
-        let a: [f64; 8] = std::array::from_fn(f);
-        Self([Avx2::from_fn(|l| a[l]), Avx2::from_fn(|l| a[4 + l])])
-    }
-    #[inline(always)]
-    fn to_array(self) -> [f64; 8] {
-        let (lo, hi) = (self.0[0].to_array(), self.0[1].to_array());
-        std::array::from_fn(|l| if l < 4 { lo[l] } else { hi[l - 4] })
-    }
-    #[inline(always)]
-    fn load(s: &[f64]) -> Self {
-        assert!(s.len() >= 8, "8 values");
-        Self([Avx2::load(s), Avx2::load(&s[4..])])
-    }
-    #[inline(always)]
-    fn store(self, s: &mut [f64]) {
-        assert!(s.len() >= 8, "room for 8 values");
-        self.0[0].store(s);
-        self.0[1].store(&mut s[4..]);
-    }
-    #[inline(always)]
-    fn below_mask(self, bound: Self) -> u32 {
-        self.0[0].below_mask(bound.0[0]) | (self.0[1].below_mask(bound.0[1]) << 4)
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        Self([self.0[0].abs(), self.0[1].abs()])
-    }
-    #[inline(always)]
-    fn from_bits(b: Avx2x2Bits) -> Self {
-        Self([Avx2::from_bits(b.0[0]), Avx2::from_bits(b.0[1])])
-    }
-    #[inline(always)]
-    fn with_lane(self, l: usize, x: f64) -> Self {
-        let mut halves = self.0;
-        halves[l / 4] = halves[l / 4].with_lane(l % 4, x);
-        Self(halves)
-    }
-    #[inline(always)]
-    fn gather_pair_low8(table: &[f64; 257], b: Avx2x2Bits) -> (Self, Self) {
-        let (a0, a1) = Avx2::gather_pair_low8(table, b.0[0]);
-        let (b0, b1) = Avx2::gather_pair_low8(table, b.0[1]);
-        (Self([a0, b0]), Self([a1, b1]))
-    }
-}
-
-impl Bits for Avx2x2Bits {
-    type Array = [u64; 8];
-
-    #[inline(always)]
-    fn splat(x: u64) -> Self {
-        Self([Avx2Bits::splat(x); 2])
-    }
-    #[inline(always)]
-    fn from_fn(f: impl FnMut(usize) -> u64) -> Self {
-        let a: [u64; 8] = std::array::from_fn(f);
-        Self([Avx2Bits::from_fn(|l| a[l]), Avx2Bits::from_fn(|l| a[4 + l])])
-    }
-    #[inline(always)]
-    fn to_array(self) -> [u64; 8] {
-        let (lo, hi) = (self.0[0].to_array(), self.0[1].to_array());
-        std::array::from_fn(|l| if l < 4 { lo[l] } else { hi[l - 4] })
-    }
-    #[inline(always)]
-    fn with_lane(self, l: usize, x: u64) -> Self {
-        let mut halves = self.0;
-        halves[l / 4] = halves[l / 4].with_lane(l % 4, x);
-        Self(halves)
-    }
-    #[inline(always)]
-    fn wrapping_add(self, o: Self) -> Self {
-        Self([
-            self.0[0].wrapping_add(o.0[0]),
-            self.0[1].wrapping_add(o.0[1]),
-        ])
-    }
-    #[inline(always)]
-    fn xor(self, o: Self) -> Self {
-        Self([self.0[0].xor(o.0[0]), self.0[1].xor(o.0[1])])
-    }
-    #[inline(always)]
-    fn or(self, o: Self) -> Self {
-        Self([self.0[0].or(o.0[0]), self.0[1].or(o.0[1])])
-    }
-    #[inline(always)]
-    fn shl<const K: i32>(self) -> Self {
-        Self([self.0[0].shl::<K>(), self.0[1].shl::<K>()])
-    }
-    #[inline(always)]
-    fn shr<const K: i32>(self) -> Self {
-        Self([self.0[0].shr::<K>(), self.0[1].shr::<K>()])
-    }
-    #[inline(always)]
-    fn rotl<const K: i32>(self) -> Self {
-        Self([self.0[0].rotl::<K>(), self.0[1].rotl::<K>()])
-    }
-}
+pair!(Avx2x2, Avx2x2Bits, Avx2, Avx2Bits, 4, 8);
+pair!(Avx2x4, Avx2x4Bits, Avx2x2, Avx2x2Bits, 8, 16);

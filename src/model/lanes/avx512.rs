@@ -1,13 +1,15 @@
-//! Eight lanes in AVX-512F registers (`__m512d`, `__m512i`).
+//! Eight lanes in AVX-512F registers (`__m512d`, `__m512i`), and sixteen as two such halves
+//! ([`Avx512x2`]: two dependency chains in flight, what the CPU's widest default runs on).
 //!
-//! Selected by [`super::dispatch`] for eight lanes where `is_x86_feature_detected!("avx512f")`
-//! (and AVX2, which every AVX-512F CPU has) says yes; [`super::Width::detect`] then picks eight
-//! lanes by default. Elsewhere eight lanes run as two AVX2 halves ([`super::avx2`]) or portably.
-//! Only AVX-512F instructions are used (no DQ/VL), and no fused multiply-add.
+//! Selected by [`super::dispatch`] for eight and sixteen lanes where
+//! `is_x86_feature_detected!("avx512f")` (and AVX2, which every AVX-512F CPU has) says yes;
+//! [`super::Width::detect`] then picks sixteen lanes by default. Elsewhere these widths run on
+//! AVX2 halves ([`super::avx2`]) or portably. Only AVX-512F instructions are used (no DQ/VL), and
+//! no fused multiply-add.
 //!
-//! The types are made only inside [`run8`], which `dispatch` calls after that detection: every
-//! `unsafe` block below calls AVX-512F intrinsics under that invariant, and the gather reads
-//! inside its table (see there).
+//! The types are made only inside [`run8`] and [`run16`], which `dispatch` calls after that
+//! detection: every `unsafe` block below calls AVX-512F intrinsics under that invariant, and the
+//! gather reads inside its table (see there).
 
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -22,6 +24,17 @@ use super::{Bits, Kernel, Lanes};
 pub(super) unsafe fn run8<K: Kernel>(kernel: K) -> K::Output {
     kernel.run::<Avx512>()
 }
+
+/// Runs `kernel` on sixteen lanes as two AVX-512F halves.
+///
+/// # Safety
+/// The CPU must have AVX-512F.
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn run16<K: Kernel>(kernel: K) -> K::Output {
+    kernel.run::<Avx512x2>()
+}
+
+pair!(Avx512x2, Avx512x2Bits, Avx512, Avx512Bits, 8, 16);
 
 /// Eight `f64` lanes.
 #[derive(Debug, Clone, Copy)]

@@ -1,4 +1,4 @@
-//! Vector lanes: `f64` arithmetic on 1, 2, 4 or 8 independent values at once, one implementation
+//! Vector lanes: `f64` arithmetic on 1, 2, 4, 8 or 16 independent values at once, one implementation
 //! per instruction set, chosen at run time (RustFFT's way: one file per instruction set, behind
 //! run-time detection).
 //!
@@ -6,8 +6,8 @@
 //! - [`Lanes`], the operations the batched kernels use on `f64` lanes, and [`Bits`], those on the
 //!   64-bit words of the random generator (Xoshiro256++ and the ziggurat's bit manipulation);
 //! - their implementations: `f64` itself (one lane, here), [`portable`] (`[f64; N]`, any CPU),
-//!   and on x86-64 `sse2` (2 lanes, the baseline), `avx2` (4 lanes, and 8 as two 4-lane halves)
-//!   and `avx512` (8 lanes);
+//!   and on x86-64 `sse2` (2 lanes, the baseline), `avx2` (4 lanes, 8 as two 4-lane halves and
+//!   16 as four) and `avx512` (8 lanes, and 16 as two 8-lane halves); the halves by `pair!`;
 //! - [`Width`], the widths a caller may ask for, and [`dispatch`], which runs a generic [`Kernel`]
 //!   at a width on the best implementation this CPU has.
 //!
@@ -28,9 +28,14 @@
 //! | 4 | AVX2 | `avx2::Avx2` |
 //! | 8 | AVX-512F | `avx512::Avx512` |
 //! | 8 | AVX2 without AVX-512F | `avx2::Avx2x2`, two 4-lane halves |
+//! | 16 | AVX-512F | `avx512::Avx512x2`, two 8-lane halves |
+//! | 16 | AVX2 without AVX-512F | `avx2::Avx2x4`, four 4-lane quarters |
 //! | any | none of the above, or not x86-64 | [`portable::Portable`] |
 //!
-//! [`Width::detect`] picks 8 lanes where the CPU has AVX-512F, 4 where it has AVX2, else 2.
+//! [`Width::detect`] picks two registers' worth: 16 lanes where the CPU has AVX-512F, 8 where it
+//! has AVX2, else 2. The step of the navigator is a chain of dependent operations, bound by their
+//! latency: two independent chains (two registers, interleaved by the compiler) keep the vector
+//! units busy where one leaves them waiting (measured in docs/performance.md, seventh step).
 //!
 //! # No closures for lane arithmetic
 //! A closure is a function of its own, compiled for the baseline instruction set whatever the
@@ -72,6 +77,173 @@ macro_rules! each3 {
     };
 }
 pub(crate) use each3;
+
+/// `pair!(Name, NameBits, Half, HalfBits, H, N)` defines `Name`, `N = 2 H` lanes as two halves of
+/// the `H`-lane type `Half` (lanes `0..H`, then `H..N`), and `NameBits`, its words. Every
+/// operation is the halves' own on each half, so the bits are theirs; what the pair adds is two
+/// independent dependency chains in flight, which a step bound by latency needs to fill the
+/// vector units (docs/performance.md, seventh step).
+macro_rules! pair {
+    ($name:ident, $bits:ident, $half:ty, $half_bits:ty, $h:literal, $n:literal) => {
+        #[doc = concat!(stringify!($n), " `f64` lanes as two [`", stringify!($half), "`] halves.")]
+        #[derive(Debug, Clone, Copy)]
+        pub(super) struct $name([$half; 2]);
+
+        #[doc = concat!(stringify!($n), " `u64` lanes as two halves.")]
+        #[derive(Debug, Clone, Copy)]
+        pub(super) struct $bits([$half_bits; 2]);
+
+        impl std::ops::Add for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                Self([self.0[0] + o.0[0], self.0[1] + o.0[1]])
+            }
+        }
+        impl std::ops::Sub for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                Self([self.0[0] - o.0[0], self.0[1] - o.0[1]])
+            }
+        }
+        impl std::ops::Mul for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                Self([self.0[0] * o.0[0], self.0[1] * o.0[1]])
+            }
+        }
+        impl std::ops::Div for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                Self([self.0[0] / o.0[0], self.0[1] / o.0[1]])
+            }
+        }
+        impl std::ops::Neg for $name {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                Self([-self.0[0], -self.0[1]])
+            }
+        }
+
+        impl $crate::model::lanes::Lanes for $name {
+            const N: usize = $n;
+            type Array = [f64; $n];
+            type Bits = $bits;
+
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                Self([<$half>::splat(x); 2])
+            }
+            #[inline(always)]
+            fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+                let a: [f64; $n] = std::array::from_fn(f);
+                Self([<$half>::from_fn(|l| a[l]), <$half>::from_fn(|l| a[$h + l])])
+            }
+            #[inline(always)]
+            fn to_array(self) -> [f64; $n] {
+                let (lo, hi) = (self.0[0].to_array(), self.0[1].to_array());
+                std::array::from_fn(|l| if l < $h { lo[l] } else { hi[l - $h] })
+            }
+            #[inline(always)]
+            fn load(s: &[f64]) -> Self {
+                assert!(s.len() >= $n, concat!(stringify!($n), " values"));
+                Self([<$half>::load(s), <$half>::load(&s[$h..])])
+            }
+            #[inline(always)]
+            fn store(self, s: &mut [f64]) {
+                assert!(
+                    s.len() >= $n,
+                    concat!("room for ", stringify!($n), " values")
+                );
+                self.0[0].store(s);
+                self.0[1].store(&mut s[$h..]);
+            }
+            #[inline(always)]
+            fn below_mask(self, bound: Self) -> u32 {
+                self.0[0].below_mask(bound.0[0]) | (self.0[1].below_mask(bound.0[1]) << $h)
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                Self([self.0[0].abs(), self.0[1].abs()])
+            }
+            #[inline(always)]
+            fn from_bits(b: $bits) -> Self {
+                Self([<$half>::from_bits(b.0[0]), <$half>::from_bits(b.0[1])])
+            }
+            #[inline(always)]
+            fn with_lane(self, l: usize, x: f64) -> Self {
+                let mut halves = self.0;
+                halves[l / $h] = halves[l / $h].with_lane(l % $h, x);
+                Self(halves)
+            }
+            #[inline(always)]
+            fn gather_pair_low8(table: &[f64; 257], b: $bits) -> (Self, Self) {
+                let (a0, a1) = <$half>::gather_pair_low8(table, b.0[0]);
+                let (b0, b1) = <$half>::gather_pair_low8(table, b.0[1]);
+                (Self([a0, b0]), Self([a1, b1]))
+            }
+        }
+
+        impl $crate::model::lanes::Bits for $bits {
+            type Array = [u64; $n];
+
+            #[inline(always)]
+            fn splat(x: u64) -> Self {
+                Self([<$half_bits>::splat(x); 2])
+            }
+            #[inline(always)]
+            fn from_fn(f: impl FnMut(usize) -> u64) -> Self {
+                let a: [u64; $n] = std::array::from_fn(f);
+                Self([
+                    <$half_bits>::from_fn(|l| a[l]),
+                    <$half_bits>::from_fn(|l| a[$h + l]),
+                ])
+            }
+            #[inline(always)]
+            fn to_array(self) -> [u64; $n] {
+                let (lo, hi) = (self.0[0].to_array(), self.0[1].to_array());
+                std::array::from_fn(|l| if l < $h { lo[l] } else { hi[l - $h] })
+            }
+            #[inline(always)]
+            fn with_lane(self, l: usize, x: u64) -> Self {
+                let mut halves = self.0;
+                halves[l / $h] = halves[l / $h].with_lane(l % $h, x);
+                Self(halves)
+            }
+            #[inline(always)]
+            fn wrapping_add(self, o: Self) -> Self {
+                Self([
+                    self.0[0].wrapping_add(o.0[0]),
+                    self.0[1].wrapping_add(o.0[1]),
+                ])
+            }
+            #[inline(always)]
+            fn xor(self, o: Self) -> Self {
+                Self([self.0[0].xor(o.0[0]), self.0[1].xor(o.0[1])])
+            }
+            #[inline(always)]
+            fn or(self, o: Self) -> Self {
+                Self([self.0[0].or(o.0[0]), self.0[1].or(o.0[1])])
+            }
+            #[inline(always)]
+            fn shl<const K: i32>(self) -> Self {
+                Self([self.0[0].shl::<K>(), self.0[1].shl::<K>()])
+            }
+            #[inline(always)]
+            fn shr<const K: i32>(self) -> Self {
+                Self([self.0[0].shr::<K>(), self.0[1].shr::<K>()])
+            }
+            #[inline(always)]
+            fn rotl<const K: i32>(self) -> Self {
+                Self([self.0[0].rotl::<K>(), self.0[1].rotl::<K>()])
+            }
+        }
+    };
+}
 
 pub mod portable;
 
@@ -287,6 +459,10 @@ pub trait Kernel {
     fn run<V: Lanes>(self) -> Self::Output;
 }
 
+/// The most lanes of any [`Width`]: the length of the scratch arrays that hold one value per
+/// lane of a batch.
+pub const MAX_LANES: usize = 16;
+
 /// The widths the batched kernels run at: orientation runs stepped together per task.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Width {
@@ -296,11 +472,13 @@ pub enum Width {
     Four = 4,
     /// Eight lanes (AVX-512F; two AVX2 halves where the CPU has AVX2 only).
     Eight = 8,
+    /// Sixteen lanes (two AVX-512F halves; four AVX2 quarters where the CPU has AVX2 only).
+    Sixteen = 16,
 }
 
 impl Width {
     /// Every width, narrowest first.
-    pub const ALL: [Width; 3] = [Width::Two, Width::Four, Width::Eight];
+    pub const ALL: [Width; 4] = [Width::Two, Width::Four, Width::Eight, Width::Sixteen];
 
     /// The number of lanes.
     pub fn lanes(self) -> usize {
@@ -308,9 +486,9 @@ impl Width {
     }
 
     /// The lanes of the next batch when `left` runs (at least one) remain: this width's, else
-    /// the widest of 8, 4, 2, 1 that `left` fills.
+    /// the widest of 16, 8, 4, 2, 1 that `left` fills.
     pub fn batch(self, left: usize) -> usize {
-        [8, 4, 2, 1]
+        [16, 8, 4, 2, 1]
             .into_iter()
             .find(|&n| n <= self.lanes() && n <= left)
             .expect("1 fits")
@@ -321,12 +499,12 @@ impl Width {
         Self::ALL.into_iter().find(|w| w.lanes() == lanes)
     }
 
-    /// The widest width whose own instruction set this CPU has: 8 lanes with AVX-512F, 4 with
-    /// AVX2, else 2.
+    /// The default width of this CPU, two registers of its widest instruction set (module doc):
+    /// 16 lanes with AVX-512F, 8 with AVX2, else 2 (one SSE2 register: the portable baseline).
     pub fn detect() -> Self {
         match Isa::detect() {
-            Isa::Avx512 => Width::Eight,
-            Isa::Avx2 => Width::Four,
+            Isa::Avx512 => Width::Sixteen,
+            Isa::Avx2 => Width::Eight,
             Isa::Baseline => Width::Two,
         }
     }
@@ -373,11 +551,13 @@ fn implementation(lanes: usize) -> &'static str {
         (4, Isa::Avx2 | Isa::Avx512, true) => "avx2",
         (8, Isa::Avx512, true) => "avx512f",
         (8, Isa::Avx2, true) => "avx2 x2",
+        (16, Isa::Avx512, true) => "avx512f x2",
+        (16, Isa::Avx2, true) => "avx2 x4",
         _ => "portable",
     }
 }
 
-/// Runs `kernel` on `lanes` lanes (1, 2, 4 or 8) with the best implementation this CPU has (see
+/// Runs `kernel` on `lanes` lanes (1, 2, 4, 8 or 16) with the best implementation this CPU has (see
 /// the module doc's table). Every implementation gives the same bits.
 ///
 /// # Panics
@@ -410,7 +590,18 @@ pub fn dispatch<K: Kernel>(lanes: usize, kernel: K) -> K::Output {
             }
             kernel.run::<portable::Portable<8>>()
         }
-        _ => panic!("no kernel for {lanes} lanes: 1, 2, 4 or 8"),
+        16 => {
+            #[cfg(target_arch = "x86_64")]
+            match Isa::detect() {
+                // SAFETY: the CPU has AVX-512F (detected just above).
+                Isa::Avx512 => return unsafe { avx512::run16(kernel) },
+                // SAFETY: the CPU has AVX2 (detected just above).
+                Isa::Avx2 => return unsafe { avx2::run16(kernel) },
+                Isa::Baseline => {}
+            }
+            kernel.run::<portable::Portable<16>>()
+        }
+        _ => panic!("no kernel for {lanes} lanes: 1, 2, 4, 8 or 16"),
     }
 }
 
@@ -418,14 +609,15 @@ pub fn dispatch<K: Kernel>(lanes: usize, kernel: K) -> K::Output {
 /// the instruction-set implementations against it).
 ///
 /// # Panics
-/// For a number of lanes other than 1, 2, 4 or 8.
+/// For a number of lanes other than 1, 2, 4, 8 or 16.
 pub fn dispatch_portable<K: Kernel>(lanes: usize, kernel: K) -> K::Output {
     match lanes {
         1 => kernel.run::<portable::Portable<1>>(),
         2 => kernel.run::<portable::Portable<2>>(),
         4 => kernel.run::<portable::Portable<4>>(),
         8 => kernel.run::<portable::Portable<8>>(),
-        _ => panic!("no kernel for {lanes} lanes: 1, 2, 4 or 8"),
+        16 => kernel.run::<portable::Portable<16>>(),
+        _ => panic!("no kernel for {lanes} lanes: 1, 2, 4, 8 or 16"),
     }
 }
 
@@ -434,20 +626,20 @@ mod tests {
     use super::*;
 
     /// Every operation of the traits on awkward values (signed zeros, a subnormal, NaN, huge and
-    /// tiny numbers): one row per operation, 8 lanes (the batches of a width side by side), as
+    /// tiny numbers): one row per operation, 16 lanes (the batches of a width side by side), as
     /// bits. Every width must give the rows of `f64`, lane by lane.
     struct Ops {
-        a: [f64; 8],
-        b: [f64; 8],
+        a: [f64; MAX_LANES],
+        b: [f64; MAX_LANES],
     }
 
     impl Kernel for &Ops {
-        type Output = Vec<[u64; 8]>;
+        type Output = Vec<[u64; MAX_LANES]>;
         #[inline(always)]
-        fn run<V: Lanes>(self) -> Vec<[u64; 8]> {
+        fn run<V: Lanes>(self) -> Vec<[u64; MAX_LANES]> {
             let table: [f64; 257] = std::array::from_fn(|i| i as f64 * 0.5 - 3.0);
-            let mut rows: Vec<[u64; 8]> = Vec::new();
-            for base in (0..8).step_by(V::N) {
+            let mut rows: Vec<[u64; MAX_LANES]> = Vec::new();
+            for base in (0..MAX_LANES).step_by(V::N) {
                 let a = V::from_fn(|l| self.a[base + l]);
                 let b = V::from_fn(|l| self.b[base + l]);
                 let ia = <V::Bits as Bits>::from_fn(|l| self.a[base + l].to_bits());
@@ -459,7 +651,7 @@ mod tests {
                 let i = |v: V::Bits| -> Vec<u64> { v.to_array().as_ref().to_vec() };
                 let mask =
                     |m: u32| -> Vec<u64> { (0..V::N).map(|l| u64::from((m >> l) & 1)).collect() };
-                let mut stored = [0.0; 8];
+                let mut stored = [0.0; MAX_LANES];
                 V::load(&self.a[base..]).store(&mut stored);
                 let results = [
                     stored[..V::N].iter().map(|x| x.to_bits()).collect(),
@@ -510,7 +702,7 @@ mod tests {
                         })
                         .collect(),
                 ];
-                rows.resize(results.len(), [0; 8]);
+                rows.resize(results.len(), [0; MAX_LANES]);
                 for (row, r) in rows.iter_mut().zip(results) {
                     row[base..base + V::N].copy_from_slice(&r);
                 }
@@ -522,19 +714,46 @@ mod tests {
     #[test]
     fn every_implementation_gives_the_bits_of_f64() {
         let ops = Ops {
-            a: [0.0, -0.0, 1.5, -2.25, 5e-324, f64::NAN, 1e300, -7.0],
-            b: [-0.0, 3.0, -1e-300, 0.0, 2.0, 1.0, 1e300, -7.0],
+            a: [
+                0.0,
+                -0.0,
+                1.5,
+                -2.25,
+                5e-324,
+                f64::NAN,
+                1e300,
+                -7.0,
+                3.0,
+                -0.5,
+                f64::INFINITY,
+                -1e-310,
+                2.5,
+                0.125,
+                -3.75,
+                42.0,
+            ],
+            b: [
+                -0.0, 3.0, -1e-300, 0.0, 2.0, 1.0, 1e300, -7.0, 2.0, -0.5, 1.0, 1e-310, -2.5, 0.25,
+                3.0, 41.0,
+            ],
         };
         let scalar = dispatch(1, &ops);
-        for lanes in [1, 2, 4, 8] {
+        for lanes in [1, 2, 4, 8, 16] {
             let what = format!("{lanes} lanes ({})", implementation(lanes));
             assert_eq!(dispatch(lanes, &ops), scalar, "{what}");
             assert_eq!(dispatch_portable(lanes, &ops), scalar, "{what}, portable");
         }
-        // Eight lanes as two AVX2 halves, and four, also where AVX-512F takes eight lanes.
+        // Sixteen lanes as four AVX2 quarters, eight as two halves, and four, also where
+        // AVX-512F takes eight and sixteen lanes.
         #[cfg(target_arch = "x86_64")]
         if Isa::detect() != Isa::Baseline {
             // SAFETY: the CPU has AVX2 (detected just above).
+            assert_eq!(
+                unsafe { avx2::run16(&ops) },
+                scalar,
+                "16 lanes as four AVX2 quarters"
+            );
+            // SAFETY: as above.
             assert_eq!(
                 unsafe { avx2::run8(&ops) },
                 scalar,
@@ -546,28 +765,35 @@ mod tests {
         // The reference itself is the plain f64 arithmetic.
         assert_eq!(scalar[1][2], (1.5f64 + -1e-300).to_bits());
         assert_eq!(scalar[5][0], (-0.0f64).to_bits());
-        assert_eq!(scalar[19], [0, 1, 0, 1, 1, 0, 0, 0]);
+        assert_eq!(scalar[19], [0, 1, 0, 1, 1, 0, 0, 0, 0, 0, 0, 1, 0, 1, 1, 0]);
         assert_eq!(scalar[0], ops.a.map(f64::to_bits));
         assert_eq!(
             scalar[22],
             ops.b.map(f64::to_bits),
             "with_lane sets its lane"
         );
-        assert_eq!(scalar[23], [1; 8], "with_lane keeps the others");
+        assert_eq!(scalar[23], [1; MAX_LANES], "with_lane keeps the others");
         assert_eq!(
             scalar[24],
             ops.b.map(f64::to_bits),
             "Bits::with_lane sets its lane"
         );
-        assert_eq!(scalar[25], [1; 8], "Bits::with_lane keeps the others");
+        assert_eq!(
+            scalar[25], [1; MAX_LANES],
+            "Bits::with_lane keeps the others"
+        );
     }
 
     #[test]
     fn widths_and_detection() {
         assert_eq!(Width::from_lanes(4), Some(Width::Four));
         assert_eq!(Width::from_lanes(3), None);
-        // 12 runs at 8 lanes: 8, then 4; 11 at 4 lanes: 4, 4, then 2 and 1.
+        // 12 runs at 8 lanes: 8, then 4; 11 at 4 lanes: 4, 4, then 2 and 1; 12 at 16: 8 and 4.
         assert_eq!((Width::Eight.batch(12), Width::Eight.batch(4)), (8, 4));
+        assert_eq!(
+            (Width::Sixteen.batch(48), Width::Sixteen.batch(12)),
+            (16, 8)
+        );
         assert_eq!((Width::Four.batch(11), Width::Four.batch(3)), (4, 2));
         assert_eq!((Width::Two.batch(9), Width::Eight.batch(1)), (2, 1));
         let w = Width::detect();
@@ -577,8 +803,8 @@ mod tests {
         {
             let avx2 = std::arch::is_x86_feature_detected!("avx2");
             let avx512 = std::arch::is_x86_feature_detected!("avx512f");
-            assert_eq!(w == Width::Eight, avx2 && avx512);
-            assert_eq!(w == Width::Four, avx2 && !avx512);
+            assert_eq!(w == Width::Sixteen, avx2 && avx512);
+            assert_eq!(w == Width::Eight, avx2 && !avx512);
         }
     }
 }

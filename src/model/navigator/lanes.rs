@@ -1,5 +1,5 @@
 //! The hot path of [`super::step`], written once over [`Lanes`]: for one lane (`f64`) and for
-//! 2, 4 or 8 orientation runs stepped together in vector registers ([`crate::model::lanes`]).
+//! 2, 4, 8 or 16 orientation runs stepped together in vector registers ([`crate::model::lanes`]).
 //!
 //! The step is a chain of dependent operations, so stepping independent navigators in the lanes
 //! of one register divides its cost by nearly the number of lanes. Every formula here is the
@@ -10,7 +10,7 @@
 //! conventions of [`crate::model::lanes`]), so the vector paths give the bits of the scalar one:
 //! results do not depend on how orientations are batched.
 
-use crate::model::lanes::{Lanes, each3};
+use crate::model::lanes::{Lanes, MAX_LANES, each3};
 
 /// A unit quaternion `(1 + s, v)` by its small parts (see [`super::DeltaQuat`]).
 #[derive(Debug, Clone, Copy)]
@@ -267,7 +267,7 @@ pub(crate) fn rotation_minus_identity_horizontal<T: Lanes>(q: &Quat<T>, d: &[T; 
 /// `V::N` scalar states as one state in lanes, lane `l` from `state(l)`.
 #[inline(always)]
 pub(crate) fn pack<V: Lanes>(mut state: impl FnMut(usize) -> State<f64>) -> State<V> {
-    let x: [State<f64>; 8] = std::array::from_fn(|l| {
+    let x: [State<f64>; MAX_LANES] = std::array::from_fn(|l| {
         if l < V::N {
             state(l)
         } else {

@@ -46,7 +46,7 @@ pub(crate) mod lanes;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::model::coefficients::GyroErrors;
-use crate::model::lanes::Lanes;
+use crate::model::lanes::{Lanes, MAX_LANES};
 use crate::model::site::Site;
 
 /// The constant parameters of the computer.
@@ -385,7 +385,7 @@ impl<V: Lanes> NavLanes<V> {
     fn step_exactly(&mut self, p: &NavParams, dn: [V; 3], da: Option<[V; 3]>) {
         let dn = dn.map(|d| d.to_array());
         let da = da.map(|da| da.map(|d| d.to_array()));
-        let mut x = [lanes::unpack(&self.state, 0); 8];
+        let mut x = [lanes::unpack(&self.state, 0); MAX_LANES];
         for (l, x) in x.iter_mut().enumerate().take(V::N) {
             *x = lanes::unpack(&self.state, l);
             let da_l = da.as_ref().map(|da| da.map(|d| d.as_ref()[l]));
@@ -427,7 +427,7 @@ impl<V: Lanes> NavLanes<V> {
     #[cold]
     #[inline(never)]
     fn rotation_vectors_exactly(&self) -> [V; 3] {
-        let mut eps = [Vector3::zeros(); 8];
+        let mut eps = [Vector3::zeros(); MAX_LANES];
         for (l, e) in eps.iter_mut().enumerate().take(V::N) {
             *e = self.state(l).attitude.rotation_vector();
         }
@@ -757,7 +757,7 @@ mod tests {
     /// batch is navigator `l` of `starts`); returns the number of steps compared.
     struct Lockstep<'a> {
         p: &'a NavParams,
-        starts: &'a [NavState; 8],
+        starts: &'a [NavState; MAX_LANES],
         steps: usize,
     }
 
@@ -770,7 +770,7 @@ mod tests {
                 Vector3::new(1e-6 * f.sin(), 2e-7 * (l as f64 - 3.0), -3e-6 * f.cos())
             };
             let mut compared = 0;
-            for base in (0..8).step_by(V::N) {
+            for base in (0..MAX_LANES).step_by(V::N) {
                 let mut scalar: Vec<NavState> = self.starts[base..base + V::N].to_vec();
                 let mut nav = NavLanes::<V>::new(self.p, |l| scalar[l]);
                 for i in 0..self.steps {
@@ -800,11 +800,11 @@ mod tests {
     #[test]
     fn steps_in_lanes_equal_single_steps_bit_for_bit_at_every_width() {
         let st = site();
-        // Lanes 1, 2 and 6 start far outside the series ranges (|s| > 1e-6 and a rotation vector
+        // Lanes 1, 2, 6 and 13 start far outside the series ranges (|s| > 1e-6 and a rotation vector
         // beyond 1e-3 rad): their steps take the exact branches, and the batch must fall back to
         // them without changing the other lanes.
-        let starts: [NavState; 8] = std::array::from_fn(|l| {
-            let b = if matches!(l, 1 | 2 | 6) {
+        let starts: [NavState; MAX_LANES] = std::array::from_fn(|l| {
+            let b = if matches!(l, 1 | 2 | 6 | 13) {
                 2e-2
             } else {
                 1e-4 * (l as f64 + 1.0)
@@ -818,13 +818,13 @@ mod tests {
                 starts: &starts,
                 steps: 1500,
             };
-            for lanes in [1, 2, 4, 8] {
+            for lanes in [1, 2, 4, 8, 16] {
                 assert_eq!(
                     dispatch(lanes, &run),
-                    8 / lanes * 1500,
+                    MAX_LANES / lanes * 1500,
                     "yaw_reset {yaw_reset}"
                 );
-                assert_eq!(dispatch_portable(lanes, &run), 8 / lanes * 1500);
+                assert_eq!(dispatch_portable(lanes, &run), MAX_LANES / lanes * 1500);
             }
         }
     }

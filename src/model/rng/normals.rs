@@ -19,7 +19,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use super::Xoshiro256pp;
 use super::ziggurat::{ZIG_NORM_F, ZIG_NORM_R, ZIG_NORM_X};
-use crate::model::lanes::{Bits, Lanes};
+use crate::model::lanes::{Bits, Lanes, MAX_LANES};
 
 /// The exponent bits of 2.0: `(bits >> 12) | TWO` is uniform in [2, 4).
 const TWO: u64 = 0x4000_0000_0000_0000;
@@ -34,7 +34,7 @@ impl<V: Lanes> NormalLanes<V> {
     /// The generators of lanes `0..V::N`, lane `l` in the state of `generator(l)`.
     #[inline(always)]
     pub fn new<'g>(mut generator: impl FnMut(usize) -> &'g Xoshiro256pp) -> Self {
-        let states: [[u64; 4]; 8] = std::array::from_fn(|l| {
+        let states: [[u64; 4]; MAX_LANES] = std::array::from_fn(|l| {
             if l < V::N {
                 generator(l).state()
             } else {
@@ -161,7 +161,7 @@ mod tests {
     use super::*;
     use crate::model::lanes::{Kernel, dispatch, dispatch_portable};
 
-    /// `draws` normals of each of eight generators, drawn `V::N` lanes at a time; and the
+    /// `draws` normals of each of sixteen generators, drawn `V::N` lanes at a time; and the
     /// generators' next words afterwards.
     struct Draw {
         seeds: Vec<Xoshiro256pp>,
@@ -192,15 +192,17 @@ mod tests {
     #[test]
     fn lanes_draw_what_rand_distr_draws_at_every_width() {
         let draw = Draw {
-            seeds: (0..8u8)
-                .map(|k| Xoshiro256pp::from_seed(std::array::from_fn(|i| i as u8 ^ (k * 29))))
+            seeds: (0..MAX_LANES as u8)
+                .map(|k| {
+                    Xoshiro256pp::from_seed(std::array::from_fn(|i| i as u8 ^ k.wrapping_mul(29)))
+                })
                 .collect(),
             draws: 30_000,
         };
         let mut expected = Vec::new();
         let mut expected_after = Vec::new();
         let (mut slow, mut slower) = (0, 0);
-        // Per draw, how many of the eight generators took the slow path at it.
+        // Per draw, how many of the sixteen generators took the slow path at it.
         let mut slow_at = vec![0u32; draw.draws];
         for seed in &draw.seeds {
             let mut g = seed.clone();
@@ -222,15 +224,16 @@ mod tests {
             expected_after.push(g.next_word());
         }
         // The slow path (rejected lanes) is exercised many times over, in every lane.
-        assert!(slow > 8 * draw.draws / 1000, "{slow} slow draws");
+        let generators = draw.seeds.len();
+        assert!(slow > generators * draw.draws / 1000, "{slow} slow draws");
         assert!(
-            slower > 8 * draw.draws / 100_000,
+            slower > generators * draw.draws / 100_000,
             "{slower} draws of 3 words or more"
         );
         // Several lanes of one vector draw rejected at once (finished one after the other).
         let together = slow_at.iter().filter(|&&n| n >= 2).count();
         assert!(together > 10, "{together} draws with several slow lanes");
-        for lanes in [1, 2, 4, 8] {
+        for lanes in [1, 2, 4, 8, 16] {
             assert_eq!(
                 dispatch(lanes, &draw),
                 (expected.clone(), expected_after.clone()),

@@ -71,7 +71,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::{AlignmentWeights, LinearChain};
 use crate::model::alignment::{self, Alignment};
 use crate::model::coefficients::GyroErrors;
-use crate::model::lanes::{Kernel, Lanes, each3};
+use crate::model::lanes::{Kernel, Lanes, MAX_LANES, each3};
 use crate::model::navigator::lanes::{Quat, quat_from_rotation_vector};
 use crate::model::navigator::{Compensation, DeltaQuat, NavLanes, NavState, SingularCompensation};
 use crate::model::prediction::covariance::{CovarianceBasis, LaneSums};
@@ -712,8 +712,8 @@ fn left_jacobian_inverse_transposed_times<V: Lanes, const C: usize>(
 #[cold]
 #[inline(never)]
 fn eps_and_coefficient_lane_by_lane<V: Lanes>(q: &Quat<V>) -> ([V; 3], V) {
-    let mut eps = [[0.0; 3]; 8];
-    let mut k = [0.0; 8];
+    let mut eps = [[0.0; 3]; MAX_LANES];
+    let mut k = [0.0; MAX_LANES];
     for l in 0..V::N {
         let lane = Quat {
             s: q.s.lane(l),
@@ -744,7 +744,7 @@ fn turn_lane_by_lane<V: Lanes>(theta: [V; 3]) -> Quat<V> {
     let mut q = [DeltaQuat {
         s: 0.0,
         v: Vector3::zeros(),
-    }; 8];
+    }; MAX_LANES];
     for (l, q) in q.iter_mut().enumerate().take(V::N) {
         *q = DeltaQuat::from_rotation_vector(&Vector3::from_fn(|i, _| theta[i].lane(l)));
     }
