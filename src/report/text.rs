@@ -3,9 +3,11 @@
 //! One block per (method, solver) of the chosen pass (default: the last): a row per grid point
 //! (noise level and sweep axes), a column per quantity, each cell the mean and, in parentheses,
 //! the standard deviation over seeds of the relative error in percent (the absolute error, in
-//! the quantity's unit, where the truth is 0 and the relative error is undefined). Blocks and
-//! columns are in the model's order (the paper method first, solvers by name, the quantities in
-//! the paper's order); rows by grid index.
+//! the quantity's unit, where the truth is 0 and the relative error is undefined). For the Kalman
+//! filter a second line per grid point, `filter std`, holds the mean of the filter's own std
+//! (the summary's `filter_std_mean`) under the Monte Carlo std, in its unit. Blocks and columns
+//! are in the model's order (the paper method first, solvers by name, the quantities in the
+//! paper's order); rows by grid index.
 //!
 //! The text fits [`WIDTH`] columns (issue 13): a block is cut into tables of a quantity group
 //! each (scale factors, biases, misalignment differences, misalignment angles), a group into
@@ -142,10 +144,16 @@ fn write_block(out: &mut String, method: Method, solver: Solver, pass: u32, bloc
     points.sort_by_key(|s| s.0);
     points.dedup_by_key(|s| s.0);
     let n = block.iter().map(|r| r.n_total).max().unwrap_or(0);
+    let filter = block.iter().any(|r| r.filter_std_mean.is_some());
     let _ = writeln!(
         out,
-        "\nmethod {method}, solver {solver}, pass {pass}: mean (std) over {}",
-        counted(u64::from(n), "seed")
+        "\nmethod {method}, solver {solver}, pass {pass}: mean (std) over {}{}",
+        counted(u64::from(n), "seed"),
+        if filter {
+            "; filter std: its own, mean"
+        } else {
+            ""
+        }
     );
     let axes = points.first().map_or(&[][..], |p| p.2);
     let axis_widths: Vec<usize> = axes.iter().map(|(a, _)| a.len().max(12)).collect();
@@ -172,13 +180,26 @@ fn write_block(out: &mut String, method: Method, solver: Solver, pass: u32, bloc
                     AxisValue::Text(t) => write!(out, " {t:>w$}"),
                 };
             }
-            for &q in &part {
-                let r = block
+            let cell = |q: Quantity| {
+                block
                     .iter()
-                    .find(|r| r.sigma_index == si && r.quantity == q);
-                let _ = write!(out, " {:>CELL$}", cell_text(r.copied()));
+                    .copied()
+                    .find(|r| r.sigma_index == si && r.quantity == q)
+            };
+            for &q in &part {
+                let _ = write!(out, " {:>CELL$}", cell_text(cell(q)));
             }
             let _ = writeln!(out);
+            if filter {
+                let _ = write!(out, "{:>SIGMA$}", "filter std");
+                for w in &axis_widths {
+                    let _ = write!(out, " {:>w$}", "");
+                }
+                for &q in &part {
+                    let _ = write!(out, " {:>CELL$}", filter_text(cell(q)));
+                }
+                let _ = writeln!(out);
+            }
         }
     }
 }
@@ -225,6 +246,17 @@ fn cell_text(r: Option<&SummaryRow>) -> String {
     match r {
         Some(r) if r.n > 0 => mean_std(r.rel_error_mean, r.rel_error_std, 100.0),
         Some(r) => format!("abs {}", mean_std(r.abs_error_mean, None, 1.0)),
+        None => "-".to_string(),
+    }
+}
+
+/// The filter's own std under a cell, in the unit of the cell's std: `(4.1e-02)`, placed under
+/// the Monte Carlo std; relative to |truth| where the cell is relative (as the relative error's
+/// std is the absolute one's over |truth|).
+fn filter_text(r: Option<&SummaryRow>) -> String {
+    match r.and_then(|r| Some((r, r.filter_std_mean?))) {
+        Some((r, f)) if r.n > 0 => format!("({:.1e})", 100.0 * f / r.truth.abs()),
+        Some((_, f)) => format!("({f:.1e})"),
         None => "-".to_string(),
     }
 }
@@ -382,5 +414,39 @@ pub(super) mod tests {
             }
             assert_eq!(seen, Quantity::ALL, "{text}");
         }
+    }
+
+    /// The Kalman filter's own std under the Monte Carlo std of each cell, in its unit: relative
+    /// to |truth| in % where the cell is relative, absolute where the truth is 0; the other
+    /// methods have no such line.
+    #[test]
+    fn the_kalman_block_shows_the_filters_own_std_under_each_line() {
+        let mut relative = row(Method::Kalman, Solver::Filter, Quantity::DkX, 0);
+        relative.truth = -2e-5;
+        relative.rel_error_std = Some(0.05);
+        relative.filter_std_mean = Some(1.2e-6);
+        let mut absolute = row(Method::Kalman, Solver::Filter, Quantity::DYz, 0);
+        absolute.truth = 0.0;
+        absolute.n = 0;
+        absolute.filter_std_mean = Some(3e-6);
+        let paper = row(Method::Paper, Solver::Vector, Quantity::DkX, 0);
+        let text = render(&[relative, absolute, paper], &Filter::default()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let filter_lines: Vec<usize> = (0..lines.len())
+            .filter(|&i| lines[i].starts_with(" filter std"))
+            .collect();
+        // One per table of the Kalman block (scale factors, misalignment angles), none for the
+        // paper method's.
+        assert_eq!(filter_lines.len(), 2, "{text}");
+        let (dk, dyz) = (lines[filter_lines[0]], lines[filter_lines[1]]);
+        assert!(dk.ends_with("(6.0e0)"), "{text}");
+        assert!(dyz.ends_with("(3.0e-6)"), "{text}");
+        // The filter's std sits under the Monte Carlo std, the closing parentheses aligned (an
+        // absolute cell shows its mean alone).
+        let above = lines[filter_lines[0] - 1];
+        assert!(above.ends_with("(5.0e0)"), "{text}");
+        assert_eq!(dk.len(), above.len(), "{text}");
+        assert!(text.contains("filter std: its own, mean"));
+        assert_eq!(text.matches("filter std: its own").count(), 1, "{text}");
     }
 }
