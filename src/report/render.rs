@@ -106,15 +106,23 @@ fn html_lines(text: &str) -> String {
     out
 }
 
-/// A cell's text in Markdown, on one line: `first (second third ...)`.
+/// A cell's text in Markdown, on one line: `first (second third; fourth)`: the detail lines in
+/// parentheses, a `± std` line joined to the line before it by a space, any other by `; `
+/// (`3.77e0 (+2.7e-1 ± 5.3e0; filter ± 4.1e0)`).
 fn md_cell(s: &str) -> String {
     let mut lines = s.split('\n');
     let first = lines.next().unwrap_or("").to_string();
-    let rest: Vec<&str> = lines.collect();
-    let text = if rest.is_empty() {
+    let mut detail = String::new();
+    for l in lines {
+        if !detail.is_empty() {
+            detail.push_str(if l.starts_with('±') { " " } else { "; " });
+        }
+        detail.push_str(l);
+    }
+    let text = if detail.is_empty() {
         first
     } else {
-        format!("{first} ({})", rest.join(" "))
+        format!("{first} ({detail})")
     };
     text.replace('|', "\\|")
 }
@@ -210,5 +218,10 @@ mod tests {
         assert!(m.contains("![F](fig2.png)"));
         assert!(m.contains("| a | b\\|c |"));
         assert!(m.contains("| 1 (+2 ± 3) | <2> |"));
+        // The Kalman filter's fourth line is set apart from the mean ± std.
+        assert_eq!(
+            md_cell("3.77e0\n+2.7e-1\n± 5.3e0\nfilter ± 4.1e0"),
+            "3.77e0 (+2.7e-1 ± 5.3e0; filter ± 4.1e0)"
+        );
     }
 }
