@@ -104,8 +104,7 @@ fn cell_text(r: &SummaryRow, relative: bool) -> String {
         mean.map_or("-".into(), |v| format!("{:+.1e}", scale * v)),
         std.map_or("-".into(), |v| format!("{:.1e}", scale * v)),
     );
-    if let Some(f) = r.filter_std_mean {
-        let f = if relative { f / r.truth.abs() } else { f };
+    if let Some(f) = r.filter_std_in(relative) {
         text.push_str(&format!("\nfilter ± {:.1e}", scale * f));
     }
     text

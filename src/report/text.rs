@@ -250,13 +250,13 @@ fn cell_text(r: Option<&SummaryRow>) -> String {
     }
 }
 
-/// The filter's own std under a cell, in the unit of the cell's std: `(4.1e-02)`, placed under
-/// the Monte Carlo std; relative to |truth| where the cell is relative (as the relative error's
-/// std is the absolute one's over |truth|).
+/// The filter's own std under a cell, in the unit of the cell's std (`(4.1e-02)`, placed under
+/// the Monte Carlo std): percent of |truth| where the cell is relative.
 fn filter_text(r: Option<&SummaryRow>) -> String {
-    match r.and_then(|r| Some((r, r.filter_std_mean?))) {
-        Some((r, f)) if r.n > 0 => format!("({:.1e})", 100.0 * f / r.truth.abs()),
-        Some((_, f)) => format!("({f:.1e})"),
+    let relative = r.is_some_and(|r| r.n > 0);
+    let scale = if relative { 100.0 } else { 1.0 };
+    match r.and_then(|r| r.filter_std_in(relative)) {
+        Some(f) => format!("({:.1e})", scale * f),
         None => "-".to_string(),
     }
 }

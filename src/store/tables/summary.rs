@@ -191,6 +191,14 @@ fn read_heads(
 }
 
 impl SummaryRow {
+    /// [`Self::filter_std_mean`] in the unit of `rel_error_std` (over |truth|, as the relative
+    /// error's std is the absolute one's over |truth|; a fraction, not percent) where `relative`,
+    /// else in that of `abs_error_std`.
+    pub fn filter_std_in(&self, relative: bool) -> Option<f64> {
+        let f = self.filter_std_mean?;
+        Some(if relative { f / self.truth.abs() } else { f })
+    }
+
     /// The row of a group: its head, the statistics of `rel_error` (`r`) and `abs_error`
     /// (`a`), the mean filter std, its axis values.
     fn new(
