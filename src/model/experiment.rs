@@ -1125,7 +1125,8 @@ pub(crate) mod tests {
             noise: &b,
             used: &second,
         }));
-        // 22 runs: 16 lanes take a batch of 16 (5 of unit a, 11 of unit b), then 4 and 2.
+        // 22 runs, 21 of which start: 16 lanes take a batch of 16 (both units, both passes),
+        // then 4 and 1.
         runs.extend((5..12).map(|k| RunRequest {
             k,
             pass: 0,
