@@ -7,8 +7,11 @@
 //! pool (all threads together), as measured; the assumed one is per thread.
 
 /// The throughput assumed before any measurement, IMU steps per second per thread: measured
-/// 26.7 M in release on the project's machine unloaded (docs/performance.md), rounded down;
-/// debug builds are slower. A loaded machine is several times slower: hence the measurements.
+/// 26.7 M in release on the project's AMD machine unloaded with two lanes, rounded down; the
+/// kernels now do 6e7 (short units) to 8e7 (long ones) per thread at 16 lanes on the Intel Xeon
+/// (docs/performance.md), but an estimate that guards `--max-minutes` must not come out short,
+/// and a loaded or AVX2-only machine is several times slower: hence the measurements, which
+/// correct it. Debug builds are slower.
 pub const ASSUMED_STEPS_PER_SECOND_PER_THREAD: f64 = if cfg!(debug_assertions) { 5e6 } else { 2e7 };
 
 /// The guard calibrates when the assumed estimate is above the limit divided by this: a run
