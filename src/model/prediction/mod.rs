@@ -337,10 +337,13 @@ impl Plan {
             .collect())
     }
 
-    /// The orientations in batches for [`Self::batch_sums`] at `width` lanes: as many as the
-    /// width holds, then the rest in the widest batches that fit ([`Width::batch`], as the sweep
-    /// batches its orientation runs).
+    /// The orientations in batches for [`Self::batch_sums`] at `width` lanes, at most 8: as many
+    /// as the width holds, then the rest in the widest batches that fit ([`Width::batch`], as
+    /// the sweep batches its orientation runs). The adjoint carries too much state per lane for
+    /// two registers' chains (16 lanes, the CPU's default width with AVX-512F, measured slower:
+    /// 12 orientations in 133-170 ms of CPU against 106-112 ms as 8 + 4; docs/performance.md).
     pub fn orientation_batches(&self, width: Width) -> Vec<Range<usize>> {
+        let width = width.min(Width::Eight);
         let (mut k, end) = (0, self.orientation_count());
         let mut out = Vec::new();
         while k < end {
@@ -729,7 +732,7 @@ mod tests {
                 .collect();
             for width in Width::ALL {
                 let batches = plan.orientation_batches(width);
-                assert!(batches.iter().all(|b| b.len() <= width.lanes()));
+                assert!(batches.iter().all(|b| b.len() <= width.lanes().min(8)));
                 let lanes: Vec<_> = batches
                     .into_iter()
                     .flat_map(|ks| plan.batch_sums(ks, &taus).unwrap())

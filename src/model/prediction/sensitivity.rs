@@ -216,7 +216,7 @@ impl LinearChain {
     /// the sums serve ([`crate::model::prediction::covariance::correlation_times`]).
     ///
     /// # Panics
-    /// If `ks` is empty or holds more than 16 orientations.
+    /// If `ks` is empty or holds more than 8 orientations.
     pub fn paper_sums(
         &self,
         ks: Range<usize>,
@@ -224,10 +224,10 @@ impl LinearChain {
         taus: &[(usize, f64)],
     ) -> Result<Vec<PaperSums>, CompensationFailure> {
         let count = ks.len();
-        let lanes = [1, 2, 4, 8, 16]
+        let lanes = [1, 2, 4, 8]
             .into_iter()
             .find(|&n| n >= count && count > 0)
-            .expect("1 to 16 orientations");
+            .expect("1 to 8 orientations");
         // Lanes beyond the orientations repeat the last one (their sums are dropped).
         let setups = used
             .iter()
