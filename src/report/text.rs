@@ -250,7 +250,7 @@ fn cell_text(r: Option<&SummaryRow>) -> String {
     }
 }
 
-/// The filter's own std under a cell, in the unit of the cell's std (`(4.1e-02)`, placed under
+/// The filter's own std under a cell, in the unit of the cell's std (`(4.1e-2)`, placed under
 /// the Monte Carlo std): percent of |truth| where the cell is relative.
 fn filter_text(r: Option<&SummaryRow>) -> String {
     let relative = r.is_some_and(|r| r.n > 0);
