@@ -113,15 +113,11 @@ fn cell_text(r: &SummaryRow, relative: bool) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::text::tests::row;
+    use crate::report::text::tests::{kalman_dk_x, row};
 
     #[test]
     fn the_kalman_filters_own_std_is_a_fourth_line_in_the_unit_of_the_std() {
-        let mut kalman = row(Method::Kalman, Solver::Filter, Quantity::DkX, 0);
-        kalman.truth = -2e-5;
-        kalman.rel_error_std = Some(0.05);
-        kalman.abs_error_std = Some(1e-6);
-        kalman.filter_std_mean = Some(1.2e-6);
+        let kalman = kalman_dk_x();
         assert_eq!(
             cell_text(&kalman, true).lines().collect::<Vec<_>>()[2..],
             ["± 5.0e0", "filter ± 6.0e0"]

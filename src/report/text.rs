@@ -315,6 +315,17 @@ pub(super) mod tests {
         }
     }
 
+    /// The Kalman filter's row of `dk_x`: truth -2e-5, the Monte Carlo std 1e-6 (0.05 of
+    /// |truth|), the filter's own 1.2e-6 (0.06 of |truth|).
+    pub(in crate::report) fn kalman_dk_x() -> SummaryRow {
+        let mut r = row(Method::Kalman, Solver::Filter, Quantity::DkX, 0);
+        r.truth = -2e-5;
+        r.rel_error_std = Some(0.05);
+        r.abs_error_std = Some(1e-6);
+        r.filter_std_mean = Some(1.2e-6);
+        r
+    }
+
     #[test]
     fn a_method_or_solver_the_run_lacks_is_named_with_what_it_has() {
         let rows = vec![row(Method::Paper, Solver::Vector, Quantity::DkX, 0)];
@@ -421,10 +432,7 @@ pub(super) mod tests {
     /// methods have no such line.
     #[test]
     fn the_kalman_block_shows_the_filters_own_std_under_each_line() {
-        let mut relative = row(Method::Kalman, Solver::Filter, Quantity::DkX, 0);
-        relative.truth = -2e-5;
-        relative.rel_error_std = Some(0.05);
-        relative.filter_std_mean = Some(1.2e-6);
+        let relative = kalman_dk_x();
         let mut absolute = row(Method::Kalman, Solver::Filter, Quantity::DYz, 0);
         absolute.truth = 0.0;
         absolute.n = 0;
