@@ -226,13 +226,40 @@ pub(crate) fn read_frame(
     Ok(df)
 }
 
-/// Verifies the content checksum of a Parquet file (if it has one) by streaming it through
-/// polars in batches, so with bounded memory. `columns` are the columns the checksum covers
-/// (the table's schema columns).
-pub(crate) fn verify_streaming(path: &Path, columns: &[&str]) -> Result<(), TableError> {
-    let Some(stored) = read_footer(path)?.checksum else {
+/// Files of at most this many rows (one row group of the merged tables) are verified by
+/// [`verify_checksum`] in one read: a streaming query's fixed cost (~4 ms, measured on a table
+/// of 2 640 rows, against ~1.3 ms for the read) is most of the time on small tables, and the
+/// memory of one row group is small (tens of MB at the summary's 34 columns).
+const VERIFY_AT_ONCE_ROWS: usize = 65_536;
+
+/// Verifies the content checksum of a Parquet file (if it has one). `columns` are the columns
+/// the checksum covers (the table's schema columns). A file of up to [`VERIFY_AT_ONCE_ROWS`]
+/// rows is decoded at once; a larger one is streamed through polars in batches, so with
+/// bounded memory. The checksum is a sum over rows: the same however the rows are cut.
+pub(crate) fn verify_checksum(path: &Path, columns: &[&str]) -> Result<(), TableError> {
+    let (footer, reader) = open_footer(path)?;
+    let Some(stored) = footer.checksum else {
         return Ok(());
     };
+    let actual = if footer.rows <= VERIFY_AT_ONCE_ROWS {
+        let columns: Vec<String> = columns.iter().map(|c| c.to_string()).collect();
+        let df = guarded(path, || reader.with_columns(Some(columns)).finish())?;
+        guarded(path, || content_checksum(&df))?
+    } else {
+        drop(reader);
+        streamed_checksum(path, columns)?
+    };
+    if actual != stored {
+        return Err(TableError::ChecksumMismatch {
+            path: path.to_path_buf(),
+            detail: format!("content hashes to {actual:016x}, the footer says {stored:016x}"),
+        });
+    }
+    Ok(())
+}
+
+/// The content checksum of the columns `columns` of a Parquet file, streamed in batches.
+fn streamed_checksum(path: &Path, columns: &[&str]) -> Result<u64, TableError> {
     let sum = Arc::new(AtomicU64::new(0));
     let acc = Arc::clone(&sum);
     let callback = PlanCallback::new(move |batch: DataFrame| {
@@ -253,14 +280,7 @@ pub(crate) fn verify_streaming(path: &Path, columns: &[&str]) -> Result<(), Tabl
             .collect_with_engine(Engine::Streaming)
             .map(|_| ())
     })?;
-    let actual = sum.load(AtomicOrdering::Relaxed);
-    if actual != stored {
-        return Err(TableError::ChecksumMismatch {
-            path: path.to_path_buf(),
-            detail: format!("content hashes to {actual:016x}, the footer says {stored:016x}"),
-        });
-    }
-    Ok(())
+    Ok(sum.load(AtomicOrdering::Relaxed))
 }
 
 /// Prefix of the sweep-axis columns, `axis_<name>` (Float64, Boolean or String), one per axis
@@ -731,5 +751,40 @@ mod tests {
             content_checksum(&df).unwrap(),
             content_checksum(&one_chunk).unwrap()
         );
+    }
+
+    #[test]
+    fn the_checksum_is_verified_at_once_or_streamed_and_a_wrong_one_is_caught_either_way() {
+        let dir = tempfile::tempdir().unwrap();
+        for rows in [10, VERIFY_AT_ONCE_ROWS, VERIFY_AT_ONCE_ROWS + 1] {
+            let mut df = DataFrame::new_infer_height(vec![
+                Column::new("seed".into(), (0..rows as u32).collect::<Vec<_>>()),
+                Column::new(
+                    "x".into(),
+                    (0..rows).map(|i| i as f64 * 0.37 - 5.0).collect::<Vec<_>>(),
+                ),
+            ])
+            .unwrap();
+            let truth = content_checksum(&df).unwrap();
+            let path = dir.path().join(format!("t{rows}.parquet"));
+            for stored in [truth, truth ^ 1] {
+                ParquetWriter::new(File::create(&path).unwrap())
+                    .with_key_value_metadata(Some(checksum_metadata(stored)))
+                    .finish(&mut df)
+                    .unwrap();
+                let verified = verify_checksum(&path, &["seed", "x"]);
+                if stored == truth {
+                    verified.unwrap();
+                } else {
+                    let e = verified.unwrap_err();
+                    assert!(
+                        matches!(&e, TableError::ChecksumMismatch { path: p, .. } if *p == path),
+                        "{rows} rows: {e}"
+                    );
+                }
+            }
+            // Both ways compute the same sum.
+            assert_eq!(streamed_checksum(&path, &["seed", "x"]).unwrap(), truth);
+        }
     }
 }

@@ -10,7 +10,7 @@ use polars::prelude::*;
 use super::TableError;
 use super::atomic::write_atomic_with_path;
 use super::frame::{
-    check_finite, checksum_metadata, content_checksum, panic_message, read_footer, verify_streaming,
+    check_finite, checksum_metadata, content_checksum, panic_message, read_footer, verify_checksum,
 };
 
 /// Concatenates the Parquet files `inputs` (partial files of one table, all with the same
@@ -216,7 +216,7 @@ pub(crate) fn sink_frame(path: &Path, df: DataFrame) -> Result<(), TableError> {
         sink(|| Ok(df.lazy()), path, tmp, Some(checksum), what)?;
         check_rows_written(query_error_of(WRITING, path), tmp, rows, "the frame")?;
         let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
-        verify_streaming(tmp, &columns)
+        verify_checksum(tmp, &columns)
     })
 }
 
@@ -251,11 +251,11 @@ fn verify_merged(
     // The merged file carries the sum of the inputs' checksums: verifying it checks every
     // input row (a partial file that decodes to wrong values is caught here).
     if footers.checksum.is_some()
-        && let Err(e) = verify_streaming(tmp, &columns)
+        && let Err(e) = verify_checksum(tmp, &columns)
     {
         // Name the culprit if there is one.
         for p in inputs {
-            verify_streaming(p, &columns)?;
+            verify_checksum(p, &columns)?;
         }
         return Err(e);
     }

@@ -19,7 +19,7 @@ use super::TableError;
 use super::estimates::{FILTER_STD_COLUMN, SPEC as ESTIMATES_SPEC, UNIT_COLUMN};
 use super::frame::{
     ColumnSpec, Columns, Kind, axis_columns, axis_names, checksum_columns, column_of, frame,
-    panic_message, read_axes, read_footer, read_frame, validate_schema, verify_streaming,
+    panic_message, read_axes, read_footer, read_frame, validate_schema, verify_checksum,
     write_frame,
 };
 use super::named::by_spelling;
@@ -386,7 +386,7 @@ fn checked_columns(estimates: &Path, verify: Verify) -> Result<EstimatesColumns,
     if verify == Verify::Content {
         let columns = checksum_columns(&footer.schema, ESTIMATES_SPEC);
         let columns: Vec<&str> = columns.iter().map(String::as_str).collect();
-        verify_streaming(estimates, &columns)?;
+        verify_checksum(estimates, &columns)?;
     }
     Ok(EstimatesColumns {
         axes: axis_names(&footer.schema),

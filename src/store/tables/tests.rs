@@ -1081,7 +1081,7 @@ fn checksum_survives_merge_and_catches_changes() {
     let e = read_estimates(&pc).unwrap_err();
     assert!(matches!(e, TableError::ChecksumMismatch { .. }), "{e}");
     assert!(e.to_string().contains("c.parquet"));
-    // ... and by the streaming paths: summary, and merge (which names the bad input).
+    // ... and by the summary and the merge (which names the bad input).
     let e = write_summary(&pc, &dir.path().join("summary.parquet")).unwrap_err();
     assert!(matches!(e, TableError::ChecksumMismatch { .. }), "{e}");
     let out2 = dir.path().join("m2.parquet");
