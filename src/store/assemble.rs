@@ -32,18 +32,26 @@ pub fn write_run_tables(
     batches: &[Batch],
     predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
+    write_unit_tables(dir, batches)?;
+    write_run_summary(dir, predictions)
+}
+
+/// The first part of [`write_run_tables`]: `runs` and `estimates`, which need no predictions
+/// (`fogcal run` writes them while its predictions are still being computed).
+pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<(), TableError> {
     let scratch = dir.checkpoints();
     if batches.is_empty() {
         let empty = dir.empty_checkpoint();
         tables::write_runs(&empty.runs, &[])?;
         tables::write_estimates(&empty.estimates, &[])?;
-        let written = write_tables(
-            std::slice::from_ref(&empty.runs),
-            std::slice::from_ref(&empty.estimates),
-            dir,
-            &scratch,
-            predictions,
-        );
+        let written = UnitTables {
+            runs_in: std::slice::from_ref(&empty.runs),
+            est_in: std::slice::from_ref(&empty.estimates),
+            out: dir,
+            scratch: &scratch,
+            sort_by: &[],
+        }
+        .write();
         let _ = std::fs::remove_file(&empty.runs);
         let _ = std::fs::remove_file(&empty.estimates);
         return written;
@@ -51,8 +59,21 @@ pub fn write_run_tables(
     let (order, interleaved) = in_unit_order(batches);
     let runs: Vec<PathBuf> = order.iter().map(|b| b.files.runs.clone()).collect();
     let estimates: Vec<PathBuf> = order.iter().map(|b| b.files.estimates.clone()).collect();
-    let sort_by = if interleaved { UNIT_KEY } else { &[] };
-    write_sorted_tables(&runs, &estimates, dir, &scratch, predictions, sort_by)
+    UnitTables {
+        runs_in: &runs,
+        est_in: &estimates,
+        out: dir,
+        scratch: &scratch,
+        sort_by: if interleaved { UNIT_KEY } else { &[] },
+    }
+    .write()
+}
+
+/// The second part of [`write_run_tables`]: `summary`, from the `estimates` table that
+/// [`write_unit_tables`] has just written (and verified) in `dir`.
+pub fn write_run_summary(dir: &RunDir, predictions: &[PredictedRow]) -> Result<(), TableError> {
+    // merge_parquet has verified the estimates' content checksum as it wrote them.
+    tables::write_summary_of_verified(&dir.estimates(), &dir.summary(), predictions)
 }
 
 /// The batches in the order of their first units, and whether any two of them interleave (a
@@ -76,65 +97,58 @@ pub fn write_tables(
     scratch: &Path,
     predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
-    write_sorted_tables(runs_in, est_in, out, scratch, predictions, &[])
-}
-
-/// [`write_tables`], the rows sorted (stably) by the columns `sort_by` (none: concatenated).
-fn write_sorted_tables(
-    runs_in: &[PathBuf],
-    est_in: &[PathBuf],
-    out: &RunDir,
-    scratch: &Path,
-    predictions: &[PredictedRow],
-    sort_by: &[&str],
-) -> Result<(), TableError> {
-    let rows = tables::parquet_rows(runs_in)? + tables::parquet_rows(est_in)?;
-    let tables = Tables {
+    UnitTables {
         runs_in,
         est_in,
         out,
         scratch,
-        predictions,
-        sort_by,
-    };
-    tables.write(rows <= SIDE_BY_SIDE_ROWS)
+        sort_by: &[],
+    }
+    .write()?;
+    write_run_summary(out, predictions)
 }
 
 /// Up to this many rows in the inputs of `runs` and `estimates` together, `runs` is merged on
-/// a thread of its own while `estimates` and then the summary are written: each table is a
-/// chain of fixed costs and stretches on one core (opening, decoding, encoding, the read-back
-/// check), so the two overlap (the soak, 750 000 rows: about 0.1 s of its ~1 s of tables, for
-/// ~60 MB more at its peak). Beyond it they go one after the other, so that the peak memory
-/// stays that of the larger sorted merge alone (10^6 `estimates` rows: 430 MiB one after the
-/// other, 541 MiB side by side; issue 18's target is 500 MB).
+/// a thread of its own while `estimates` is: each table is a chain of fixed costs and
+/// stretches on one core (opening, decoding, encoding, the read-back check), so the two
+/// overlap (the soak, 750 000 rows: about 0.1 s of its ~1 s of tables, for ~60 MB more at its
+/// peak). Beyond it they go one after the other, so that the peak memory stays that of the
+/// larger sorted merge alone (10^6 `estimates` rows: 430 MiB one after the other, 541 MiB side
+/// by side; issue 18's target is 500 MB).
 const SIDE_BY_SIDE_ROWS: usize = 800_000;
 
-/// What [`write_sorted_tables`] writes, from what.
-struct Tables<'a> {
+/// The `runs` and `estimates` tables of `out`, merged from the partial files `runs_in` and
+/// `est_in` (in that order, sorted stably by the columns `sort_by` if any).
+struct UnitTables<'a> {
     runs_in: &'a [PathBuf],
     est_in: &'a [PathBuf],
     out: &'a RunDir,
     scratch: &'a Path,
-    predictions: &'a [PredictedRow],
     sort_by: &'a [&'a str],
 }
 
-impl Tables<'_> {
-    /// The three tables, `runs` beside the other two if `side_by_side`: the same bytes either
-    /// way, each file being a function of its inputs alone.
-    fn write(&self, side_by_side: bool) -> Result<(), TableError> {
+impl UnitTables<'_> {
+    /// Both tables, side by side up to [`SIDE_BY_SIDE_ROWS`]: the same bytes either way, each
+    /// file being a function of its inputs alone.
+    fn write(&self) -> Result<(), TableError> {
+        let rows = tables::parquet_rows(self.runs_in)? + tables::parquet_rows(self.est_in)?;
+        self.write_side_by_side(rows <= SIDE_BY_SIDE_ROWS)
+    }
+
+    /// Both tables, side by side if `side_by_side`, else one after the other.
+    fn write_side_by_side(&self, side_by_side: bool) -> Result<(), TableError> {
         if !side_by_side {
             self.runs()?;
-            return self.estimates_and_summary();
+            return self.estimates();
         }
-        let (runs, rest) = std::thread::scope(|s| {
+        let (runs, estimates) = std::thread::scope(|s| {
             let runs = s.spawn(|| self.runs());
-            let rest = self.estimates_and_summary();
-            (runs.join(), rest)
+            let estimates = self.estimates();
+            (runs.join(), estimates)
         });
         // The error of `runs` first, as when they go one after the other.
         runs.unwrap_or_else(|panic| std::panic::resume_unwind(panic))?;
-        rest
+        estimates
     }
 
     fn runs(&self) -> Result<(), TableError> {
@@ -147,17 +161,14 @@ impl Tables<'_> {
         )
     }
 
-    fn estimates_and_summary(&self) -> Result<(), TableError> {
-        let estimates = self.out.estimates();
+    fn estimates(&self) -> Result<(), TableError> {
         merge_in_stages(
             self.est_in,
-            &estimates,
+            &self.out.estimates(),
             self.scratch,
             "estimates",
             self.sort_by,
-        )?;
-        // merge_parquet has just verified the estimates' content checksum.
-        tables::write_summary_of_verified(&estimates, &self.out.summary(), self.predictions)
+        )
     }
 }
 
@@ -300,16 +311,15 @@ mod tests {
         let written = |name: &str, side_by_side: bool| {
             let out = RunDir::new(tmp.path().join(name));
             std::fs::create_dir_all(out.checkpoints()).unwrap();
-            let tables = Tables {
+            let tables = UnitTables {
                 runs_in: &runs_in,
                 est_in: &est_in,
                 out: &out,
                 scratch: &out.checkpoints(),
-                predictions: &[],
                 sort_by: UNIT_KEY,
             };
-            tables.write(side_by_side).unwrap();
-            [out.runs(), out.estimates(), out.summary()].map(|p| std::fs::read(p).unwrap())
+            tables.write_side_by_side(side_by_side).unwrap();
+            [out.runs(), out.estimates()].map(|p| std::fs::read(p).unwrap())
         };
         let apart = written("apart", false);
         assert_eq!(written("beside", true), apart);
@@ -328,15 +338,14 @@ mod tests {
         let (good, _) = batch(&dir, 0, &[0, 1]);
         let missing = dir.checkpoints().join("b-000009.runs.parquet");
         let runs_in = vec![good.files.runs.clone(), missing];
-        let tables = Tables {
+        let tables = UnitTables {
             runs_in: &runs_in,
             est_in: std::slice::from_ref(&good.files.estimates),
             out: &dir,
             scratch: &dir.checkpoints(),
-            predictions: &[],
             sort_by: &[],
         };
-        let err = tables.write(true).unwrap_err().to_string();
+        let err = tables.write_side_by_side(true).unwrap_err().to_string();
         assert!(err.contains("b-000009.runs.parquet"), "{err}");
         assert!(!dir.runs().exists());
     }

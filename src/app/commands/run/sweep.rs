@@ -33,7 +33,7 @@ use crate::model::lanes::Width;
 use crate::model::names::counted;
 use crate::model::polyfit::Fits;
 use crate::store::StoreError;
-use crate::store::assemble::write_run_tables;
+use crate::store::assemble::{write_run_summary, write_unit_tables};
 use crate::store::checkpoint::{self, Batch, Checkpointer, Limits, Scan};
 use crate::store::grid::{GridListing, PointCost};
 use crate::store::identity::ConfigIdentity;
@@ -206,6 +206,9 @@ struct Simulated {
     batches: Vec<Batch>,
     /// The summary's predicted spreads, if computed beside the units.
     predictions: Option<Vec<PredictedRow>>,
+    /// Whether `runs` and `estimates` are written already (while the predictions were still
+    /// being computed).
+    unit_tables_written: bool,
     units_run: usize,
     tasks_run: u64,
     steps: u64,
@@ -258,13 +261,10 @@ pub fn run_units(
     let predict = run.resumed.0 + pending.len() == run.units.len();
     let sim = simulate(&run, pending, announced_s, first_batch, predict, cancel)?;
     let interrupted = cancel.load(Ordering::SeqCst);
-    // With --only, the tables wait until every unit has its checkpoint.
     let missing_units = if interrupted {
         0
     } else {
-        run.units
-            .len()
-            .saturating_sub(checkpointed(&run.batches, &sim.batches) + sim.failed.len())
+        missing(&run, &sim.batches, sim.failed.len())
     };
     let failed_units = sim.failed.clone();
     let manifest = if interrupted || missing_units > 0 {
@@ -287,23 +287,42 @@ fn checkpointed(found: &[Batch], written: &[Batch]) -> usize {
     found.iter().chain(written).map(|b| b.units.len()).sum()
 }
 
+/// The units of the run with neither a checkpoint (found at the start or `written` since) nor a
+/// failure (`failed` of them): with `--only`, the tables wait until there are none.
+fn missing(run: &Run<'_>, written: &[Batch], failed: usize) -> usize {
+    run.units
+        .len()
+        .saturating_sub(checkpointed(&run.batches, written) + failed)
+}
+
+/// The checkpoint batches of the run: those found at the start, then those `written` since.
+fn all_batches(run: &Run<'_>, written: &[Batch]) -> Vec<Batch> {
+    run.batches.iter().chain(written).cloned().collect()
+}
+
+/// Says that the tables are being written: the final merge can take as long as a short sweep's
+/// simulation, so the user learns what happens after the last progress line.
+fn announce_tables(run: &Run<'_>) {
+    if !run.opts.quiet {
+        errln!("fogcal: writing the tables");
+    }
+}
+
 /// Writes the tables from the checkpoints (every unit that did not fail), then the manifest.
 fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
-    let batches: Vec<Batch> = run.batches.iter().chain(&sim.batches).cloned().collect();
+    let batches = all_batches(run, &sim.batches);
     let kept = checkpointed(&batches, &[]);
     let mut memory = sim.memory;
-    if !run.opts.quiet {
-        // The final merge can take as long as a short sweep's simulation: say what is happening
-        // after the last progress line.
-        errln!("fogcal: writing the tables");
+    if !sim.unit_tables_written {
+        announce_tables(run);
+        write_unit_tables(&run.dir, &batches).map_err(|e| storage_failure(e.into(), run, kept))?;
     }
     // Computed beside the units, unless this run was not expected to write the tables (or they
     // panicked there).
     let predictions = sim.predictions.unwrap_or_else(|| {
         summary_predictions_with(run.cfg, &mut run.fits.clone(), run.opts.lanes)
     });
-    write_run_tables(&run.dir, &batches, &predictions)
-        .map_err(|e| storage_failure(e.into(), run, kept))?;
+    write_run_summary(&run.dir, &predictions).map_err(|e| storage_failure(e.into(), run, kept))?;
     memory.record(100, MemoryStage::TablesWritten);
     let exp = &run.exps[0];
     let work = Work {
@@ -573,6 +592,12 @@ fn grid_lines(grid: &GridListing, stamp: &str) -> Vec<String> {
 /// Runs the `pending` units on the scheduler, checkpointing them in batches (the first numbered
 /// `first_batch`) as they finish, with progress; with `predict`, the summary's predicted spreads
 /// (issue 15) as one more task of the pool. A checkpoint that cannot be written stops the sweep.
+///
+/// Once every unit is in, the tables that need no predictions (`runs`, `estimates`) are written
+/// if they are due, while the pool may still be computing the predictions: on one thread they
+/// run after the units, and the merges then overlap them instead of waiting for them. (A Ctrl-C
+/// during the predictions then leaves those two tables without a summary or a manifest, as one
+/// during the summary would: the manifest, written last, marks a finished run.)
 fn simulate(
     run: &Run<'_>,
     pending: Vec<UnitNoise>,
@@ -604,7 +629,7 @@ fn simulate(
         max_units_in_flight: 0,
         lanes: run.opts.lanes,
     };
-    let pool = std::thread::scope(|s| {
+    let (pool, batches, last_write, unit_tables) = std::thread::scope(|s| {
         let exps = &run.exps;
         let (cfg, counters) = (run.cfg, &progress);
         let mut fits = run.fits.clone();
@@ -624,9 +649,14 @@ fn simulate(
         let worker = s.spawn(move || {
             scheduler::run_beside(exps, pending, options, cancel, counters, tx, predictions)
         });
-        loop {
+        // Until every unit is in (or, after Ctrl-C, the pool stops sending).
+        let mut received = 0;
+        while received < units_run {
             match rx.recv_timeout(Duration::from_millis(200)) {
-                Ok(result) => failed.extend(store_unit(run, &mut checkpoints, &result)),
+                Ok(result) => {
+                    received += 1;
+                    failed.extend(store_unit(run, &mut checkpoints, &result));
+                }
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
@@ -643,22 +673,35 @@ fn simulate(
             reporter.update(done, throughput::remaining_seconds(eta.steps, measured));
             memory.progress(done, tasks_total);
         }
-        worker.join().expect("scheduler thread")
+        // The units finished last (all of them after Ctrl-C) are written before anything else.
+        let (batches, last_write) = checkpoints.finish();
+        let due = write_error.is_none()
+            && last_write.is_ok()
+            && !cancel.load(Ordering::SeqCst)
+            && missing(run, &batches, failed.len()) == 0;
+        let unit_tables = due.then(|| {
+            announce_tables(run);
+            write_unit_tables(&run.dir, &all_batches(run, &batches))
+        });
+        let pool = worker.join().expect("scheduler thread");
+        (pool, batches, last_write, unit_tables)
     });
-    // The units finished last (all of them after Ctrl-C) are written before anything else.
-    let (batches, last_write) = checkpoints.finish();
     let predictions = pool.map_err(SweepError::from)?;
     reporter.finish();
     let tasks_run = progress.tasks_done.load(Ordering::Relaxed);
     memory.progress(resumed_tasks + tasks_run, tasks_total);
+    let kept = checkpointed(&run.batches, &batches);
     if let Some(e) = write_error.or(last_write.err()) {
-        let kept = checkpointed(&run.batches, &batches);
         return Err(storage_failure(e, run, kept).into());
+    }
+    if let Some(Err(e)) = unit_tables {
+        return Err(storage_failure(e.into(), run, kept).into());
     }
     Ok(Simulated {
         failed,
         batches,
         predictions,
+        unit_tables_written: unit_tables.is_some(),
         units_run,
         tasks_run,
         steps: progress.steps.load(Ordering::Relaxed),
