@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use crate::store::checkpoint::Batch;
 use crate::store::run_dir::{self, RunDir};
-use crate::store::tables::{self, PredictedRow, TableError};
+use crate::store::tables::{self, PredictedRow, SummaryRow, TableError};
 
 /// The unit key: the sort that puts interleaved batches' rows in unit order.
 const UNIT_KEY: &[&str] = &["sigma_index", "seed"];
@@ -32,13 +32,36 @@ pub fn write_run_tables(
     batches: &[Batch],
     predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
-    write_unit_tables(dir, batches)?;
-    write_run_summary(dir, predictions)
+    let statistics = write_unit_tables(dir, batches)?;
+    write_run_summary(dir, &statistics, predictions)
 }
 
-/// The first part of [`write_run_tables`]: `runs` and `estimates`, which need no predictions
-/// (`fogcal run` writes them while its predictions are still being computed).
-pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<(), TableError> {
+/// The summary's rows without their prediction columns: its statistics, computed from the
+/// `estimates` table [`write_unit_tables`] has written.
+#[derive(Debug, Clone)]
+pub struct SummaryStatistics(Vec<SummaryRow>);
+
+/// The first part of [`write_run_tables`], all that needs no predictions (`fogcal run` does it
+/// while its predictions may still be computed): `runs` and `estimates`, and the summary's
+/// statistics from the `estimates` just written.
+pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<SummaryStatistics, TableError> {
+    merge_unit_tables(dir, batches)?;
+    // merge_parquet has verified the estimates' content checksum as it wrote them.
+    tables::summary_of_verified(&dir.estimates(), &dir.summary()).map(SummaryStatistics)
+}
+
+/// The second part of [`write_run_tables`]: `summary`, its `statistics` from
+/// [`write_unit_tables`] and its prediction columns from `predictions`.
+pub fn write_run_summary(
+    dir: &RunDir,
+    statistics: &SummaryStatistics,
+    predictions: &[PredictedRow],
+) -> Result<(), TableError> {
+    tables::write_summary_of_rows(&dir.summary(), &statistics.0, predictions)
+}
+
+/// `runs` and `estimates` of the run in `dir`, merged from the checkpoint `batches`.
+fn merge_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<(), TableError> {
     let scratch = dir.checkpoints();
     if batches.is_empty() {
         let empty = dir.empty_checkpoint();
@@ -67,13 +90,6 @@ pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<(), TableErr
         sort_by: if interleaved { UNIT_KEY } else { &[] },
     }
     .write()
-}
-
-/// The second part of [`write_run_tables`]: `summary`, from the `estimates` table that
-/// [`write_unit_tables`] has just written (and verified) in `dir`.
-pub fn write_run_summary(dir: &RunDir, predictions: &[PredictedRow]) -> Result<(), TableError> {
-    // merge_parquet has verified the estimates' content checksum as it wrote them.
-    tables::write_summary_of_verified(&dir.estimates(), &dir.summary(), predictions)
 }
 
 /// The batches in the order of their first units, and whether any two of them interleave (a
@@ -105,7 +121,9 @@ pub fn write_tables(
         sort_by: &[],
     }
     .write()?;
-    write_run_summary(out, predictions)
+    // merge_parquet has verified the estimates' content checksum as it wrote them.
+    let statistics = tables::summary_of_verified(&out.estimates(), &out.summary())?;
+    tables::write_summary_of_rows(&out.summary(), &statistics, predictions)
 }
 
 /// Up to this many rows in the inputs of `runs` and `estimates` together, `runs` is merged on

@@ -97,8 +97,8 @@ pub use predicted::{
 };
 pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};
 pub use summary::{
-    SUMMARY_KEY, SummaryRow, read_summary, write_summary, write_summary_of_verified,
-    write_summary_rows, write_summary_with_predictions,
+    SUMMARY_KEY, SummaryRow, read_summary, summary_of_verified, write_summary,
+    write_summary_of_rows, write_summary_rows, write_summary_with_predictions,
 };
 
 #[cfg(test)]

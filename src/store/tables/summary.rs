@@ -325,15 +325,26 @@ pub fn write_summary_with_predictions(
     summarise(estimates, output, predictions, Verify::Content)
 }
 
-/// [`write_summary_with_predictions`] of an `estimates` file whose content checksum the caller
-/// has just verified ([`super::merge_parquet`] verifies what it writes): its schema is checked,
-/// its rows are not decoded a second time for the checksum.
-pub fn write_summary_of_verified(
-    estimates: &Path,
+/// The rows of the summary of an `estimates` file whose content checksum the caller has just
+/// verified ([`super::merge_parquet`] verifies what it writes; its schema is checked, its rows
+/// are not decoded a second time for the checksum), without their prediction columns: the
+/// statistics, which [`write_summary_of_rows`] then writes with the predictions (so that they
+/// can be computed before the predictions are ready). `output` is the summary's path, named in
+/// errors.
+pub fn summary_of_verified(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, TableError> {
+    compute_summary(estimates, output, Verify::SchemaOnly)
+}
+
+/// Writes the summary `rows` ([`summary_of_verified`]) to `output`, atomically, their
+/// prediction columns taken from `predictions` as in [`write_summary_with_predictions`].
+pub fn write_summary_of_rows(
     output: &Path,
+    rows: &[SummaryRow],
     predictions: &[super::PredictedRow],
 ) -> Result<(), TableError> {
-    summarise(estimates, output, predictions, Verify::SchemaOnly)
+    let mut df = summary_frame(output, rows)?;
+    super::predicted::insert_prediction_columns(output, &mut df, rows, predictions)?;
+    super::merge::sink_frame(output, df)
 }
 
 /// How much of the `estimates` file [`summarise`] checks before it groups the rows.
@@ -352,9 +363,7 @@ fn summarise(
     verify: Verify,
 ) -> Result<(), TableError> {
     let rows = compute_summary(estimates, output, verify)?;
-    let mut df = summary_frame(output, &rows)?;
-    super::predicted::insert_prediction_columns(output, &mut df, &rows, predictions)?;
-    super::merge::sink_frame(output, df)
+    write_summary_of_rows(output, &rows, predictions)
 }
 
 fn compute_summary(

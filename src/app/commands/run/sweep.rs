@@ -33,7 +33,7 @@ use crate::model::lanes::Width;
 use crate::model::names::counted;
 use crate::model::polyfit::Fits;
 use crate::store::StoreError;
-use crate::store::assemble::{write_run_summary, write_unit_tables};
+use crate::store::assemble::{SummaryStatistics, write_run_summary, write_unit_tables};
 use crate::store::checkpoint::{self, Batch, Checkpointer, Limits, Scan};
 use crate::store::grid::{GridListing, PointCost};
 use crate::store::identity::ConfigIdentity;
@@ -206,9 +206,9 @@ struct Simulated {
     batches: Vec<Batch>,
     /// The summary's predicted spreads, if computed beside the units.
     predictions: Option<Vec<PredictedRow>>,
-    /// Whether `runs` and `estimates` are written already (while the predictions were still
-    /// being computed).
-    unit_tables_written: bool,
+    /// The summary's statistics, if `runs` and `estimates` are written already (while the
+    /// predictions may still have been computed).
+    statistics: Option<SummaryStatistics>,
     units_run: usize,
     tasks_run: u64,
     steps: u64,
@@ -313,16 +313,21 @@ fn write_outputs(run: &Run<'_>, sim: Simulated) -> Result<Manifest, Error> {
     let batches = all_batches(run, &sim.batches);
     let kept = checkpointed(&batches, &[]);
     let mut memory = sim.memory;
-    if !sim.unit_tables_written {
-        announce_tables(run);
-        write_unit_tables(&run.dir, &batches).map_err(|e| storage_failure(e.into(), run, kept))?;
-    }
+    let statistics = match sim.statistics {
+        Some(statistics) => statistics,
+        None => {
+            announce_tables(run);
+            write_unit_tables(&run.dir, &batches)
+                .map_err(|e| storage_failure(e.into(), run, kept))?
+        }
+    };
     // Computed beside the units, unless this run was not expected to write the tables (or they
     // panicked there).
     let predictions = sim.predictions.unwrap_or_else(|| {
         summary_predictions_with(run.cfg, &mut run.fits.clone(), run.opts.lanes)
     });
-    write_run_summary(&run.dir, &predictions).map_err(|e| storage_failure(e.into(), run, kept))?;
+    write_run_summary(&run.dir, &statistics, &predictions)
+        .map_err(|e| storage_failure(e.into(), run, kept))?;
     memory.record(100, MemoryStage::TablesWritten);
     let exp = &run.exps[0];
     let work = Work {
@@ -593,9 +598,10 @@ fn grid_lines(grid: &GridListing, stamp: &str) -> Vec<String> {
 /// `first_batch`) as they finish, with progress; with `predict`, the summary's predicted spreads
 /// (issue 15) as one more task of the pool. A checkpoint that cannot be written stops the sweep.
 ///
-/// Once every unit is in, the tables that need no predictions (`runs`, `estimates`) are written
-/// if they are due, while the pool may still be computing the predictions: on one thread they
-/// run after the units, and the merges then overlap them instead of waiting for them. (A Ctrl-C
+/// Once every unit is in, what of the tables needs no predictions (`runs`, `estimates`, the
+/// summary's statistics) is written if the tables are due, while the pool may still be
+/// computing the predictions: on one thread they run after the units, and the merges then
+/// overlap them instead of waiting for them. (A Ctrl-C
 /// during the predictions then leaves those two tables without a summary or a manifest, as one
 /// during the summary would: the manifest, written last, marks a finished run.)
 fn simulate(
@@ -629,7 +635,7 @@ fn simulate(
         max_units_in_flight: 0,
         lanes: run.opts.lanes,
     };
-    let (pool, batches, last_write, unit_tables) = std::thread::scope(|s| {
+    let (pool, batches, last_write, statistics) = std::thread::scope(|s| {
         let exps = &run.exps;
         let (cfg, counters) = (run.cfg, &progress);
         let mut fits = run.fits.clone();
@@ -679,12 +685,12 @@ fn simulate(
             && last_write.is_ok()
             && !cancel.load(Ordering::SeqCst)
             && missing(run, &batches, failed.len()) == 0;
-        let unit_tables = due.then(|| {
+        let statistics = due.then(|| {
             announce_tables(run);
             write_unit_tables(&run.dir, &all_batches(run, &batches))
         });
         let pool = worker.join().expect("scheduler thread");
-        (pool, batches, last_write, unit_tables)
+        (pool, batches, last_write, statistics)
     });
     let predictions = pool.map_err(SweepError::from)?;
     reporter.finish();
@@ -694,14 +700,14 @@ fn simulate(
     if let Some(e) = write_error.or(last_write.err()) {
         return Err(storage_failure(e, run, kept).into());
     }
-    if let Some(Err(e)) = unit_tables {
-        return Err(storage_failure(e.into(), run, kept).into());
-    }
+    let statistics = statistics
+        .transpose()
+        .map_err(|e| storage_failure(e.into(), run, kept))?;
     Ok(Simulated {
         failed,
         batches,
         predictions,
-        unit_tables_written: unit_tables.is_some(),
+        statistics,
         units_run,
         tasks_run,
         steps: progress.steps.load(Ordering::Relaxed),
