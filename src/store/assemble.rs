@@ -45,23 +45,6 @@ pub struct SummaryStatistics(Vec<SummaryRow>);
 /// while its predictions may still be computed): `runs` and `estimates`, and the summary's
 /// statistics from the `estimates` just written.
 pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<SummaryStatistics, TableError> {
-    merge_unit_tables(dir, batches)?;
-    // merge_parquet has verified the estimates' content checksum as it wrote them.
-    tables::summary_of_verified(&dir.estimates(), &dir.summary()).map(SummaryStatistics)
-}
-
-/// The second part of [`write_run_tables`]: `summary`, its `statistics` from
-/// [`write_unit_tables`] and its prediction columns from `predictions`.
-pub fn write_run_summary(
-    dir: &RunDir,
-    statistics: &SummaryStatistics,
-    predictions: &[PredictedRow],
-) -> Result<(), TableError> {
-    tables::write_summary_of_rows(&dir.summary(), &statistics.0, predictions)
-}
-
-/// `runs` and `estimates` of the run in `dir`, merged from the checkpoint `batches`.
-fn merge_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<(), TableError> {
     let scratch = dir.checkpoints();
     if batches.is_empty() {
         let empty = dir.empty_checkpoint();
@@ -74,7 +57,7 @@ fn merge_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<(), TableError> 
             scratch: &scratch,
             sort_by: &[],
         }
-        .write();
+        .write_with_statistics();
         let _ = std::fs::remove_file(&empty.runs);
         let _ = std::fs::remove_file(&empty.estimates);
         return written;
@@ -89,7 +72,17 @@ fn merge_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<(), TableError> 
         scratch: &scratch,
         sort_by: if interleaved { UNIT_KEY } else { &[] },
     }
-    .write()
+    .write_with_statistics()
+}
+
+/// The second part of [`write_run_tables`]: `summary`, its `statistics` from
+/// [`write_unit_tables`] and its prediction columns from `predictions`.
+pub fn write_run_summary(
+    dir: &RunDir,
+    statistics: &SummaryStatistics,
+    predictions: &[PredictedRow],
+) -> Result<(), TableError> {
+    tables::write_summary_of_rows(&dir.summary(), &statistics.0, predictions)
 }
 
 /// The batches in the order of their first units, and whether any two of them interleave (a
@@ -113,17 +106,15 @@ pub fn write_tables(
     scratch: &Path,
     predictions: &[PredictedRow],
 ) -> Result<(), TableError> {
-    UnitTables {
+    let statistics = UnitTables {
         runs_in,
         est_in,
         out,
         scratch,
         sort_by: &[],
     }
-    .write()?;
-    // merge_parquet has verified the estimates' content checksum as it wrote them.
-    let statistics = tables::summary_of_verified(&out.estimates(), &out.summary())?;
-    tables::write_summary_of_rows(&out.summary(), &statistics, predictions)
+    .write_with_statistics()?;
+    write_run_summary(out, &statistics, predictions)
 }
 
 /// Up to this many rows in the inputs of `runs` and `estimates` together, `runs` is merged on
@@ -146,6 +137,14 @@ struct UnitTables<'a> {
 }
 
 impl UnitTables<'_> {
+    /// [`Self::write`], then the summary's statistics from the `estimates` written.
+    fn write_with_statistics(&self) -> Result<SummaryStatistics, TableError> {
+        self.write()?;
+        // merge_parquet has verified the estimates' content checksum as it wrote them.
+        tables::summary_of_verified(&self.out.estimates(), &self.out.summary())
+            .map(SummaryStatistics)
+    }
+
     /// Both tables, side by side up to [`SIDE_BY_SIDE_ROWS`]: the same bytes either way, each
     /// file being a function of its inputs alone.
     fn write(&self) -> Result<(), TableError> {

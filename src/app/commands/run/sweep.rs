@@ -601,9 +601,9 @@ fn grid_lines(grid: &GridListing, stamp: &str) -> Vec<String> {
 /// Once every unit is in, what of the tables needs no predictions (`runs`, `estimates`, the
 /// summary's statistics) is written if the tables are due, while the pool may still be
 /// computing the predictions: on one thread they run after the units, and the merges then
-/// overlap them instead of waiting for them. (A Ctrl-C
-/// during the predictions then leaves those two tables without a summary or a manifest, as one
-/// during the summary would: the manifest, written last, marks a finished run.)
+/// overlap them instead of waiting for them. (A Ctrl-C during the predictions then leaves those
+/// two tables without a summary or a manifest, as one during the summary would: the manifest,
+/// written last, marks a finished run.)
 fn simulate(
     run: &Run<'_>,
     pending: Vec<UnitNoise>,
