@@ -1,10 +1,11 @@
-//! Checkpoints: the partial tables of the finished units in `checkpoints/`, written in batches
-//! while the sweep runs, so that an interrupted run resumes where it stopped.
+//! Checkpoints: the rows of the finished units in `checkpoints/`, written in batches while the
+//! sweep runs, so that an interrupted run resumes where it stopped.
 //!
-//! A batch is a `runs` and an `estimates` file ([`RunDir::batch`], `b-NNNNNN`), each written
-//! atomically, the estimates last: its units are done when both exist. The [`Checkpointer`]
-//! gathers the units as they finish (each unit's rows converted and checked finite at once, so
-//! that a unit with a NaN fails alone) and hands a batch to its writer thread when it holds
+//! A batch is one file ([`RunDir::batch_file`], `b-NNNNNN.batch`, the format of
+//! [`crate::store::batch_file`]), written atomically: its units are done when it exists. The
+//! [`Checkpointer`] gathers the units as they finish (each unit's rows checked finite and
+//! encoded at once, so that a unit with a NaN fails alone) and hands a batch to its writer
+//! thread when it holds
 //! [`Limits::units`] units or its first unit finished [`Limits::age`] ago; the simulation
 //! never waits for a write unless a whole batch is still queued (then the writer is the
 //! bottleneck, and the bounded queue keeps the memory flat). A kill loses the units of the open
@@ -13,10 +14,12 @@
 //! tables' keys ([`records::rows`]).
 //!
 //! On resume every checkpoint is read back ([`scan`]): a batch whose file does not read back
-//! (truncated, overwritten, bad checksum), that lacks one of its two files, whose two files hold
-//! different units, or that holds a unit of no planned unit or of another checkpoint is removed
-//! and its units computed again. The per-unit checkpoints of fogcal before the batches
-//! (`u-SSSS-EEEEEE`) are read the same way, as batches of one unit, so such a run resumes.
+//! (truncated, overwritten, a hash or a record that does not match), or that holds a unit of no
+//! planned unit or of another checkpoint, is removed and its units computed again. The
+//! checkpoints of earlier versions of fogcal are read too, so that their runs resume: batches as
+//! a Parquet pair (`b-NNNNNN.runs.parquet` and `.estimates.parquet`: one that lacks one of its two
+//! files, or whose two files hold different units, is damaged) and, before the batches, one
+//! pair per unit (`u-SSSS-EEEEEE`, read as a batch of one unit).
 
 use std::collections::{BTreeMap, HashMap};
 use std::sync::mpsc::{self, Receiver, SyncSender};
@@ -26,13 +29,14 @@ use std::time::{Duration, Instant};
 use crate::config::Config;
 use crate::model::chain::{Chain, UnitOutcome};
 use crate::model::experiment::UnitNoise;
+use crate::store::batch_file::{self, BatchFile, BatchFileError, UnitRecord};
 use crate::store::error::StoreError;
 use crate::store::manifest::FailedUnit;
 use crate::store::records;
 use crate::store::run_dir::{
-    CheckpointFiles, CheckpointHalf, CheckpointName, RunDir, checkpoint_file,
+    CheckpointFiles, CheckpointKind, CheckpointName, RunDir, checkpoint_file,
 };
-use crate::store::tables::{self, TableError, UnitPart};
+use crate::store::tables::{self, TableError};
 
 /// The key that names a unit in messages, in `failed_units` and in `shard.json`, as `--only`
 /// takes it: `sigma=S,seed=N`, or `point=I,seed=N` in a sweep with axes (where a sigma names
@@ -75,18 +79,45 @@ fn id(u: &UnitNoise) -> UnitId {
 pub struct Batch {
     /// Its name (a batch, or a unit's checkpoint of fogcal before the batches).
     pub name: CheckpointName,
-    /// Its two files.
-    pub files: CheckpointFiles,
+    /// Its file or files.
+    pub files: BatchFiles,
     /// Its units, in plan order (at least one).
     pub units: Vec<UnitNoise>,
+}
+
+/// Where a checkpoint's rows are.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BatchFiles {
+    /// A batch file ([`crate::store::batch_file`]).
+    Records(std::path::PathBuf),
+    /// A Parquet pair, as fogcal wrote checkpoints before the batch files.
+    Parquet(CheckpointFiles),
+}
+
+impl BatchFiles {
+    /// Removes the files (a damaged checkpoint's).
+    fn remove(&self) {
+        match self {
+            Self::Records(path) => {
+                let _ = std::fs::remove_file(path);
+            }
+            Self::Parquet(files) => {
+                let _ = std::fs::remove_file(&files.runs);
+                let _ = std::fs::remove_file(&files.estimates);
+            }
+        }
+    }
 }
 
 /// What was wrong with a checkpoint found on resume.
 #[derive(Debug, thiserror::Error)]
 pub enum Damage {
-    /// A file does not read back.
+    /// A Parquet file does not read back.
     #[error("{0}")]
     Unreadable(Box<TableError>),
+    /// The batch file does not read back.
+    #[error("{0}")]
+    Corrupt(BatchFileError),
     /// One of the two files is missing (killed between the two writes, or removed).
     #[error("its {missing} file is missing")]
     HalfMissing {
@@ -106,6 +137,9 @@ pub struct Discarded {
     /// Its units that are recomputed (none of another checkpoint), as far as they could be read
     /// (none when neither file reads).
     pub units: Vec<UnitNoise>,
+    /// Whether its units could be read (not when no file of it reads back, or when it holds
+    /// another batch's): without, `units` is empty and its units are unknown.
+    pub known: bool,
     /// What was wrong with it.
     pub reason: Damage,
 }
@@ -129,14 +163,18 @@ pub struct Scan {
 /// do not read back (see the module's documentation).
 pub fn scan(dir: &RunDir, units: &[UnitNoise]) -> Scan {
     let planned: HashMap<UnitId, UnitNoise> = units.iter().map(|u| (id(u), *u)).collect();
-    let mut found: BTreeMap<CheckpointName, (bool, bool)> = BTreeMap::new();
+    // A batch file and a Parquet pair of the same name are two checkpoints (the second of a
+    // unit is discarded below).
+    let mut found: BTreeMap<(CheckpointName, bool), (bool, bool)> = BTreeMap::new();
     if let Ok(entries) = std::fs::read_dir(dir.checkpoints()) {
         for e in entries.filter_map(Result::ok) {
-            if let Some((name, half)) = checkpoint_file(&e.file_name().to_string_lossy()) {
-                let halves = found.entry(name).or_default();
-                match half {
-                    CheckpointHalf::Runs => halves.0 = true,
-                    CheckpointHalf::Estimates => halves.1 = true,
+            if let Some((name, kind)) = checkpoint_file(&e.file_name().to_string_lossy()) {
+                let parquet = kind != CheckpointKind::BatchFile;
+                let halves = found.entry((name, parquet)).or_default();
+                match kind {
+                    CheckpointKind::BatchFile => {}
+                    CheckpointKind::Runs => halves.0 = true,
+                    CheckpointKind::Estimates => halves.1 = true,
                 }
             }
         }
@@ -144,7 +182,7 @@ pub fn scan(dir: &RunDir, units: &[UnitNoise]) -> Scan {
     let mut scan = Scan {
         next_batch: found
             .keys()
-            .filter_map(|n| match n {
+            .filter_map(|(n, _)| match n {
                 CheckpointName::Batch(i) => Some(i + 1),
                 CheckpointName::Unit { .. } => None,
             })
@@ -153,18 +191,29 @@ pub fn scan(dir: &RunDir, units: &[UnitNoise]) -> Scan {
         ..Scan::default()
     };
     let mut claimed: HashMap<UnitId, CheckpointName> = HashMap::new();
-    for (name, halves) in found {
-        let files = dir.checkpoint_files(name);
-        match read_back(name, &files, halves, &planned, &claimed) {
-            Ok(batch) => {
-                claimed.extend(batch.units.iter().map(|u| (id(u), name)));
-                scan.batches.push(batch);
+    for ((name, parquet), halves) in found {
+        let (files, read) = if parquet {
+            let files = dir.checkpoint_files(name);
+            let read = read_parquet_pair(name, &files, halves, &planned, &claimed);
+            (BatchFiles::Parquet(files), read)
+        } else {
+            let CheckpointName::Batch(n) = name else {
+                unreachable!("only batches have batch files")
+            };
+            let path = dir.batch_file(n);
+            let read = read_batch_file(name, &path, &planned, &claimed);
+            (BatchFiles::Records(path), read)
+        };
+        match read {
+            Ok(units) => {
+                claimed.extend(units.iter().map(|u| (id(u), name)));
+                scan.batches.push(Batch { name, files, units });
             }
             Err((units, reason)) => {
-                let _ = std::fs::remove_file(&files.runs);
-                let _ = std::fs::remove_file(&files.estimates);
+                files.remove();
                 scan.discarded.push(Discarded {
                     name,
+                    known: !units.is_empty(),
                     units,
                     reason,
                 });
@@ -183,6 +232,78 @@ pub fn scan(dir: &RunDir, units: &[UnitNoise]) -> Scan {
         }
     }
     scan
+}
+
+/// Reads back the batch file `path` of checkpoint `name`, every record decoded: its units, or
+/// what is known of them and what is wrong with it.
+fn read_batch_file(
+    name: CheckpointName,
+    path: &std::path::Path,
+    planned: &HashMap<UnitId, UnitNoise>,
+    claimed: &HashMap<UnitId, CheckpointName>,
+) -> Result<Vec<UnitNoise>, (Vec<UnitNoise>, Damage)> {
+    let file = BatchFile::read(path).map_err(|e| (Vec::new(), Damage::Corrupt(e)))?;
+    if CheckpointName::Batch(file.number()) != name {
+        // Its own units are unknown: the file holds another batch's.
+        return Err((
+            Vec::new(),
+            Damage::Inconsistent(format!(
+                "it is the file of batch {}",
+                CheckpointName::Batch(file.number()).stem()
+            )),
+        ));
+    }
+    let ids: Vec<UnitId> = file.units().collect();
+    for i in 0..ids.len() {
+        if let Err(e) = file.unit(i) {
+            return Err((known(planned, &ids), Damage::Corrupt(e)));
+        }
+    }
+    consistent(name, &ids, planned, claimed)?;
+    Ok(known(planned, &ids))
+}
+
+/// The planned units among `ids`.
+fn known(planned: &HashMap<UnitId, UnitNoise>, ids: &[UnitId]) -> Vec<UnitNoise> {
+    ids.iter().filter_map(|i| planned.get(i).copied()).collect()
+}
+
+/// Whether the units `ids` of checkpoint `name` (read back, in plan order) can be a checkpoint
+/// of this run: some, all planned, none in another checkpoint, a unit's checkpoint holding its
+/// unit only.
+fn consistent(
+    name: CheckpointName,
+    ids: &[UnitId],
+    planned: &HashMap<UnitId, UnitNoise>,
+    claimed: &HashMap<UnitId, CheckpointName>,
+) -> Result<(), (Vec<UnitNoise>, Damage)> {
+    let inconsistent = |what: String| Err((known(planned, ids), Damage::Inconsistent(what)));
+    if ids.is_empty() {
+        return inconsistent("it holds no rows".into());
+    }
+    if let CheckpointName::Unit { sigma_index, seed } = name
+        && ids != [(sigma_index, seed)]
+    {
+        return inconsistent("it holds other units than the one it is named after".into());
+    }
+    if let Some(u) = ids.iter().find(|u| !planned.contains_key(u)) {
+        return inconsistent(format!(
+            "it holds unit (grid point {}, seed {}), which this run does not have",
+            u.0, u.1
+        ));
+    }
+    if let Some((u, other)) = ids
+        .iter()
+        .find_map(|u| claimed.get(u).map(|other| (u, other)))
+    {
+        return inconsistent(format!(
+            "unit (grid point {}, seed {}) is already in checkpoint {}",
+            u.0,
+            u.1,
+            other.stem()
+        ));
+    }
+    Ok(())
 }
 
 /// The units of a `runs` or `estimates` file, in the order of its rows: each unit's rows must
@@ -204,18 +325,16 @@ fn units_of(ids: impl Iterator<Item = UnitId>) -> Result<Vec<UnitId>, Damage> {
     Ok(units)
 }
 
-/// Reads back the checkpoint `name` (`halves`: which of its files exist): its batch, or what is
-/// known of its units and what is wrong with it.
-fn read_back(
+/// Reads back the Parquet pair `files` of checkpoint `name` (`halves`: which of its files
+/// exist): its units, or what is known of them and what is wrong with it.
+fn read_parquet_pair(
     name: CheckpointName,
     files: &CheckpointFiles,
     halves: (bool, bool),
     planned: &HashMap<UnitId, UnitNoise>,
     claimed: &HashMap<UnitId, CheckpointName>,
-) -> Result<Batch, (Vec<UnitNoise>, Damage)> {
-    let known = |ids: &[UnitId]| -> Vec<UnitNoise> {
-        ids.iter().filter_map(|i| planned.get(i).copied()).collect()
-    };
+) -> Result<Vec<UnitNoise>, (Vec<UnitNoise>, Damage)> {
+    let known = |ids: &[UnitId]| known(planned, ids);
     let runs = halves.0.then(|| {
         tables::read_runs(&files.runs)
             .map_err(|e| Damage::Unreadable(Box::new(e)))
@@ -242,46 +361,20 @@ fn read_back(
         }
         (None, None) => unreachable!("a checkpoint is found by one of its files"),
     };
-    let mut both = runs.clone();
-    both.extend(estimates.iter().filter(|u| !runs.contains(u)));
-    let inconsistent = |what: String| Err((known(&both), Damage::Inconsistent(what)));
     if runs != estimates {
-        return inconsistent(format!(
-            "its runs file holds {} units, its estimates file {}, not the same",
-            runs.len(),
-            estimates.len()
+        let mut both = runs.clone();
+        both.extend(estimates.iter().filter(|u| !runs.contains(u)));
+        return Err((
+            known(&both),
+            Damage::Inconsistent(format!(
+                "its runs file holds {} units, its estimates file {}, not the same",
+                runs.len(),
+                estimates.len()
+            )),
         ));
     }
-    if runs.is_empty() {
-        return inconsistent("it holds no rows".into());
-    }
-    if let CheckpointName::Unit { sigma_index, seed } = name
-        && runs != [(sigma_index, seed)]
-    {
-        return inconsistent("it holds other units than the one it is named after".into());
-    }
-    if let Some(u) = runs.iter().find(|u| !planned.contains_key(u)) {
-        return inconsistent(format!(
-            "it holds unit (grid point {}, seed {}), which this run does not have",
-            u.0, u.1
-        ));
-    }
-    if let Some((u, other)) = runs
-        .iter()
-        .find_map(|u| claimed.get(u).map(|other| (u, other)))
-    {
-        return inconsistent(format!(
-            "unit (grid point {}, seed {}) is already in checkpoint {}",
-            u.0,
-            u.1,
-            other.stem()
-        ));
-    }
-    Ok(Batch {
-        name,
-        files: files.clone(),
-        units: known(&runs),
-    })
+    consistent(name, &runs, planned, claimed)?;
+    Ok(known(&runs))
 }
 
 /// When the [`Checkpointer`] writes a batch.
@@ -313,16 +406,16 @@ impl Default for Limits {
 /// The batch being filled.
 struct Open {
     number: u32,
-    files: CheckpointFiles,
-    /// The units' parts, in plan order.
-    parts: BTreeMap<UnitId, (UnitNoise, UnitPart)>,
+    path: std::path::PathBuf,
+    /// The units' records, in plan order.
+    records: BTreeMap<UnitId, (UnitNoise, UnitRecord)>,
     since: Instant,
 }
 
 /// A batch handed to the writer thread.
 struct Job {
     batch: Batch,
-    parts: Vec<UnitPart>,
+    records: Vec<UnitRecord>,
 }
 
 /// Writes the finished units into checkpoint batches, on a thread of its own (see the module's
@@ -384,22 +477,28 @@ impl Checkpointer {
             self.next += 1;
             Open {
                 number,
-                files: self.dir.batch(number),
-                parts: BTreeMap::new(),
+                path: self.dir.batch_file(number),
+                records: BTreeMap::new(),
                 since: Instant::now(),
             }
         });
         let (run_rows, est_rows) = records::rows(exp, cfg, u, passes);
-        let part = UnitPart::new(&open.files.runs, &open.files.estimates, run_rows, est_rows);
-        let failed = match part {
-            Ok(part) => {
-                open.parts.insert(id(u), (*u, part));
-                None
-            }
+        let failed = match tables::check_unit_rows(&open.path, &run_rows, &est_rows) {
             // A non-finite result fails its unit, never the batch.
             Err(e) => Some(FailedUnit::new(cfg, u, format!("non-finite result: {e}"))),
+            Ok(()) => match UnitRecord::new(u, &run_rows, &est_rows) {
+                Ok(record) => {
+                    open.records.insert(id(u), (*u, record));
+                    None
+                }
+                Err(e) => Some(FailedUnit::new(
+                    cfg,
+                    u,
+                    format!("cannot checkpoint it: {e}"),
+                )),
+            },
         };
-        if open.parts.len() >= self.limits.units {
+        if open.records.len() >= self.limits.units {
             self.submit();
         }
         failed
@@ -459,19 +558,20 @@ impl Checkpointer {
         let Some(open) = self.open.take() else {
             return;
         };
-        if open.parts.is_empty() {
+        if open.records.is_empty() {
             // Only failed units: the number is reused by the next batch.
             self.next = open.number;
             return;
         }
-        let (units, parts): (Vec<UnitNoise>, Vec<UnitPart>) = open.parts.into_values().unzip();
+        let (units, records): (Vec<UnitNoise>, Vec<UnitRecord>) =
+            open.records.into_values().unzip();
         let job = Job {
             batch: Batch {
                 name: CheckpointName::Batch(open.number),
-                files: open.files,
+                files: BatchFiles::Records(open.path),
                 units,
             },
-            parts,
+            records,
         };
         if let Some(jobs) = &self.jobs {
             // The writer ends only when `jobs` is dropped, so the send fails only if it panicked.
@@ -488,15 +588,17 @@ fn write_jobs(queue: &Receiver<Job>, done: &mpsc::Sender<Result<Batch, StoreErro
         if failed {
             continue;
         }
-        let files = &job.batch.files;
-        let parts: Vec<&UnitPart> = job.parts.iter().collect();
-        let result = match tables::write_parts(&files.runs, &files.estimates, &parts) {
+        let BatchFiles::Records(path) = &job.batch.files else {
+            unreachable!("the checkpointer writes batch files")
+        };
+        let CheckpointName::Batch(number) = job.batch.name else {
+            unreachable!("the checkpointer writes batches")
+        };
+        let bytes = batch_file::encode(number, &job.records);
+        let result = match tables::write_bytes_atomic(path, &bytes) {
             Ok(()) => Ok(job.batch),
             Err(e) => {
                 failed = true;
-                // The runs file may be complete: without its estimates it is no checkpoint.
-                let _ = std::fs::remove_file(&files.runs);
-                let _ = std::fs::remove_file(&files.estimates);
                 Err(StoreError::Checkpoint(e))
             }
         };

@@ -5,7 +5,8 @@
 //! - [`identity`] and [`prepare`]: the configuration's hash, `sweep.json`, and opening a folder
 //!   for a run (`--resume`, `--force`); [`grid`]: the grid points and their costs that
 //!   `sweep.json` and the manifest list;
-//! - [`records`] and [`checkpoint`]: a finished unit as table rows, and its checkpoint files;
+//! - [`records`], [`checkpoint`] and [`batch_file`]: a finished unit as table rows, its
+//!   checkpoint batches, and the format of their files;
 //! - [`assemble`]: the final tables from checkpoints or shard tables;
 //! - [`manifest`]: `manifest.json`, written last and read back as a type;
 //! - [`shard`] and [`merge`]: the files of the shards of a sweep, and their merge;
@@ -19,6 +20,7 @@
 //! name, the Slurm job ids) and report what the store returns.
 
 pub mod assemble;
+pub mod batch_file;
 pub mod checkpoint;
 pub mod command_folder;
 pub mod error;

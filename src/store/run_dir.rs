@@ -5,8 +5,10 @@
 //!   fogcal.lock                         lock()            host and pid of the run writing here (crate::store::lock)
 //!   sweep.json                          sweep_stamp()     {config_hash, config_toml}: written first
 //!   checkpoints/                        checkpoints()
-//!     b-NNNNNN.runs.parquet             batch(n)          one pair per batch of finished units
-//!     b-NNNNNN.estimates.parquet                          (NNNNNN = the batch's number)
+//!     b-NNNNNN.batch                    batch_file(n)     one file per batch of finished units
+//!                                                         (NNNNNN = the batch's number)
+//!     b-NNNNNN.runs.parquet             batch(n)          a batch as fogcal wrote them before
+//!     b-NNNNNN.estimates.parquet                          the batch files: one Parquet pair
 //!     u-SSSS-EEEEEE.runs.parquet        checkpoint(s, e)  one pair per unit: runs of fogcal before
 //!     u-SSSS-EEEEEE.estimates.parquet                     the batches (SSSS = grid point, EEEEEE = seed)
 //!   runs.parquet                        runs()            when the sweep is complete
@@ -34,8 +36,10 @@ use crate::store::shard::Shard;
 
 /// `sweep.json`: the configuration hash and text of the run in the folder.
 pub const SWEEP_STAMP: &str = "sweep.json";
-/// `checkpoints/`: one pair of partial tables per batch of finished units.
+/// `checkpoints/`: one file per batch of finished units.
 pub const CHECKPOINTS: &str = "checkpoints";
+/// The end of a batch file's name: `b-NNNNNN.batch`.
+const BATCH_FILE_SUFFIX: &str = ".batch";
 /// The `runs` table of a finished run.
 pub const RUNS: &str = "runs.parquet";
 /// The `estimates` table of a finished run.
@@ -112,24 +116,28 @@ impl CheckpointName {
     }
 }
 
-/// Which of a checkpoint's two files a name is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CheckpointHalf {
-    /// `STEM.runs.parquet`.
+/// What a file of a checkpoint is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum CheckpointKind {
+    /// `b-NNNNNN.batch`: a whole batch, both tables ([`crate::store::batch_file`]).
+    BatchFile,
+    /// `STEM.runs.parquet`: the `runs` half of a Parquet pair (fogcal before the batch files).
     Runs,
-    /// `STEM.estimates.parquet`.
+    /// `STEM.estimates.parquet`: the `estimates` half of a Parquet pair.
     Estimates,
 }
 
-/// The checkpoint and half that `name`, a file name in `checkpoints/`, belongs to; `None` for
+/// The checkpoint and kind of file that `name`, a file name in `checkpoints/`, is; `None` for
 /// any other file (temporary files, merge scratch files, the empty tables).
-pub fn checkpoint_file(name: &str) -> Option<(CheckpointName, CheckpointHalf)> {
-    let (stem, half) = if let Some(stem) = name.strip_suffix(".runs.parquet") {
-        (stem, CheckpointHalf::Runs)
+pub fn checkpoint_file(name: &str) -> Option<(CheckpointName, CheckpointKind)> {
+    let (stem, kind) = if let Some(stem) = name.strip_suffix(BATCH_FILE_SUFFIX) {
+        (stem, CheckpointKind::BatchFile)
+    } else if let Some(stem) = name.strip_suffix(".runs.parquet") {
+        (stem, CheckpointKind::Runs)
     } else {
         (
             name.strip_suffix(".estimates.parquet")?,
-            CheckpointHalf::Estimates,
+            CheckpointKind::Estimates,
         )
     };
     let number = |digits: &str, width: usize| {
@@ -140,6 +148,9 @@ pub fn checkpoint_file(name: &str) -> Option<(CheckpointName, CheckpointHalf)> {
     let parsed = if let Some(n) = stem.strip_prefix("b-") {
         CheckpointName::Batch(number(n, 6)?)
     } else {
+        if kind == CheckpointKind::BatchFile {
+            return None;
+        }
         let (s, e) = stem.strip_prefix("u-")?.split_once('-')?;
         CheckpointName::Unit {
             sigma_index: number(s, 4)?,
@@ -147,7 +158,7 @@ pub fn checkpoint_file(name: &str) -> Option<(CheckpointName, CheckpointHalf)> {
         }
     };
     // Only the spelling the writer uses: a file renamed by hand is not a checkpoint.
-    (parsed.stem() == stem).then_some((parsed, half))
+    (parsed.stem() == stem).then_some((parsed, kind))
 }
 
 /// An output folder of `fogcal run` (or of one shard, or of `fogcal merge`): the paths of
@@ -184,7 +195,16 @@ impl RunDir {
         self.checkpoint_files(CheckpointName::Unit { sigma_index, seed })
     }
 
-    /// The files of batch number `index`.
+    /// The file of batch number `index`.
+    pub fn batch_file(&self, index: u32) -> PathBuf {
+        self.checkpoints().join(format!(
+            "{}{BATCH_FILE_SUFFIX}",
+            CheckpointName::Batch(index).stem()
+        ))
+    }
+
+    /// The Parquet pair of batch number `index`, as fogcal wrote batches before the batch
+    /// files.
     pub fn batch(&self, index: u32) -> CheckpointFiles {
         self.checkpoint_files(CheckpointName::Batch(index))
     }
@@ -310,6 +330,7 @@ mod tests {
                 estimates: p("/r/checkpoints/u-0003-000012.estimates.parquet"),
             }
         );
+        assert_eq!(d.batch_file(7), p("/r/checkpoints/b-000007.batch"));
         assert_eq!(d.batch(7).runs, p("/r/checkpoints/b-000007.runs.parquet"));
         assert_eq!(
             d.empty_checkpoint().estimates,
@@ -357,11 +378,17 @@ mod tests {
         ] {
             assert_eq!(
                 checkpoint_file(&name(&files.runs)),
-                Some((stem, CheckpointHalf::Runs))
+                Some((stem, CheckpointKind::Runs))
             );
             assert_eq!(
                 checkpoint_file(&name(&files.estimates)),
-                Some((stem, CheckpointHalf::Estimates))
+                Some((stem, CheckpointKind::Estimates))
+            );
+        }
+        for n in [0, 17, 1_234_567] {
+            assert_eq!(
+                checkpoint_file(&name(&d.batch_file(n))),
+                Some((CheckpointName::Batch(n), CheckpointKind::BatchFile))
             );
         }
         for other in [
@@ -371,6 +398,9 @@ mod tests {
             "b-00000x.runs.parquet".into(),
             "u-0001-000002.summary.parquet".into(),
             "merge-runs-40-00002.parquet".into(),
+            "u-0001-000002.batch".into(),
+            "b-1.batch".into(),
+            ".b-000001.batch.tmp-12-0".into(),
         ] {
             assert_eq!(checkpoint_file(&other), None, "{other}");
         }

@@ -140,12 +140,13 @@ fn issue5_shards_for_1_2_3_7_merge_to_exactly_the_unsharded_tables() {
         text(&o.stderr)
     );
     assert_eq!(std::fs::read(&shard_json).unwrap(), before);
-    // An interrupted shard (here: a checkpoint batch lost, shard.json gone) resumes.
+    // An interrupted shard (here: a checkpoint batch damaged, shard.json gone) resumes.
     std::fs::remove_file(&shard_json).unwrap();
     let shard_dir = out.join("shards/1-of-3");
     let batches = checkpoints(&shard_dir);
     let kept = checkpointed_units(&shard_dir) - batches[0].units.len();
-    std::fs::remove_file(&batches[0].estimates).unwrap();
+    let bytes = std::fs::read(&batches[0].file).unwrap();
+    std::fs::write(&batches[0].file, &bytes[..bytes.len() / 3]).unwrap();
     let o = assert_ok(
         fogcal_output([
             OsStr::new("run"),
@@ -169,7 +170,11 @@ fn issue5_shards_for_1_2_3_7_merge_to_exactly_the_unsharded_tables() {
         "{}",
         text(&o.stderr)
     );
-    assert!(text(&o.stderr).contains("is damaged (its estimates file is missing)"));
+    assert!(
+        text(&o.stderr).contains("is damaged ("),
+        "{}",
+        text(&o.stderr)
+    );
     assert_ok(merge(&out), "merge after the resumed shard");
     assert_same_tables(&tables(&out), &expected, "resumed shard");
 }

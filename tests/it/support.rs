@@ -6,6 +6,7 @@ use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitStatus, Output};
 
+use fogcal::store::batch_file::BatchFile;
 use fogcal::store::tables::{
     EstimateRow, RunRow, SummaryRow, read_estimates, read_runs, read_summary,
 };
@@ -240,47 +241,49 @@ pub fn table_bytes(dir: &Path) -> Vec<Vec<u8>> {
         .collect()
 }
 
-/// A complete checkpoint in `out/checkpoints/` (a batch of units, or one unit's of fogcal before
-/// the batches): both files, and its units (grid point, seed) in row order.
+/// A complete checkpoint batch in `out/checkpoints/` (`b-NNNNNN.batch`): its file and its
+/// units (grid point, seed) in plan order.
 #[derive(Debug, Clone)]
 pub struct Checkpoint {
-    pub runs: PathBuf,
-    pub estimates: PathBuf,
+    pub file: PathBuf,
     pub units: Vec<(u32, u32)>,
 }
 
-/// The complete checkpoints of `out`, by file name (a file that does not read is left out).
+/// The complete checkpoint batches of `out`, by file name (a file that does not read is left
+/// out).
 pub fn checkpoints(out: &Path) -> Vec<Checkpoint> {
     let dir = out.join("checkpoints");
     let Ok(entries) = std::fs::read_dir(&dir) else {
         return Vec::new();
     };
-    let mut stems: Vec<String> = entries
+    let mut names: Vec<String> = entries
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("b-") || n.starts_with("u-"))
-        .filter_map(|n| n.strip_suffix(".estimates.parquet").map(str::to_string))
+        .filter(|n| n.starts_with("b-") && n.ends_with(".batch"))
         .collect();
-    stems.sort();
-    stems
+    names.sort();
+    names
         .into_iter()
-        .filter_map(|stem| {
-            let runs = dir.join(format!("{stem}.runs.parquet"));
-            let estimates = dir.join(format!("{stem}.estimates.parquet"));
-            let rows = read_estimates(&estimates).ok()?;
-            if !runs.exists() {
-                return None;
-            }
-            let mut units: Vec<(u32, u32)> = Vec::new();
-            for r in rows {
-                if units.last() != Some(&(r.sigma_index, r.seed)) {
-                    units.push((r.sigma_index, r.seed));
-                }
-            }
-            Some(Checkpoint {
-                runs,
-                estimates,
-                units,
-            })
+        .filter_map(|name| {
+            let file = dir.join(name);
+            let units = BatchFile::read(&file).ok()?.units().collect();
+            Some(Checkpoint { file, units })
+        })
+        .collect()
+}
+
+/// A unit's rows in a checkpoint batch: (grid point, seed), its runs, its estimates.
+pub type UnitRows = ((u32, u32), Vec<RunRow>, Vec<EstimateRow>);
+
+/// The rows of checkpoint batch `file`, unit by unit.
+pub fn batch_rows(file: &Path) -> Vec<UnitRows> {
+    let batch = BatchFile::read(file).unwrap();
+    let units: Vec<(u32, u32)> = batch.units().collect();
+    units
+        .into_iter()
+        .enumerate()
+        .map(|(i, id)| {
+            let (runs, estimates) = batch.unit(i).unwrap();
+            (id, runs, estimates)
         })
         .collect()
 }

@@ -16,12 +16,15 @@ use fogcal::model::calibration::Solver;
 use fogcal::model::coefficients::Quantity;
 use fogcal::model::experiment::Experiment;
 use fogcal::model::spec::Method;
-use fogcal::store::tables::{EstimateRow, SummaryRow, read_estimates, read_runs, read_summary};
+use fogcal::store::batch_file::BatchFile;
+use fogcal::store::tables::{
+    EstimateRow, SummaryRow, read_estimates, read_runs, read_summary, write_estimates, write_runs,
+};
 
 use crate::support::{
-    SMOKE, SMOKE_SIGMAS, Tables, assert_same_tables, checkpointed_units, checkpoints, fogcal,
-    fogcal_fails, fogcal_ok, manifest, run_sweep, smoke_with, table_bytes, tables, tempdir, text,
-    without_slurm_array,
+    SMOKE, SMOKE_SIGMAS, Tables, assert_same_tables, batch_rows, checkpointed_units, checkpoints,
+    fogcal, fogcal_fails, fogcal_ok, manifest, run_sweep, smoke_with, table_bytes, tables, tempdir,
+    text, without_slurm_array,
 };
 
 fn u64_field(m: &serde_json::Value, key: &str) -> u64 {
@@ -111,6 +114,9 @@ fn assert_no_partial_tables(dir: &Path) -> (usize, usize) {
             };
             let rows = rows.unwrap_or_else(|e| panic!("a partial table: {e}"));
             assert!(rows > 0, "{} has no rows", p.display());
+            tables += 1;
+        } else if name.ends_with(".batch") {
+            BatchFile::read(&p).unwrap_or_else(|e| panic!("a partial checkpoint: {e}"));
             tables += 1;
         } else if name == "fogcal.lock" {
             // A killed run leaves its lock, which names its host and (dead) pid; the next run
@@ -316,7 +322,7 @@ fn assert_resumed_equals_uninterrupted(work: &Path, stopped: &Interrupted, resum
     );
     assert_same_tables(&resumed, &tables(&reference), "resumed vs uninterrupted");
     let (n_tables, _) = assert_no_partial_tables(&stopped.out);
-    assert_eq!(n_tables, 2 * checkpoints(&stopped.out).len() + 3);
+    assert_eq!(n_tables, checkpoints(&stopped.out).len() + 3);
     assert_eq!(checkpointed_units(&stopped.out) as u64, stopped.units);
 }
 
@@ -338,8 +344,8 @@ fn issue_3_sigint_then_resume_equals_an_uninterrupted_run() {
     assert_eq!(tmp, 0, "temporary files left after SIGINT");
     assert_eq!(
         n_tables,
-        2 * checkpoints(&stopped.out).len(),
-        "only complete checkpoint pairs"
+        checkpoints(&stopped.out).len(),
+        "only complete checkpoint batches"
     );
     assert!(
         checkpoints(&stopped.out).len() >= 2,
@@ -385,17 +391,18 @@ fn issue_3_sigkill_then_resume_equals_an_uninterrupted_run() {
     );
     assert!(!stopped.out.join("manifest.json").exists());
 
-    // What a kill at an unlucky moment leaves, made sure of: a batch killed between its two
-    // files, and a batch killed while being written (a truncated temporary file).
+    // What a kill at an unlucky moment leaves, made sure of: a batch killed while being
+    // written (a truncated temporary file); and what a failing disk may leave, a truncated
+    // batch.
     let ckpt = stopped.out.join("checkpoints");
     let complete = checkpoints(&stopped.out);
-    std::fs::remove_file(&complete[0].estimates).unwrap();
+    let bytes = std::fs::read(&complete[0].file).unwrap();
+    std::fs::write(&complete[0].file, &bytes[..bytes.len() - 1]).unwrap();
     stopped.checkpointed -= complete[0].units.len();
-    let bytes = std::fs::read(&complete[1].estimates).unwrap();
-    let tmp_name = format!(".{}.tmp-999999-0", name_of(&complete[1].estimates));
+    let bytes = std::fs::read(&complete[1].file).unwrap();
+    let tmp_name = format!(".{}.tmp-999999-0", name_of(&complete[1].file));
     std::fs::write(ckpt.join(&tmp_name), &bytes[..bytes.len() / 2]).unwrap();
     assert_eq!(checkpointed_units(&stopped.out), stopped.checkpointed);
-    assert_no_partial_tables(&stopped.out);
 
     let t = Instant::now();
     let resumed = fogcal_ok([
@@ -406,16 +413,14 @@ fn issue_3_sigkill_then_resume_equals_an_uninterrupted_run() {
         OsStr::new("--resume"),
         OsStr::new("--quiet"),
     ]);
-    // The batch without its estimates is named, removed and its units recomputed.
+    // The truncated batch is named, removed and its units recomputed.
     let err = text(&resumed.stderr);
-    let stem = name_of(&complete[0].runs).replace(".runs.parquet", "");
+    let stem = name_of(&complete[0].file).replace(".batch", "");
     assert!(
-        err.contains(&format!(
-            "checkpoint {stem} is damaged (its estimates file is missing)"
-        )) && err.contains("recomputing"),
+        err.contains(&format!("checkpoint {stem} is damaged (")) && err.contains("truncated"),
         "{err}"
     );
-    assert!(!complete[0].runs.exists());
+    assert!(!complete[0].file.exists());
     // The killed writer's temporary file (its pid 999999 is not running) is cleaned up.
     assert!(
         !ckpt.join(&tmp_name).exists(),
@@ -1225,17 +1230,17 @@ fn issue_6_corrupted_checkpoints_are_detected_on_resume_and_recomputed() {
     let batches = checkpoints(&out);
     assert!(batches.len() >= 6, "{batches:?}");
     assert_eq!(checkpointed_units(&out), 12);
-    // A truncated runs file; bytes flipped in the middle of an estimates file (both still look
-    // like files); an estimates file replaced by another batch's (a valid file of other units).
-    let bytes = std::fs::read(&batches[0].runs).unwrap();
-    std::fs::write(&batches[0].runs, &bytes[..bytes.len() / 2]).unwrap();
-    let mut bytes = std::fs::read(&batches[1].estimates).unwrap();
+    // A truncated batch; bytes flipped in the middle of one (both still look like files); a
+    // batch replaced by another (a valid file of other units).
+    let bytes = std::fs::read(&batches[0].file).unwrap();
+    std::fs::write(&batches[0].file, &bytes[..bytes.len() / 2]).unwrap();
+    let mut bytes = std::fs::read(&batches[1].file).unwrap();
     let mid = bytes.len() / 2;
     for b in &mut bytes[mid..mid + 8] {
         *b ^= 0x5a;
     }
-    std::fs::write(&batches[1].estimates, &bytes).unwrap();
-    std::fs::copy(&batches[3].estimates, &batches[2].estimates).unwrap();
+    std::fs::write(&batches[1].file, &bytes).unwrap();
+    std::fs::copy(&batches[3].file, &batches[2].file).unwrap();
     let damaged: usize = batches[..3].iter().map(|b| b.units.len()).sum();
     let resumed = fogcal_ok([
         OsStr::new("run"),
@@ -1245,20 +1250,23 @@ fn issue_6_corrupted_checkpoints_are_detected_on_resume_and_recomputed() {
         OsStr::new("--resume"),
     ]);
     let err = text(&resumed.stderr);
+    assert!(
+        err.contains("it is the file of batch b-000003"),
+        "the copied batch: {err}"
+    );
     let key = |(point, seed): (u32, u32)| {
         format!("sigma={:e},seed={seed}", SMOKE_SIGMA_VALUES[point as usize])
     };
     for (i, b) in batches[..3].iter().enumerate() {
-        let stem = name_of(&b.runs).replace(".runs.parquet", "");
+        let stem = name_of(&b.file).replace(".batch", "");
         let line = err
             .lines()
             .find(|l| l.contains(&format!("checkpoint {stem} is damaged")))
             .unwrap_or_else(|| panic!("batch {i} ({stem}) is not reported:\n{err}"));
         assert!(line.contains("recomputing"), "{line}");
-        // Every unit recomputed is named (the units of batch 3 are not: they are resumed).
-        for u in &b.units {
-            assert!(line.contains(&key(*u)), "{line}");
-        }
+        // No unit of them can be read (the file holds nothing or another batch's units): the
+        // units recomputed are unknown; those of batch 3 are resumed, not named.
+        assert!(line.contains("unknown"), "{line}");
         for u in &batches[3].units {
             assert!(!line.contains(&key(*u)), "{line}");
         }
@@ -1329,19 +1337,31 @@ fn issue_18_many_short_units_share_few_checkpoint_files_and_the_tables_do_not_ch
 }
 
 #[test]
-fn issue_18_a_folder_of_per_unit_checkpoints_resumes() {
-    // fogcal before the batches wrote one pair per unit, u-SSSS-EEEEEE: the same files as a
-    // batch of one unit, under the unit's name.
+fn issue_18_a_folder_of_parquet_checkpoints_resumes() {
+    // fogcal before the batch files wrote a batch as a Parquet pair, b-NNNNNN, and before the
+    // batches one pair per unit, u-SSSS-EEEEEE (the same files as a batch of one unit, under
+    // the unit's name): a folder of both, as the writer of those tables leaves them.
     let work = tempdir();
     let out = work.path().join("old");
     run_with_batches(Path::new(SMOKE), &out, 1, &[]);
     let expected = tables(&out);
     let ckpt = out.join("checkpoints");
-    for b in checkpoints(&out) {
-        let (point, seed) = b.units[0];
-        let stem = format!("u-{point:04}-{seed:06}");
-        std::fs::rename(&b.runs, ckpt.join(format!("{stem}.runs.parquet"))).unwrap();
-        std::fs::rename(&b.estimates, ckpt.join(format!("{stem}.estimates.parquet"))).unwrap();
+    let mut batches = checkpoints(&out);
+    assert_eq!(batches.len(), 12);
+    // The first nine units (in plan order) as per-unit pairs, the last three as batch pairs.
+    batches.sort_by_key(|b| b.units.clone());
+    for (i, b) in batches.iter().enumerate() {
+        let [(id, runs, estimates)] = &batch_rows(&b.file)[..] else {
+            panic!("one unit per batch")
+        };
+        let stem = if i < 9 {
+            format!("u-{:04}-{:06}", id.0, id.1)
+        } else {
+            format!("b-{i:06}")
+        };
+        write_runs(&ckpt.join(format!("{stem}.runs.parquet")), runs).unwrap();
+        write_estimates(&ckpt.join(format!("{stem}.estimates.parquet")), estimates).unwrap();
+        std::fs::remove_file(&b.file).unwrap();
     }
     for t in ["runs", "estimates", "summary"] {
         std::fs::remove_file(out.join(format!("{t}.parquet"))).unwrap();
@@ -1349,13 +1369,16 @@ fn issue_18_a_folder_of_per_unit_checkpoints_resumes() {
     std::fs::remove_file(out.join("manifest.json")).unwrap();
     // Two old checkpoints lost: those units are recomputed into a new batch.
     std::fs::remove_file(ckpt.join("u-0000-000001.estimates.parquet")).unwrap();
-    std::fs::remove_file(ckpt.join("u-0002-000003.runs.parquet")).unwrap();
+    std::fs::remove_file(ckpt.join("u-0001-000003.runs.parquet")).unwrap();
     let resumed = run_sweep(Path::new(SMOKE), &out, &["--resume"]);
     let err = text(&resumed.stderr);
     assert!(err.contains("checkpoint u-0000-000001 is damaged"), "{err}");
     assert_eq!(u64_field(&manifest(&out), "units_resumed"), 10);
     assert_eq!(u64_field(&manifest(&out), "units_run"), 2);
-    assert!(ckpt.join("b-000000.estimates.parquet").exists());
+    // The recomputed units in a batch file numbered after the old batches.
+    assert_eq!(checkpoints(&out).len(), 1);
+    assert!(ckpt.join("b-000012.batch").exists());
+    assert!(ckpt.join("b-000011.estimates.parquet").exists());
     assert_same_tables(
         &expected,
         &tables(&out),
@@ -1371,14 +1394,8 @@ fn issue_6_only_reruns_one_unit_and_the_tables_wait_for_the_rest() {
     let ckpt: Vec<_> = std::fs::read_dir(out.join("checkpoints"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".parquet"))
         .collect();
-    let mut ckpt = ckpt;
-    ckpt.sort();
-    assert_eq!(
-        ckpt,
-        ["b-000000.estimates.parquet", "b-000000.runs.parquet"]
-    );
+    assert_eq!(ckpt, ["b-000000.batch"]);
     assert_eq!(checkpoints(&out)[0].units, [(1, 2)]);
     assert!(!out.join("runs.parquet").exists() && !out.join("manifest.json").exists());
     // An unknown unit is named.
@@ -1483,7 +1500,7 @@ fn issue_6_a_full_disk_keeps_the_checkpoints_and_resume_finishes_the_run() {
         let (complete_tables, _) = assert_no_partial_tables(&out);
         assert_eq!(
             complete_tables,
-            2 * checkpoints(&out).len(),
+            checkpoints(&out).len(),
             "only the checkpoints are tables"
         );
 

@@ -116,6 +116,17 @@ pub enum TableError {
         detail: String,
     },
 
+    /// A checkpoint batch that read back when the run started no longer does.
+    #[error(
+        "{detail}; run the same command with --resume: the damaged checkpoint is removed and its units are computed again"
+    )]
+    Checkpoint {
+        /// The checkpoint.
+        path: PathBuf,
+        /// What is wrong with it, naming it.
+        detail: String,
+    },
+
     /// A non-nullable column holds a null.
     #[error("column `{column}` of `{}` has a null at row {row} but may not hold nulls; the file is damaged or foreign: regenerate it", path.display())]
     UnexpectedNull {

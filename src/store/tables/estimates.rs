@@ -8,8 +8,9 @@ use polars::prelude::*;
 use super::TableError;
 use super::frame::{
     ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
-    write_frame,
+    stacked_frame, write_frame,
 };
+use super::merge::{MERGED_ROW_GROUP_ROWS, sink_frame};
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
 use crate::model::names::Named;
@@ -91,6 +92,16 @@ pub(crate) const SPEC: &[ColumnSpec] = &[
 /// (`rel_error` may be `None`, stored as null).
 pub fn write_estimates(path: &Path, rows: &[EstimateRow]) -> Result<(), TableError> {
     write_frame(path, &mut estimates_frame(path, rows)?)
+}
+
+/// Writes the `estimates` table `path` from `pieces` of rows (each unit's, in the table's
+/// order; the first error among them is returned), as [`super::write_runs_from`] does.
+pub fn write_estimates_from(
+    path: &Path,
+    pieces: impl IntoIterator<Item = Result<Vec<EstimateRow>, TableError>>,
+) -> Result<(), TableError> {
+    let df = stacked_frame(path, pieces, MERGED_ROW_GROUP_ROWS, estimates_frame)?;
+    sink_frame(path, df)
 }
 
 /// The Float64 columns of `estimates`, in the order of [`estimates_frame`].

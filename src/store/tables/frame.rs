@@ -369,6 +369,47 @@ pub(crate) fn column_of<'a, R, T>(rows: &'a [R], f: impl Fn(&'a R) -> T) -> Vec<
     rows.iter().map(f).collect()
 }
 
+/// The rows of `pieces` (each a `Result`: the first error is returned) as one frame of
+/// `frame_of`'s columns (`path` names the table in errors), built `rows_per_chunk` rows at a
+/// time: the rows of a whole table are never held at once beside their frame, and each chunk
+/// of the frame is a row group of the merged tables.
+pub(crate) fn stacked_frame<R>(
+    path: &Path,
+    pieces: impl IntoIterator<Item = Result<Vec<R>, TableError>>,
+    rows_per_chunk: usize,
+    frame_of: impl Fn(&Path, &[R]) -> Result<DataFrame, TableError>,
+) -> Result<DataFrame, TableError> {
+    let mut stacked: Option<DataFrame> = None;
+    let mut rows: Vec<R> = Vec::with_capacity(rows_per_chunk);
+    let flush = |rows: &mut Vec<R>, stacked: &mut Option<DataFrame>| {
+        let chunk = frame_of(path, rows)?;
+        rows.clear();
+        match stacked {
+            None => *stacked = Some(chunk),
+            Some(df) => {
+                df.vstack_mut_owned(chunk)
+                    .map_err(|source| TableError::ParquetWrite {
+                        path: path.to_path_buf(),
+                        source,
+                    })?;
+            }
+        }
+        Ok::<(), TableError>(())
+    };
+    for piece in pieces {
+        for row in piece? {
+            rows.push(row);
+            if rows.len() == rows_per_chunk {
+                flush(&mut rows, &mut stacked)?;
+            }
+        }
+    }
+    if !rows.is_empty() || stacked.is_none() {
+        flush(&mut rows, &mut stacked)?;
+    }
+    Ok(stacked.expect("at least one chunk"))
+}
+
 /// Writes a frame to `path` atomically as zstd-compressed Parquet with its content checksum,
 /// after checking that every float column is finite (or null), with polars' in-memory writer
 /// (the checkpoints; the tables of a run folder go through [`super::merge`]'s sink).

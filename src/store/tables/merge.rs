@@ -117,7 +117,7 @@ fn query_error_of<'a>(
 }
 
 /// The rows of a row group of a merged table.
-const MERGED_ROW_GROUP_ROWS: usize = 65_536;
+pub(crate) const MERGED_ROW_GROUP_ROWS: usize = 65_536;
 
 /// Scans `inputs` and writes them, sorted by `sort_by` (none: concatenated), to the temporary
 /// file `tmp` of `output` with polars' streaming engine; `checksum` goes into its metadata.

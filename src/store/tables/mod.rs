@@ -2,7 +2,7 @@
 //!
 //! This module owns the on-disk format: the Parquet schema of each table (column names, types,
 //! units), atomic writing (a reader never sees a half-written file), reading back with schema
-//! validation, the merge of per-unit checkpoint files into one sorted table, and the summary
+//! validation, the merge of partial files into one table, and the summary
 //! statistics over seeds. It knows nothing of the numerics, threads or progress bars: callers
 //! hand it rows and paths.
 //!
@@ -61,13 +61,13 @@
 //!
 //! # Checkpoints
 //!
-//! A sweep writes the rows of its finished units in batches: one `runs` and one `estimates`
-//! partial file per batch of units (paths chosen by the caller, e.g.
-//! `checkpoints/b-000003.runs.parquet`), each unit's rows converted and checked as it finishes
-//! ([`UnitPart`]) and the batch written with [`write_parts`]; each file is atomic, so a file
-//! that exists is complete. At the end [`merge_parquet`] concatenates (or sorts by the unit
-//! keys) the partial files of each table into one file, and [`write_summary`] computes the
-//! summary from the merged estimates.
+//! A sweep checkpoints the rows of its finished units in batch files of its own format
+//! (`crate::store::batch_file`), each unit's rows checked finite as it finishes
+//! ([`check_unit_rows`]). At the end the run's `runs` and `estimates` are written from those
+//! rows in plan order ([`write_runs_from`], [`write_estimates_from`]), and [`write_summary`]
+//! computes the summary from the written estimates. The partial tables of shards are Parquet
+//! files of these tables, which [`merge_parquet`] concatenates; the Parquet checkpoints of
+//! earlier versions of fogcal are read with [`read_runs`] and [`read_estimates`].
 
 mod allan;
 mod atomic;
@@ -86,16 +86,18 @@ pub use allan::{ALLAN_FIT_TERMS, ALLAN_MODELS, AllanRow, read_allan, write_allan
 pub use atomic::{write_atomic, write_bytes_atomic};
 pub use axes::{AXIS_PREFIX, AxisColumn, read_axis_columns};
 pub use error::TableError;
-pub use estimates::{ESTIMATES_KEY, EstimateRow, UNIT_COLUMN, read_estimates, write_estimates};
+pub use estimates::{
+    ESTIMATES_KEY, EstimateRow, UNIT_COLUMN, read_estimates, write_estimates, write_estimates_from,
+};
 pub use frame::parquet_rows;
 pub use merge::merge_parquet;
 pub use named::by_spelling;
-pub use partial::{UnitPart, write_parts};
+pub use partial::check_unit_rows;
 pub use predicted::{
     PREDICTION_COLUMNS, PredictedRow, PredictionColumns, read_predicted, read_prediction_columns,
     read_summary_predictions, write_predicted,
 };
-pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs};
+pub use runs::{RUNS_KEY, RunRow, read_runs, write_runs, write_runs_from};
 pub use summary::{
     SUMMARY_KEY, SummaryRow, read_summary, summary_of_verified, write_summary,
     write_summary_of_rows, write_summary_rows, write_summary_with_predictions,

@@ -8,8 +8,9 @@ use polars::prelude::*;
 use super::TableError;
 use super::frame::{
     ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
-    write_frame,
+    stacked_frame, write_frame,
 };
+use super::merge::{MERGED_ROW_GROUP_ROWS, sink_frame};
 use crate::model::names::Named;
 use crate::model::spec::Method;
 
@@ -85,6 +86,17 @@ const SPEC: &[ColumnSpec] = &[
 /// Writes `rows` to `path` (atomically, zstd Parquet). Errors if a float is NaN or infinite.
 pub fn write_runs(path: &Path, rows: &[RunRow]) -> Result<(), TableError> {
     write_frame(path, &mut runs_frame(path, rows)?)
+}
+
+/// Writes the `runs` table `path` from `pieces` of rows (each unit's, in the table's order;
+/// the first error among them is returned), through the streaming sink of the merged tables:
+/// the bytes a merge of files of these rows writes, row groups of 65 536 rows.
+pub fn write_runs_from(
+    path: &Path,
+    pieces: impl IntoIterator<Item = Result<Vec<RunRow>, TableError>>,
+) -> Result<(), TableError> {
+    let df = stacked_frame(path, pieces, MERGED_ROW_GROUP_ROWS, runs_frame)?;
+    sink_frame(path, df)
 }
 
 /// The Float64 columns of `runs`, in the order of [`runs_frame`].

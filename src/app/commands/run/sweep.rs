@@ -8,7 +8,7 @@
 //! simulation does not wait for the files. A unit counts as done when both files of its batch
 //! exist; after a crash, a kill or Ctrl-C, `--resume` validates the checkpoints (a batch that
 //! does not read back is removed and its units recomputed, with a message) and runs only the
-//! missing units. The final tables are merged from the checkpoints in unit order, so they equal
+//! missing units. The final tables are written from the checkpoints in unit order, so they equal
 //! those of an uninterrupted run. The folder's layout: [`crate::store::run_dir`].
 
 use crate::app::output::errln;
@@ -451,8 +451,10 @@ fn open_folder(run: &Run<'_>) -> Result<RunLock, Error> {
 /// One line per checkpoint that did not read back: which, why, and the units recomputed.
 fn report_discarded(cfg: &Config, scan: &Scan) {
     for d in &scan.discarded {
-        let units = if d.units.is_empty() {
+        let units = if !d.known {
             "its units (unknown: no file of it reads back)".to_string()
+        } else if d.units.is_empty() {
+            "none of its units (other checkpoints hold them)".to_string()
         } else {
             let keys: Vec<String> = d
                 .units
