@@ -5,11 +5,10 @@
 //! [`crate::store::batch_file`]), written atomically: its units are done when it exists. The
 //! [`Checkpointer`] gathers the units as they finish (each unit's rows checked finite and
 //! encoded at once, so that a unit with a NaN fails alone) and hands a batch to its writer
-//! thread when it holds
-//! [`Limits::units`] units or its first unit finished [`Limits::age`] ago; the simulation
-//! never waits for a write unless a whole batch is still queued (then the writer is the
-//! bottleneck, and the bounded queue keeps the memory flat). A kill loses the units of the open
-//! batch (those finished within the last second or so), the queued one and those in flight.
+//! thread when it holds [`Limits::units`] units or its first unit finished [`Limits::age`] ago;
+//! the simulation never waits for a write unless a whole batch is still queued (then the writer
+//! is the bottleneck, and the bounded queue keeps the memory flat). A kill loses the units of the
+//! open batch (those finished within the last second or so), the queued one and those in flight.
 //! Within a batch the units are in plan order (grid point, seed), each unit's rows sorted by the
 //! tables' keys ([`records::rows`]).
 //!
@@ -138,7 +137,7 @@ pub struct Discarded {
     /// (none when neither file reads).
     pub units: Vec<UnitNoise>,
     /// Whether its units could be read (not when no file of it reads back, or when it holds
-    /// another batch's): without, `units` is empty and its units are unknown.
+    /// another batch's units): if not, `units` is empty and its units are unknown.
     pub known: bool,
     /// What was wrong with it.
     pub reason: Damage,

@@ -1179,3 +1179,29 @@ fn axis_columns_round_trip_and_reach_the_summary() {
         assert_eq!(a, &b);
     }
 }
+
+#[test]
+fn a_table_written_from_pieces_is_its_rows_whatever_the_pieces() {
+    // Beyond one row group (65 536 rows), cut into pieces that straddle its boundary.
+    let rows = run_rows(70_003, &mut Lcg(17));
+    let dir = tempfile::tempdir().unwrap();
+    let written = |name: &str, piece: usize| {
+        let path = dir.path().join(name);
+        write_runs_from(&path, rows.chunks(piece).map(|c| Ok(c.to_vec()))).unwrap();
+        std::fs::read(&path).unwrap()
+    };
+    let by_7 = written("by7.parquet", 7);
+    assert_eq!(written("by13.parquet", 13_001), by_7);
+    assert_eq!(read_runs(&dir.path().join("by7.parquet")).unwrap(), rows);
+    // The first error among the pieces is the table's, and no file is left.
+    let path = dir.path().join("failed.parquet");
+    let pieces = [
+        Ok(rows[..3].to_vec()),
+        Err(TableError::NoInputs {
+            output: PathBuf::from("piece 2"),
+        }),
+    ];
+    let err = write_runs_from(&path, pieces).unwrap_err();
+    assert!(err.to_string().contains("piece 2"), "{err}");
+    assert!(!path.exists());
+}
