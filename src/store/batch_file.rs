@@ -385,7 +385,10 @@ impl BatchFile {
         let quantities = names::<Quantity>(&mut header).map_err(fail)?;
         let first = MAGIC.len() + header.at;
         let directory_at = usize::try_from(directory_at).unwrap_or(usize::MAX);
-        if header.failed || directory_at < first || directory_at + 20 * n as usize != trailer {
+        let directory_end = (n as usize)
+            .checked_mul(20)
+            .and_then(|len| directory_at.checked_add(len));
+        if header.failed || directory_at < first || directory_end != Some(trailer) {
             return Err(fail("its directory is not where its trailer says".into()));
         }
         let mut d = Reader::new(&bytes[directory_at..trailer]);
@@ -394,7 +397,7 @@ impl BatchFile {
         for _ in 0..n {
             let id = (d.u32(), d.u32());
             let (at, len) = (d.u64() as usize, d.u32() as usize);
-            if at != next || at + len > directory_at {
+            if at != next || at.saturating_add(len) > directory_at {
                 return Err(fail(format!(
                     "the record of unit (grid point {}, seed {}) is out of place",
                     id.0, id.1

@@ -229,6 +229,26 @@ fn a_well_hashed_record_that_does_not_decode_is_an_error_for_its_unit_only() {
 }
 
 #[test]
+fn a_well_hashed_file_with_any_header_or_directory_byte_changed_reads_or_fails_without_a_panic() {
+    let (_, bytes) = sample();
+    let file = BatchFile::from_bytes(&path(), bytes.clone()).unwrap();
+    let header = 0..file.units[0].1.start;
+    let directory = file.units[11].1.end..bytes.len() - MAGIC.len() - 32;
+    for at in header.chain(directory) {
+        for v in [0u8, 1, 20, 128, 255] {
+            let mut damaged = bytes.clone();
+            damaged[at] = v;
+            if let Ok(file) = BatchFile::from_bytes(&path(), rehashed(damaged)) {
+                for i in 0..file.units().len() {
+                    let _ = file.unit(i);
+                    let _ = file.row_counts(i);
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn a_spelling_this_version_does_not_know_is_named() {
     let (_, bytes) = sample();
     let at = bytes
