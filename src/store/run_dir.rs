@@ -128,7 +128,7 @@ pub enum CheckpointKind {
 }
 
 /// The checkpoint and kind of file that `name`, a file name in `checkpoints/`, is; `None` for
-/// any other file (temporary files, merge scratch files, the empty tables).
+/// any other file (temporary files, merge scratch files, the empty tables of earlier versions).
 pub fn checkpoint_file(name: &str) -> Option<(CheckpointName, CheckpointKind)> {
     let (stem, kind) = if let Some(stem) = name.strip_suffix(BATCH_FILE_SUFFIX) {
         (stem, CheckpointKind::BatchFile)
@@ -212,12 +212,6 @@ impl RunDir {
     /// The files of the checkpoint `name`.
     pub fn checkpoint_files(&self, name: CheckpointName) -> CheckpointFiles {
         self.checkpoint_named(&name.stem())
-    }
-
-    /// The row-less partial tables a run writes when every unit failed (so that its tables,
-    /// empty, still exist and merge).
-    pub fn empty_checkpoint(&self) -> CheckpointFiles {
-        self.checkpoint_named("empty")
     }
 
     fn checkpoint_named(&self, stem: &str) -> CheckpointFiles {
@@ -332,10 +326,6 @@ mod tests {
         );
         assert_eq!(d.batch_file(7), p("/r/checkpoints/b-000007.batch"));
         assert_eq!(d.batch(7).runs, p("/r/checkpoints/b-000007.runs.parquet"));
-        assert_eq!(
-            d.empty_checkpoint().estimates,
-            p("/r/checkpoints/empty.estimates.parquet")
-        );
         assert_eq!(d.runs(), p("/r/runs.parquet"));
         assert_eq!(d.estimates(), p("/r/estimates.parquet"));
         assert_eq!(d.summary(), p("/r/summary.parquet"));
@@ -392,7 +382,9 @@ mod tests {
             );
         }
         for other in [
-            name(&d.empty_checkpoint().estimates),
+            // The row-less tables fogcal wrote there before the batch files, for a run whose
+            // units all failed.
+            String::from("empty.estimates.parquet"),
             ".b-000001.runs.parquet.tmp-12-0".into(),
             "b-1.runs.parquet".into(),
             "b-00000x.runs.parquet".into(),
