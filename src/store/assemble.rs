@@ -8,7 +8,8 @@
 //! batch are indexed, then read in plan order and encoded in Parquet once, through the streaming
 //! sink of every table, in row groups of 65 536 rows. The file is thus a function of the rows
 //! alone, the same bytes whatever the batches. Memory: the batch files' bytes (the compact
-//! records of [`crate::store::batch_file`]) and one table's columns at a time.
+//! records of [`crate::store::batch_file`]) and the columns of the table being written (of both
+//! tables when they are written side by side, up to 800 000 rows together).
 //!
 //! A merge of shards concatenates their partial Parquet tables in order, streaming (no sort:
 //! shards hold consecutive unit ranges), through intermediate files when there are many.
