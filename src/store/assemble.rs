@@ -45,7 +45,12 @@ pub struct SummaryStatistics(Vec<SummaryRow>);
 pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<SummaryStatistics, TableError> {
     let sources = Sources::read(batches)?;
     write_runs_and_estimates(dir, &sources, sources.rows()? <= SIDE_BY_SIDE_ROWS)?;
-    // The sink has verified the estimates' content checksum as it wrote them.
+    statistics_of_written(dir)
+}
+
+/// The summary's statistics from the `estimates` of `dir` just written (run or merge): the sink
+/// has verified its content checksum as it wrote it.
+fn statistics_of_written(dir: &RunDir) -> Result<SummaryStatistics, TableError> {
     tables::summary_of_verified(&dir.estimates(), &dir.summary()).map(SummaryStatistics)
 }
 
@@ -253,9 +258,7 @@ pub fn write_tables(
         || merge_in_stages(runs_in, &out.runs(), scratch, "runs"),
         || merge_in_stages(est_in, &out.estimates(), scratch, "estimates"),
     )?;
-    // merge_parquet has verified the estimates' content checksum as it wrote them.
-    let statistics = tables::summary_of_verified(&out.estimates(), &out.summary())?;
-    tables::write_summary_of_rows(&out.summary(), &statistics, predictions)
+    write_run_summary(out, &statistics_of_written(out)?, predictions)
 }
 
 /// Up to this many rows in `runs` and `estimates` together, the two tables are written on two

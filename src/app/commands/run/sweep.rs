@@ -5,8 +5,8 @@
 //! Every file is written to a temporary name and renamed, so a reader never sees half a file.
 //! The finished units are checkpointed in batches by a writer thread of the store
 //! ([`crate::store::checkpoint::Checkpointer`]): this thread only hands it the results, so the
-//! simulation does not wait for the files. A unit counts as done when both files of its batch
-//! exist; after a crash, a kill or Ctrl-C, `--resume` validates the checkpoints (a batch that
+//! simulation does not wait for the files. A unit counts as done when its batch's file exists;
+//! after a crash, a kill or Ctrl-C, `--resume` validates the checkpoints (a batch that
 //! does not read back is removed and its units recomputed, with a message) and runs only the
 //! missing units. The final tables are written from the checkpoints in unit order, so they equal
 //! those of an uninterrupted run. The folder's layout: [`crate::store::run_dir`].
@@ -300,7 +300,7 @@ fn all_batches(run: &Run<'_>, written: &[Batch]) -> Vec<Batch> {
     run.batches.iter().chain(written).cloned().collect()
 }
 
-/// Says that the tables are being written: the final merge can take as long as a short sweep's
+/// Says that the tables are being written: writing them can take as long as a short sweep's
 /// simulation, so the user learns what happens after the last progress line.
 fn announce_tables(run: &Run<'_>) {
     if !run.opts.quiet {
