@@ -19,7 +19,9 @@ use std::path::{Path, PathBuf};
 use crate::store::batch_file::{BatchFile, UnitId};
 use crate::store::checkpoint::{Batch, BatchFiles};
 use crate::store::run_dir::{self, RunDir};
-use crate::store::tables::{self, EstimateRow, PredictedRow, RunRow, SummaryRow, TableError};
+use crate::store::tables::{
+    self, EstimateRow, PredictedRow, RunRow, Summariser, SummaryRow, TableError,
+};
 
 /// Writes the tables of the run in `dir` from the checkpoint `batches` (complete, disjoint, in
 /// any order). With no batch (every unit failed) the tables are written without rows, so that
@@ -35,32 +37,34 @@ pub fn write_run_tables(
 }
 
 /// The summary's rows without their prediction columns: its statistics, computed from the
-/// `estimates` table [`write_unit_tables`] has written.
+/// `estimates` rows [`write_unit_tables`] has written.
 #[derive(Debug, Clone)]
 pub struct SummaryStatistics(Vec<SummaryRow>);
 
 /// The first part of [`write_run_tables`], all that needs no predictions (`fogcal run` does it
 /// while its predictions may still be computed): `runs` and `estimates`, and the summary's
-/// statistics from the `estimates` just written.
+/// statistics from the `estimates` rows as they are written (the same bits as from the file:
+/// `tables::Summariser`).
 pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<SummaryStatistics, TableError> {
     let sources = Sources::read(batches)?;
-    write_runs_and_estimates(dir, &sources, sources.rows()? <= SIDE_BY_SIDE_ROWS)?;
-    statistics_of_written(dir)
+    let summariser = write_runs_and_estimates(dir, &sources, sources.rows()? <= SIDE_BY_SIDE_ROWS)?;
+    tables::finished_summary(&dir.estimates(), summariser).map(SummaryStatistics)
 }
 
-/// The summary's statistics from the `estimates` of `dir` just written (run or merge): the sink
-/// has verified its content checksum as it wrote it.
+/// The summary's statistics from the `estimates` of `dir` just merged: the merge has verified
+/// its content checksum as it wrote it.
 fn statistics_of_written(dir: &RunDir) -> Result<SummaryStatistics, TableError> {
-    tables::summary_of_verified(&dir.estimates(), &dir.summary()).map(SummaryStatistics)
+    tables::summary_of_verified(&dir.estimates()).map(SummaryStatistics)
 }
 
-/// `runs` and `estimates` from `sources`, on two threads if `together`: the same bytes either
-/// way, each file being a function of the rows alone.
+/// `runs` and `estimates` from `sources`, on two threads if `together` (the same bytes either
+/// way, each file being a function of the rows alone); the summary's statistics of the
+/// `estimates` rows.
 fn write_runs_and_estimates(
     dir: &RunDir,
     sources: &Sources,
     together: bool,
-) -> Result<(), TableError> {
+) -> Result<Summariser, TableError> {
     let order = sources.plan_order()?;
     let runs = || {
         tables::write_runs_from(
@@ -69,21 +73,25 @@ fn write_runs_and_estimates(
         )
     };
     let estimates = || {
-        tables::write_estimates_from(
-            &dir.estimates(),
-            order.iter().map(|&(_, b, i)| sources.estimates(b, i)),
-        )
+        let mut summariser = Summariser::default();
+        let pieces = order.iter().map(|&(_, b, i)| {
+            let rows = sources.estimates(b, i)?;
+            rows.iter().for_each(|r| summariser.add_row(r));
+            Ok(rows)
+        });
+        tables::write_estimates_from(&dir.estimates(), pieces)?;
+        Ok(summariser)
     };
     side_by_side(together, runs, estimates)
 }
 
 /// Runs `runs` and `estimates`, on two threads if `together`, else one after the other; the
 /// error of `runs` first, as when they go one after the other.
-fn side_by_side(
+fn side_by_side<T>(
     together: bool,
     runs: impl FnOnce() -> Result<(), TableError> + Send,
-    estimates: impl FnOnce() -> Result<(), TableError>,
-) -> Result<(), TableError> {
+    estimates: impl FnOnce() -> Result<T, TableError>,
+) -> Result<T, TableError> {
     if !together {
         runs()?;
         return estimates();
@@ -493,10 +501,11 @@ mod tests {
             output: PathBuf::from(what),
         };
         for together in [true, false] {
-            let err = side_by_side(together, || Err(fail("runs")), || Err(fail("estimates")));
+            let err: Result<(), _> =
+                side_by_side(together, || Err(fail("runs")), || Err(fail("estimates")));
             assert!(err.unwrap_err().to_string().contains("`runs`"));
         }
-        let err = side_by_side(true, || Ok(()), || Err(fail("estimates")));
+        let err: Result<(), _> = side_by_side(true, || Ok(()), || Err(fail("estimates")));
         assert!(err.unwrap_err().to_string().contains("`estimates`"));
     }
 

@@ -122,7 +122,7 @@ pub(crate) struct Footer {
 /// File-level key-value metadata entry holding the content checksum (16 hex digits).
 pub(crate) const CHECKSUM_KEY: &str = "fogcal.content_checksum";
 
-fn open_footer(path: &Path) -> Result<(Footer, ParquetReader<File>), TableError> {
+pub(crate) fn open_footer(path: &Path) -> Result<(Footer, ParquetReader<File>), TableError> {
     let file = File::open(path).map_err(TableError::io(path, "open"))?;
     let (footer, reader, raw) = guarded(path, || {
         let mut reader = ParquetReader::new(file);

@@ -102,6 +102,7 @@ pub use summary::{
     SUMMARY_KEY, SummaryRow, read_summary, summary_of_verified, write_summary,
     write_summary_of_rows, write_summary_rows, write_summary_with_predictions,
 };
+pub(crate) use summary::{Summariser, finished as finished_summary};
 
 #[cfg(test)]
 mod tests;

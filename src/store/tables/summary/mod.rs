@@ -1,27 +1,34 @@
 //! The `summary` table: error statistics of the `estimates` table per (sigma, pass, method,
 //! solver, quantity), over seeds.
 //!
-//! [`write_summary`] checks the estimates file, groups it with a streaming polars query,
-//! completes the statistics polars does not give (sem, rms; std undefined below two values),
-//! sorts the groups by [`SUMMARY_KEY`] (method and solver by their spellings, quantities in the
-//! model's order), adds the quantity's `unit` column and the mean of the Kalman filter's own std
-//! (`filter_std_mean`) and refuses any NaN or infinity before writing; [`read_summary`] reads
-//! the file back.
+//! The statistics are fogcal's own ([`statistics`]: sorted values, compensated sums), from
+//! rows: a run's as it writes its `estimates` ([`Summariser`], fed by
+//! `crate::store::assemble`), a merge's or an `estimates` file's read back in slices of one row
+//! group ([`write_summary`], [`summary_of_verified`]); both give the same bits for the same rows.
+//! The rows are sorted by [`SUMMARY_KEY`] (method and solver by their spellings, quantities in
+//! the model's order), with the quantity's `unit` column and the mean of the Kalman filter's
+//! own std (`filter_std_mean`); any NaN or infinity is refused before writing; [`read_summary`]
+//! reads the file back.
+
+mod statistics;
+
+pub(crate) use statistics::Summariser;
+use statistics::{GroupKey, Observation};
 
 use crate::config::AxisValue;
 use std::cmp::Ordering;
 use std::path::Path;
 
-use polars::io::HiveOptions;
 use polars::prelude::*;
 
 use super::TableError;
 use super::estimates::{FILTER_STD_COLUMN, SPEC as ESTIMATES_SPEC, UNIT_COLUMN};
 use super::frame::{
     ColumnSpec, Columns, Kind, axis_columns, axis_names, checksum_columns, column_of, frame,
-    panic_message, read_axes, read_footer, read_frame, validate_schema, verify_checksum,
+    guarded, open_footer, read_axes, read_footer, read_frame, validate_schema, verify_checksum,
     write_frame,
 };
+use super::merge::MERGED_ROW_GROUP_ROWS;
 use super::named::by_spelling;
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
@@ -114,8 +121,8 @@ pub const SUMMARY_KEY: &[&str] = &[
 /// The summary column of the mean of the estimates' `filter_std` ([`SummaryRow::filter_std_mean`]).
 const FILTER_STD_MEAN_COLUMN: &str = "filter_std_mean";
 
-/// The error columns summarised, and the summary columns of each: `<column>_<statistic>`.
-const ERROR_COLUMNS: [&str; 2] = ["rel_error", "abs_error"];
+/// The summary columns of the error columns summarised (`rel_error`, `abs_error`):
+/// `<column>_<statistic>`.
 const STAT_COLUMNS: [[&str; 9]; 2] = [
     [
         "rel_error_mean",
@@ -300,10 +307,11 @@ fn spec() -> Vec<ColumnSpec> {
     v
 }
 
-/// Computes `summary.parquet` from an `estimates` file: groups by [`SUMMARY_KEY`] with polars,
-/// computes for `rel_error` and `abs_error` mean, sample std (ddof 1), sem = std/sqrt(n),
-/// rms = sqrt(mean(x^2)), min, p05, median, p95, max (quantiles with linear interpolation), and
-/// writes the rows sorted by the keys to `output`, atomically.
+/// Computes `summary.parquet` from an `estimates` file: groups by [`SUMMARY_KEY`], computes for
+/// `rel_error` and `abs_error` mean, sample std (ddof 1), sem = std/sqrt(n), rms =
+/// sqrt(mean(x^2)), min, p05, median, p95, max (quantiles with linear interpolation; fogcal's
+/// own statistics, of the rows read in slices), and writes the rows sorted by the keys to
+/// `output`, atomically.
 ///
 /// Undefined statistics are null, never NaN; a NaN or infinity produced from the input (only
 /// possible from a file not written by [`super::write_estimates`]) is an error.
@@ -329,10 +337,9 @@ pub fn write_summary_with_predictions(
 /// verified ([`super::merge_parquet`] verifies what it writes; its schema is checked, its rows
 /// are not decoded a second time for the checksum), without their prediction columns: the
 /// statistics, which [`write_summary_of_rows`] then writes with the predictions (so that they
-/// can be computed before the predictions are ready). `output` is the summary's path, named in
-/// errors.
-pub fn summary_of_verified(estimates: &Path, output: &Path) -> Result<Vec<SummaryRow>, TableError> {
-    compute_summary(estimates, output, Verify::SchemaOnly)
+/// can be computed before the predictions are ready).
+pub fn summary_of_verified(estimates: &Path) -> Result<Vec<SummaryRow>, TableError> {
+    compute_summary(estimates, Verify::SchemaOnly)
 }
 
 /// Writes the summary `rows` ([`summary_of_verified`]) to `output`, atomically, their
@@ -362,19 +369,22 @@ fn summarise(
     predictions: &[super::PredictedRow],
     verify: Verify,
 ) -> Result<(), TableError> {
-    let rows = compute_summary(estimates, output, verify)?;
+    let rows = compute_summary(estimates, verify)?;
     write_summary_of_rows(output, &rows, predictions)
 }
 
-fn compute_summary(
-    estimates: &Path,
-    output: &Path,
-    verify: Verify,
-) -> Result<Vec<SummaryRow>, TableError> {
+fn compute_summary(estimates: &Path, verify: Verify) -> Result<Vec<SummaryRow>, TableError> {
     let columns = checked_columns(estimates, verify)?;
-    let agg = aggregate(estimates, output, &columns)?;
-    let mut rows = rows_of_aggregate(estimates, &agg)?;
-    rows.sort_by(SummaryRow::key_cmp);
+    finished(estimates, summarise_file(estimates, &columns)?)
+}
+
+/// The rows of `summariser` ([`Summariser::finish`]), refused if a statistic is not finite
+/// (`estimates` names the table they come from).
+pub(crate) fn finished(
+    estimates: &Path,
+    summariser: Summariser,
+) -> Result<Vec<SummaryRow>, TableError> {
+    let rows = summariser.finish();
     check_finite_statistics(estimates, &rows)?;
     Ok(rows)
 }
@@ -403,144 +413,95 @@ fn checked_columns(estimates: &Path, verify: Verify) -> Result<EstimatesColumns,
     })
 }
 
-/// The aggregations of a group: the truth, the counts, per error column its count, mean, std
-/// (ddof 1), mean of squares, min, p05, median, p95 and max as `<column>__<statistic>`, and the
-/// mean of `filter_std` (null where the group has none).
-fn aggregations() -> Vec<Expr> {
-    let mut aggs = vec![
-        col("truth").first().alias("truth"),
-        col("rel_error").count().cast(DataType::UInt32).alias("n"),
-        len().cast(DataType::UInt32).alias("n_total"),
-    ];
-    for c in ERROR_COLUMNS {
-        let x = || col(c);
-        aggs.extend([
-            x().count()
-                .cast(DataType::UInt32)
-                .alias(format!("{c}__count")),
-            x().mean().alias(format!("{c}__mean")),
-            x().std(1).alias(format!("{c}__std")),
-            (x() * x()).mean().alias(format!("{c}__meansq")),
-            x().min().alias(format!("{c}__min")),
-            x().quantile(lit(0.05), QuantileMethod::Linear)
-                .alias(format!("{c}__p05")),
-            x().median().alias(format!("{c}__median")),
-            x().quantile(lit(0.95), QuantileMethod::Linear)
-                .alias(format!("{c}__p95")),
-            x().max().alias(format!("{c}__max")),
-        ]);
-    }
-    aggs.push(col(FILTER_STD_COLUMN).mean().alias(FILTER_STD_MEAN_AGG));
-    aggs
-}
+/// Rows of an `estimates` file read at a time by [`summarise_file`]: one row group of the
+/// tables fogcal writes, so that the memory is bounded whatever the size of the file.
+const SLICE_ROWS: usize = MERGED_ROW_GROUP_ROWS;
 
-/// The aggregate's column of the mean filter std.
-const FILTER_STD_MEAN_AGG: &str = "filter_std__mean";
-
-/// Groups the estimates by [`SUMMARY_KEY`] (and the sweep-axis columns `axes`, functions of
-/// `sigma_index`: grouping by them changes no group and carries them into the summary) with a
-/// streaming polars query; one row per group, in no particular order.
-fn aggregate(
-    estimates: &Path,
-    output: &Path,
-    found: &EstimatesColumns,
-) -> Result<DataFrame, TableError> {
-    let axes = &found.axes;
-    let keys: Vec<Expr> = SUMMARY_KEY
-        .iter()
-        .map(|k| col(*k))
-        .chain(axes.iter().map(|a| col(a.as_str())))
-        .collect();
-    // A file without `filter_std` has the nulls it stands for.
-    let filter_std = if found.filter_std {
-        col(FILTER_STD_COLUMN)
-    } else {
-        lit(NULL).cast(DataType::Float64).alias(FILTER_STD_COLUMN)
-    };
-    let columns: Vec<Expr> = SUMMARY_KEY
+/// The summary of the `estimates` file (its schema checked: `found`), read in slices of
+/// [`SLICE_ROWS`] rows, values as stored (NaN included, for the finiteness check to name; a
+/// null truth of a foreign file becomes NaN, a null `abs_error` is skipped like a null
+/// `rel_error`).
+fn summarise_file(estimates: &Path, found: &EstimatesColumns) -> Result<Summariser, TableError> {
+    let rows = read_footer(estimates)?.rows;
+    let columns: Vec<String> = SUMMARY_KEY
         .iter()
         .chain(&["truth", "abs_error", "rel_error"])
-        .map(|k| col(*k))
-        .chain(axes.iter().map(|a| col(a.as_str())))
-        .chain([filter_std])
+        .map(|c| c.to_string())
+        .chain(found.filter_std.then(|| FILTER_STD_COLUMN.to_string()))
+        .chain(found.axes.iter().cloned())
         .collect();
-    let args = ScanArgsParquet {
-        glob: false,
-        hive_options: HiveOptions::new_disabled(),
-        ..Default::default()
-    };
-    let query = || -> PolarsResult<DataFrame> {
-        LazyFrame::scan_parquet(PlRefPath::try_from_path(estimates)?, args)?
-            .select(columns)
-            .group_by(keys)
-            .agg(aggregations())
-            .collect_with_engine(Engine::Streaming)
-            .map(|r| r.unwrap_single())
-    };
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(query)) {
-        Ok(Ok(df)) => Ok(df),
-        Ok(Err(source)) => Err(TableError::Query {
-            what: "summarising estimates",
-            output: output.to_path_buf(),
-            source,
-        }),
-        Err(payload) => Err(TableError::ReaderPanic {
-            path: estimates.to_path_buf(),
-            message: panic_message(payload.as_ref()),
-        }),
+    let mut summariser = Summariser::default();
+    for offset in (0..rows).step_by(SLICE_ROWS) {
+        let (_, reader) = open_footer(estimates)?;
+        let slice = (offset, SLICE_ROWS.min(rows - offset));
+        let df = guarded(estimates, || {
+            reader
+                .with_columns(Some(columns.clone()))
+                .with_slice(Some(slice))
+                .finish()
+        })?;
+        add_frame(
+            &mut summariser,
+            &Columns {
+                path: estimates,
+                df: &df,
+            },
+            found,
+        )?;
     }
+    Ok(summariser)
 }
 
-/// The statistics of error column `name` of every group of the aggregate: std and sem are
-/// undefined below two values (polars gives null; this enforces it), sem = std / sqrt(count),
-/// rms = sqrt(mean of squares). Values as stored, NaN included (checked later).
-fn statistics(c: &Columns<'_>, name: &str) -> Result<Vec<Stats>, TableError> {
-    let get = |s: &str| c.raw_f64(&format!("{name}__{s}"));
-    let count = c.u32(&format!("{name}__count"))?;
-    let (mean, std, meansq) = (get("mean")?, get("std")?, get("meansq")?);
-    let (min, p05, median, p95, max) = (
-        get("min")?,
-        get("p05")?,
-        get("median")?,
-        get("p95")?,
-        get("max")?,
-    );
-    Ok((0..c.df.height())
-        .map(|i| {
-            let std = if count[i] >= 2 { std[i] } else { None };
-            let sem = std.map(|s| s / f64::from(count[i]).sqrt());
-            let rms = meansq[i].map(f64::sqrt);
-            [
-                mean[i], std, sem, rms, min[i], p05[i], median[i], p95[i], max[i],
-            ]
-        })
-        .collect())
-}
-
-/// The summary rows of the aggregate of `estimates`, in its order.
-fn rows_of_aggregate(estimates: &Path, agg: &DataFrame) -> Result<Vec<SummaryRow>, TableError> {
-    let c = Columns {
-        path: estimates,
-        df: agg,
+/// Adds the rows of the frame `c` of estimates columns to `summariser`.
+fn add_frame(
+    summariser: &mut Summariser,
+    c: &Columns<'_>,
+    found: &EstimatesColumns,
+) -> Result<(), TableError> {
+    let sigma_index = c.u32("sigma_index")?;
+    let sigma_rad_s = c.raw_f64("sigma_rad_s")?;
+    let arw_rad_sqrt_s = c.raw_f64("arw_rad_sqrt_s")?;
+    let pass = c.u32("pass")?;
+    let method = c.named::<Method>("method")?;
+    let solver = c.named::<Solver>("solver")?;
+    let quantity = c.named::<Quantity>("quantity")?;
+    let truth = c.raw_f64("truth")?;
+    let abs_error = c.raw_f64("abs_error")?;
+    let rel_error = c.raw_f64("rel_error")?;
+    let filter_std = match found.filter_std {
+        true => c.raw_f64(FILTER_STD_COLUMN)?,
+        false => vec![None; c.df.height()],
     };
-    // Read as stored (NaN included): the finiteness check names the group and the statistic;
-    // a null truth (foreign file) becomes NaN for it to report.
-    let heads = read_heads(&c, |c| {
-        Ok(c.raw_f64("truth")?
-            .into_iter()
-            .map(|t| t.unwrap_or(f64::NAN))
-            .collect())
-    })?;
-    let mut axis_values = read_axes(&c)?.into_iter();
-    let rel = statistics(&c, ERROR_COLUMNS[0])?;
-    let abs = statistics(&c, ERROR_COLUMNS[1])?;
-    let filter_std = c.raw_f64(FILTER_STD_MEAN_AGG)?;
-    Ok(heads
-        .into_iter()
-        .zip(rel.into_iter().zip(abs))
-        .zip(filter_std)
-        .map(|((h, stats), f)| SummaryRow::new(h, stats, f, axis_values.next().unwrap_or_default()))
-        .collect())
+    let axes = found
+        .axes
+        .iter()
+        .map(|name| Ok((name, c.axis_values(name)?)))
+        .collect::<Result<Vec<_>, TableError>>()?;
+    let bits = |x: Option<f64>| x.unwrap_or(f64::NAN).to_bits();
+    for i in 0..c.df.height() {
+        let key = GroupKey {
+            sigma_index: sigma_index[i],
+            sigma_rad_s: bits(sigma_rad_s[i]),
+            arw_rad_sqrt_s: bits(arw_rad_sqrt_s[i]),
+            pass: pass[i],
+            method: method[i],
+            solver: solver[i],
+            quantity: quantity[i],
+        };
+        let o = Observation {
+            truth: truth[i].unwrap_or(f64::NAN),
+            rel_error: rel_error[i],
+            abs_error: abs_error[i],
+            filter_std: filter_std[i],
+        };
+        let axes_of_row = || {
+            axes.iter()
+                .map(|(name, values)| ((*name).clone(), values[i].clone()))
+                .collect()
+        };
+        summariser.add(key, o, axes_of_row);
+    }
+    Ok(())
 }
 
 /// No NaN or infinity may reach the file: an error names the group and the statistic.
