@@ -496,8 +496,30 @@ fn feed_primitive<T: PolarsNumericType, const N: usize>(
 /// Checksum of a frame's content that does not depend on the order of rows or columns: the
 /// wrapping sum over rows of a 64-bit hash (FNV-1a + splitmix64 finaliser) of the row's values,
 /// taken in column-name order. Because it ignores row order, the checksum of a merged file is
-/// the wrapping sum of the checksums of its inputs.
+/// the wrapping sum of the checksums of its inputs; a frame of more than [`CHECKSUM_CHUNK_ROWS`]
+/// rows is hashed in chunks of that many rows on rayon's threads, and their sums added (the
+/// same value: a wrapping sum in any order).
 pub(crate) fn content_checksum(df: &DataFrame) -> PolarsResult<u64> {
+    use rayon::prelude::*;
+    if df.height() <= CHECKSUM_CHUNK_ROWS {
+        return rows_checksum(df);
+    }
+    let chunks: Vec<DataFrame> = (0..df.height())
+        .step_by(CHECKSUM_CHUNK_ROWS)
+        .map(|offset| df.slice(offset as i64, CHECKSUM_CHUNK_ROWS))
+        .collect();
+    chunks
+        .par_iter()
+        .map(rows_checksum)
+        .try_reduce(|| 0, |a, b| Ok(a.wrapping_add(b)))
+}
+
+/// Rows of a frame [`content_checksum`] hashes on one thread: the hash costs ~1 ns per byte, a
+/// table of 550 000 rows ~80 ms on one core, which the other core then waits for.
+const CHECKSUM_CHUNK_ROWS: usize = 1 << 16;
+
+/// [`content_checksum`] of `df` on the calling thread.
+fn rows_checksum(df: &DataFrame) -> PolarsResult<u64> {
     let mut state = vec![FNV_OFFSET; df.height()];
     let mut columns: Vec<&Column> = df.columns().iter().collect();
     columns.sort_by(|a, b| a.name().cmp(b.name()));
@@ -792,6 +814,37 @@ mod tests {
             content_checksum(&df).unwrap(),
             content_checksum(&one_chunk).unwrap()
         );
+    }
+
+    #[test]
+    fn a_frame_of_many_chunks_of_rows_has_the_checksum_of_its_rows() {
+        // Hashed in chunks of CHECKSUM_CHUNK_ROWS on several threads: the plain row hash.
+        for rows in [
+            CHECKSUM_CHUNK_ROWS,
+            CHECKSUM_CHUNK_ROWS + 1,
+            3 * CHECKSUM_CHUNK_ROWS + 17,
+        ] {
+            let df = DataFrame::new_infer_height(vec![
+                Column::new(
+                    "seed".into(),
+                    (0..rows as u32)
+                        .map(|i| i.wrapping_mul(2_654_435_761))
+                        .collect::<Vec<_>>(),
+                ),
+                Column::new(
+                    "x".into(),
+                    (0..rows)
+                        .map(|i| (i % 5 != 0).then_some(i as f64 * 0.37 - 5.0))
+                        .collect::<Vec<_>>(),
+                ),
+            ])
+            .unwrap();
+            assert_eq!(
+                content_checksum(&df).unwrap(),
+                plain_checksum(&df),
+                "{rows} rows"
+            );
+        }
     }
 
     #[test]
