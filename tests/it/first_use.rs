@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
 
 use crate::support::{
-    ROOT, SMOKE, SMOKE_SIGMAS, bash_with_fogcal, fogcal, fogcal_output, manifest, p, run_sweep,
-    smoke_with, tempdir, text,
+    ROOT, SMOKE, SMOKE_SIGMAS, bash_with_fogcal, fogcal, fogcal_ok, fogcal_output, manifest, p,
+    run_sweep, smoke_with, tempdir, text,
 };
 
 /// A folder whose name holds what a shell would expand or split: spaces, quotes, `é`, `$`.
@@ -328,4 +328,33 @@ fn issue_13_a_non_empty_folder_that_is_not_a_run_is_named_as_such() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(names, ["thesis.tex"], "nothing was written");
+}
+
+/// Issue 18's notes: the rerun of a finished folder says that it only rewrote the tables, not
+/// "0 IMU steps"; a fresh run says what it simulated.
+#[test]
+fn issue_18_a_rerun_of_a_finished_folder_says_the_tables_were_rewritten() {
+    let work = tempdir();
+    let out = work.path().join("run");
+    let last_line = |extra: &[&str]| {
+        let mut args = vec!["run", SMOKE, "--out", p(&out)];
+        args.extend(extra);
+        let o = fogcal_ok(args);
+        text(&o.stderr)
+            .lines()
+            .last()
+            .unwrap_or_default()
+            .to_string()
+    };
+    let fresh = last_line(&[]);
+    assert!(
+        fresh.contains("IMU steps in") && !fresh.contains("resumed"),
+        "{fresh}"
+    );
+    let rerun = last_line(&["--resume"]);
+    assert!(
+        rerun.contains("all resumed from checkpoints: tables rewritten in"),
+        "{rerun}"
+    );
+    assert!(!rerun.contains("IMU steps"), "{rerun}");
 }

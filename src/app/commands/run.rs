@@ -29,6 +29,7 @@ use crate::model::lanes::Width;
 use crate::model::names::counted;
 use crate::report::text as summary;
 use crate::store::checkpoint::Limits;
+use crate::store::manifest::Manifest;
 use crate::store::run_dir::RunDir;
 use crate::store::shard::Shard;
 use crate::store::shell;
@@ -301,6 +302,29 @@ fn report_failures(report: &RunReport, hints: &Hints) {
     }
 }
 
+/// The last line of a run that wrote its tables: what it simulated, and where the tables are;
+/// a rerun of a finished folder says that it only rewrote the tables.
+fn closing_line(m: &Manifest, out: &Path) -> String {
+    let units = counted(m.units_total as u64, "unit");
+    let out = out.display();
+    if m.units_total > 0 && m.units_resumed == m.units_total {
+        return format!(
+            "fogcal: {units}, all resumed from checkpoints: tables rewritten in {:.1} s in {out}",
+            m.wall_time_s
+        );
+    }
+    let resumed = match m.units_resumed {
+        0 => String::new(),
+        n => format!(" ({n} resumed from checkpoints)"),
+    };
+    format!(
+        "fogcal: {units}{resumed}, {:.3e} IMU steps in {:.1} s on {}; tables in {out}",
+        m.steps_simulated as f64,
+        m.wall_time_s,
+        counted(m.threads as u64, "thread"),
+    )
+}
+
 /// 0, or 1 when units failed.
 fn exit_status(report: &RunReport) -> ExitCode {
     if report.failed_units.is_empty() {
@@ -326,14 +350,7 @@ fn print_results(
         out!("{text}")?;
     }
     if let Some(m) = &report.manifest {
-        errln!(
-            "fogcal: {}, {:.3e} IMU steps in {:.1} s on {}; tables in {}",
-            counted(m.units_total as u64, "unit"),
-            m.steps_simulated as f64,
-            m.wall_time_s,
-            counted(m.threads as u64, "thread"),
-            report.out.display()
-        );
+        errln!("{}", closing_line(m, &report.out));
     }
     if let Some(s) = shard {
         errln!(
