@@ -7,13 +7,12 @@ use polars::prelude::*;
 
 use super::TableError;
 use super::frame::{
-    ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
-    stacked_frame, write_frame,
+    ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, named_column,
+    read_axes, read_frame, stacked_frame, write_frame,
 };
 use super::merge::{MERGED_ROW_GROUP_ROWS, sink_frame};
 use crate::model::calibration::Solver;
 use crate::model::coefficients::Quantity;
-use crate::model::names::Named;
 use crate::model::spec::Method;
 
 /// One estimated calibration quantity compared with its truth.
@@ -67,9 +66,10 @@ pub const ESTIMATES_KEY: &[&str] = &[
 /// written before it existed (issue 17) read as without it.
 pub const FILTER_STD_COLUMN: &str = "filter_std";
 
-/// The column of the unit of `truth`, `estimate` and `abs_error` (the [`Named`] spelling of the
-/// quantity's [`DisplayUnit`](crate::model::coefficients::DisplayUnit): `1`, `deg/h`, `deg`),
-/// after `quantity`. It follows from the quantity, so the readers do not need it: tables written
+/// The column of the unit of `truth`, `estimate` and `abs_error` (the
+/// [`Named`](crate::model::names::Named) spelling of the quantity's
+/// [`DisplayUnit`](crate::model::coefficients::DisplayUnit): `1`, `deg/h`, `deg`), after
+/// `quantity`. It follows from the quantity, so the readers do not need it: tables written
 /// before it existed (issue 13) still read.
 pub const UNIT_COLUMN: &str = "unit";
 
@@ -127,16 +127,10 @@ pub(crate) fn estimates_frame(path: &Path, rows: &[EstimateRow]) -> Result<DataF
         ),
         Column::new("seed".into(), column_of(rows, |r| r.seed)),
         Column::new("pass".into(), column_of(rows, |r| r.pass)),
-        Column::new("method".into(), column_of(rows, |r| r.method.spelling())),
-        Column::new("solver".into(), column_of(rows, |r| r.solver.spelling())),
-        Column::new(
-            "quantity".into(),
-            column_of(rows, |r| r.quantity.spelling()),
-        ),
-        Column::new(
-            UNIT_COLUMN.into(),
-            column_of(rows, |r| r.quantity.unit().spelling()),
-        ),
+        named_column(path, "method", rows, |r| r.method)?,
+        named_column(path, "solver", rows, |r| r.solver)?,
+        named_column(path, "quantity", rows, |r| r.quantity)?,
+        named_column(path, UNIT_COLUMN, rows, |r| r.quantity.unit())?,
         Column::new("truth".into(), column_of(rows, |r| r.truth)),
         Column::new("estimate".into(), column_of(rows, |r| r.estimate)),
         Column::new("abs_error".into(), column_of(rows, |r| r.abs_error)),

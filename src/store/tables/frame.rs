@@ -2,6 +2,7 @@
 //! one Parquet writer and reader every table goes through.
 
 use crate::config::AxisValue;
+use crate::model::names::Named;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -362,6 +363,35 @@ pub(crate) fn read_axes(c: &Columns<'_>) -> Result<Vec<Vec<(String, AxisValue)>>
                 .collect()
         })
         .collect())
+}
+
+/// The String column `name` of the [`Named`] values `of` `rows`: their spellings, gathered by
+/// index from the type's list of names (building each of a table's 550 000 strings one by one
+/// cost more than the frame's float columns together). The same values as a column of the
+/// spellings themselves.
+pub(crate) fn named_column<R, T: Named>(
+    path: &Path,
+    name: &str,
+    rows: &[R],
+    of: impl Fn(&R) -> T,
+) -> Result<Column, TableError> {
+    let spellings: Vec<&str> = T::NAMES.iter().map(|(s, _)| *s).collect();
+    let index = |v: T| {
+        let i = T::NAMES.iter().position(|(_, w)| *w == v);
+        i.expect("every variant has a name") as IdxSize
+    };
+    let indices = IdxCa::from_vec(
+        PlSmallStr::EMPTY,
+        rows.iter().map(|r| index(of(r))).collect(),
+    );
+    let names = StringChunked::from_slice(name.into(), &spellings);
+    match names.take(&indices) {
+        Ok(column) => Ok(column.into_column()),
+        Err(source) => Err(TableError::ParquetWrite {
+            path: path.to_path_buf(),
+            source,
+        }),
+    }
 }
 
 /// One column's values, taken from every row.
@@ -814,6 +844,23 @@ mod tests {
             content_checksum(&df).unwrap(),
             content_checksum(&one_chunk).unwrap()
         );
+    }
+
+    #[test]
+    fn a_named_column_is_the_column_of_the_spellings() {
+        use crate::model::coefficients::Quantity;
+        // Every quantity (aliases among the names included), in an order with repeats.
+        let rows: Vec<Quantity> = (0..5)
+            .flat_map(|_| Quantity::NAMES.iter().map(|(_, q)| *q))
+            .rev()
+            .collect();
+        let path = Path::new("estimates.parquet");
+        let got = named_column(path, "quantity", &rows, |q| *q).unwrap();
+        let want = Column::new("quantity".into(), column_of(&rows, |q| q.spelling()));
+        assert_eq!(got.dtype(), &DataType::String);
+        assert!(got.equals(&want), "{got:?} vs {want:?}");
+        let empty = named_column(path, "quantity", &rows[..0], |q| *q).unwrap();
+        assert_eq!(empty.len(), 0);
     }
 
     #[test]

@@ -7,11 +7,10 @@ use polars::prelude::*;
 
 use super::TableError;
 use super::frame::{
-    ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, read_axes, read_frame,
-    stacked_frame, write_frame,
+    ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, named_column,
+    read_axes, read_frame, stacked_frame, write_frame,
 };
 use super::merge::{MERGED_ROW_GROUP_ROWS, sink_frame};
-use crate::model::names::Named;
 use crate::model::spec::Method;
 
 /// One identification of the gyro drift at one orientation.
@@ -128,7 +127,7 @@ pub(crate) fn runs_frame(path: &Path, rows: &[RunRow]) -> Result<DataFrame, Tabl
         Column::new("seed".into(), column_of(rows, |r| r.seed)),
         Column::new("pass".into(), column_of(rows, |r| r.pass)),
         Column::new("orientation".into(), column_of(rows, |r| r.orientation)),
-        Column::new("method".into(), column_of(rows, |r| r.method.spelling())),
+        named_column(path, "method", rows, |r| r.method)?,
         Column::new("drift_n_rad_s".into(), column_of(rows, |r| r.drift_n_rad_s)),
         Column::new(
             "drift_up_rad_s".into(),
