@@ -165,12 +165,8 @@ struct Head {
     n_total: u32,
 }
 
-/// Reads the key, truth and count columns of a frame; `truth` reads the truth column (the
-/// aggregate keeps its NaN for the finiteness check, a file must hold finite truths).
-fn read_heads(
-    c: &Columns<'_>,
-    truth: impl FnOnce(&Columns<'_>) -> Result<Vec<f64>, TableError>,
-) -> Result<Vec<Head>, TableError> {
+/// Reads the key, truth and count columns of a summary file's frame.
+fn read_heads(c: &Columns<'_>) -> Result<Vec<Head>, TableError> {
     let sigma_index = c.u32("sigma_index")?;
     let sigma_rad_s = c.f64("sigma_rad_s")?;
     let arw_rad_sqrt_s = c.f64("arw_rad_sqrt_s")?;
@@ -178,7 +174,7 @@ fn read_heads(
     let method = c.named::<Method>("method")?;
     let solver = c.named::<Solver>("solver")?;
     let quantity = c.named::<Quantity>("quantity")?;
-    let truth = truth(c)?;
+    let truth = c.f64("truth")?;
     let n = c.u32("n")?;
     let n_total = c.u32("n_total")?;
     Ok((0..c.df.height())
@@ -581,7 +577,7 @@ pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, TableError> {
     let spec = spec();
     let df = read_frame(path, "summary", &spec)?;
     let c = Columns { path, df: &df };
-    let heads = read_heads(&c, |c| c.f64("truth"))?;
+    let heads = read_heads(&c)?;
     let mut axes = read_axes(&c)?.into_iter();
     // [error column][statistic][row]
     let mut stats: Vec<Vec<Vec<Option<f64>>>> = Vec::new();
