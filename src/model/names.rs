@@ -15,10 +15,15 @@ pub trait Named: Copy + PartialEq + Sized + 'static {
 
     /// The spelling of `self`.
     fn spelling(self) -> &'static str {
+        Self::NAMES[self.name_index()].0
+    }
+
+    /// The index of `self`'s spelling in [`Self::NAMES`] (its first entry there): what the
+    /// checkpoint batches store, and where the tables' string columns take it from.
+    fn name_index(self) -> usize {
         Self::NAMES
             .iter()
-            .find(|(_, v)| *v == self)
-            .map(|(n, _)| *n)
+            .position(|(_, v)| *v == self)
             .expect("every variant has a name")
     }
 

@@ -236,11 +236,7 @@ fn put_axes(w: &mut Vec<u8>, axes: &[(String, AxisValue)]) -> Result<(), RecordE
 /// The index of `v`'s spelling in the names of its type (the file's list is [`Named::NAMES`],
 /// aliases included): the first entry of the variant, found by value, not by string.
 fn code<T: Named>(v: T) -> u8 {
-    let i = T::NAMES
-        .iter()
-        .position(|(_, w)| *w == v)
-        .expect("every variant has a name");
-    u8::try_from(i).expect("fewer than 256 names")
+    u8::try_from(v.name_index()).expect("fewer than 256 names")
 }
 
 /// The options of a row as a presence mask and their values, in order.

@@ -376,13 +376,9 @@ pub(crate) fn named_column<R, T: Named>(
     of: impl Fn(&R) -> T,
 ) -> Result<Column, TableError> {
     let spellings: Vec<&str> = T::NAMES.iter().map(|(s, _)| *s).collect();
-    let index = |v: T| {
-        let i = T::NAMES.iter().position(|(_, w)| *w == v);
-        i.expect("every variant has a name") as IdxSize
-    };
     let indices = IdxCa::from_vec(
         PlSmallStr::EMPTY,
-        rows.iter().map(|r| index(of(r))).collect(),
+        rows.iter().map(|r| of(r).name_index() as IdxSize).collect(),
     );
     let names = StringChunked::from_slice(name.into(), &spellings);
     match names.take(&indices) {

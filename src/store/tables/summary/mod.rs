@@ -387,6 +387,8 @@ pub(crate) fn finished(
 
 /// The columns of an `estimates` file that the summary reads beyond those every such file has.
 struct EstimatesColumns {
+    /// Its rows (from its footer).
+    rows: usize,
     /// Its sweep-axis columns.
     axes: Vec<String>,
     /// Whether it has `filter_std` (the tables written before issue 17 have not).
@@ -394,7 +396,8 @@ struct EstimatesColumns {
 }
 
 /// Checks the schema and (with [`Verify::Content`]) the content checksum of an `estimates` file
-/// (the lazy scan of [`aggregate`] sees neither); the columns it has beyond the spec's.
+/// (the slices [`summarise_file`] decodes are checked for neither); its rows and the columns it
+/// has beyond the spec's.
 fn checked_columns(estimates: &Path, verify: Verify) -> Result<EstimatesColumns, TableError> {
     let footer = read_footer(estimates)?;
     validate_schema(estimates, "estimates", &footer.schema, ESTIMATES_SPEC)?;
@@ -404,6 +407,7 @@ fn checked_columns(estimates: &Path, verify: Verify) -> Result<EstimatesColumns,
         verify_checksum(estimates, &columns)?;
     }
     Ok(EstimatesColumns {
+        rows: footer.rows,
         axes: axis_names(&footer.schema),
         filter_std: footer.schema.get(FILTER_STD_COLUMN).is_some(),
     })
@@ -418,7 +422,7 @@ const SLICE_ROWS: usize = MERGED_ROW_GROUP_ROWS;
 /// null truth of a foreign file becomes NaN, a null `abs_error` is skipped like a null
 /// `rel_error`).
 fn summarise_file(estimates: &Path, found: &EstimatesColumns) -> Result<Summariser, TableError> {
-    let rows = read_footer(estimates)?.rows;
+    let rows = found.rows;
     let columns: Vec<String> = SUMMARY_KEY
         .iter()
         .chain(&["truth", "abs_error", "rel_error"])
