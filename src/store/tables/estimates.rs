@@ -8,7 +8,7 @@ use polars::prelude::*;
 use super::TableError;
 use super::frame::{
     ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, named_column,
-    read_axes, read_frame, stacked_frame, write_frame,
+    optional_float_column, read_axes, read_frame, stacked_frame, write_frame,
 };
 use super::merge::{MERGED_ROW_GROUP_ROWS, sink_frame};
 use crate::model::calibration::Solver;
@@ -134,8 +134,8 @@ pub(crate) fn estimates_frame(path: &Path, rows: &[EstimateRow]) -> Result<DataF
         Column::new("truth".into(), column_of(rows, |r| r.truth)),
         Column::new("estimate".into(), column_of(rows, |r| r.estimate)),
         Column::new("abs_error".into(), column_of(rows, |r| r.abs_error)),
-        Column::new("rel_error".into(), column_of(rows, |r| r.rel_error)),
-        Column::new(FILTER_STD_COLUMN.into(), column_of(rows, |r| r.filter_std)),
+        optional_float_column("rel_error", rows, |r| r.rel_error),
+        optional_float_column(FILTER_STD_COLUMN, rows, |r| r.filter_std),
     ];
     columns.extend(axis_columns(rows, |r| &r.axes));
     frame(path, rows.len(), columns)

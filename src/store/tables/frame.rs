@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering as AtomicOrdering};
 
 use polars::io::HiveOptions;
 use polars::prelude::*;
+use polars_arrow::bitmap::Bitmap;
 
 use super::{TableError, write_atomic};
 
@@ -311,37 +312,29 @@ pub(crate) fn axis_columns<R>(
     axes(first)
         .iter()
         .enumerate()
-        .map(|(i, (name, v))| {
-            let name = name.as_str().into();
-            match v {
-                AxisValue::Number(_) => Column::new(
-                    name,
-                    values(i)
-                        .map(|v| match v {
-                            AxisValue::Number(x) => Some(*x),
-                            _ => None,
-                        })
-                        .collect::<Vec<_>>(),
-                ),
-                AxisValue::Bool(_) => Column::new(
-                    name,
-                    values(i)
-                        .map(|v| match v {
-                            AxisValue::Bool(b) => Some(*b),
-                            _ => None,
-                        })
-                        .collect::<Vec<_>>(),
-                ),
-                AxisValue::Text(_) => Column::new(
-                    name,
-                    values(i)
-                        .map(|v| match v {
-                            AxisValue::Text(s) => Some(s.as_str()),
-                            _ => None,
-                        })
-                        .collect::<Vec<_>>(),
-                ),
-            }
+        .map(|(i, (name, v))| match v {
+            AxisValue::Number(_) => optional_float_column(name, rows, |r| match axes(r)[i].1 {
+                AxisValue::Number(x) => Some(x),
+                _ => None,
+            }),
+            AxisValue::Bool(_) => Column::new(
+                name.as_str().into(),
+                values(i)
+                    .map(|v| match v {
+                        AxisValue::Bool(b) => Some(*b),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            AxisValue::Text(_) => Column::new(
+                name.as_str().into(),
+                values(i)
+                    .map(|v| match v {
+                        AxisValue::Text(s) => Some(s.as_str()),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>(),
+            ),
         })
         .collect()
 }
@@ -388,6 +381,28 @@ pub(crate) fn named_column<R, T: Named>(
             source,
         }),
     }
+}
+
+/// A Float64 column of every row's value, `None` a null: the values and their validity bits
+/// are gathered here, where polars' own builder of options would take them one call at a time
+/// (through code built at a low optimisation level: several times the cost). The array is the
+/// builder's: no validity when nothing is null, a null's slot zero.
+pub(crate) fn optional_float_column<R>(
+    name: &str,
+    rows: &[R],
+    f: impl Fn(&R) -> Option<f64>,
+) -> Column {
+    let mut values = Vec::with_capacity(rows.len());
+    let mut valid = Vec::with_capacity(rows.len());
+    for r in rows {
+        let v = f(r);
+        values.push(v.unwrap_or(0.0));
+        valid.push(v.is_some());
+    }
+    let validity = valid
+        .contains(&false)
+        .then(|| Bitmap::from_iter(valid.iter().copied()));
+    Float64Chunked::from_vec_validity(name.into(), values, validity).into_column()
 }
 
 /// One column's values, taken from every row.
@@ -857,6 +872,33 @@ mod tests {
         assert!(got.equals(&want), "{got:?} vs {want:?}");
         let empty = named_column(path, "quantity", &rows[..0], |q| *q).unwrap();
         assert_eq!(empty.len(), 0);
+    }
+
+    #[test]
+    fn an_optional_float_column_is_the_column_polars_builds_from_options() {
+        // Nulls here and there (the first and the last row among them), none, all, no rows.
+        let mixed: Vec<Option<f64>> = (0..200)
+            .map(|i| (i % 7 != 0 && i != 199).then_some(i as f64 * 0.25 - 3.0))
+            .collect();
+        let cases = [
+            mixed,
+            (0..70).map(|i| Some(f64::from(i))).collect(),
+            vec![None; 9],
+            Vec::new(),
+        ];
+        for values in cases {
+            let got = optional_float_column("x", &values, |v| *v);
+            let want = Column::new("x".into(), values.clone());
+            assert_eq!(got.dtype(), &DataType::Float64);
+            assert_eq!(got.null_count(), want.null_count());
+            assert!(got.equals_missing(&want), "{got:?} vs {want:?}");
+            // The checksum sees the same nulls and bits.
+            let frame = |c: Column| DataFrame::new_infer_height(vec![c]).unwrap();
+            assert_eq!(
+                content_checksum(&frame(got)).unwrap(),
+                content_checksum(&frame(want)).unwrap()
+            );
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ use polars::prelude::*;
 use super::TableError;
 use super::frame::{
     ColumnSpec, Columns, FloatColumns, Kind, axis_columns, column_of, frame, named_column,
-    read_axes, read_frame, stacked_frame, write_frame,
+    optional_float_column, read_axes, read_frame, stacked_frame, write_frame,
 };
 use super::merge::{MERGED_ROW_GROUP_ROWS, sink_frame};
 use crate::model::spec::Method;
@@ -135,34 +135,13 @@ pub(crate) fn runs_frame(path: &Path, rows: &[RunRow]) -> Result<DataFrame, Tabl
         ),
         Column::new("drift_e_rad_s".into(), column_of(rows, |r| r.drift_e_rad_s)),
         Column::new("s_d".into(), column_of(rows, |r| r.s_d)),
-        Column::new(
-            "fit_rms_dv_e_m_s".into(),
-            column_of(rows, |r| r.fit_rms_dv_e_m_s),
-        ),
-        Column::new(
-            "fit_rms_att_n_rad".into(),
-            column_of(rows, |r| r.fit_rms_att_n_rad),
-        ),
-        Column::new(
-            "fit_rms_dv_n_m_s".into(),
-            column_of(rows, |r| r.fit_rms_dv_n_m_s),
-        ),
-        Column::new(
-            "fit_rms_att_e_rad".into(),
-            column_of(rows, |r| r.fit_rms_att_e_rad),
-        ),
-        Column::new(
-            "fit_rms_dr_n_m".into(),
-            column_of(rows, |r| r.fit_rms_dr_n_m),
-        ),
-        Column::new(
-            "fit_rms_dr_e_m".into(),
-            column_of(rows, |r| r.fit_rms_dr_e_m),
-        ),
-        Column::new(
-            "fit_rms_att_up_rad".into(),
-            column_of(rows, |r| r.fit_rms_att_up_rad),
-        ),
+        optional_float_column("fit_rms_dv_e_m_s", rows, |r| r.fit_rms_dv_e_m_s),
+        optional_float_column("fit_rms_att_n_rad", rows, |r| r.fit_rms_att_n_rad),
+        optional_float_column("fit_rms_dv_n_m_s", rows, |r| r.fit_rms_dv_n_m_s),
+        optional_float_column("fit_rms_att_e_rad", rows, |r| r.fit_rms_att_e_rad),
+        optional_float_column("fit_rms_dr_n_m", rows, |r| r.fit_rms_dr_n_m),
+        optional_float_column("fit_rms_dr_e_m", rows, |r| r.fit_rms_dr_e_m),
+        optional_float_column("fit_rms_att_up_rad", rows, |r| r.fit_rms_att_up_rad),
     ];
     columns.extend(axis_columns(rows, |r| &r.axes));
     frame(path, rows.len(), columns)

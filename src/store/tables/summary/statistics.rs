@@ -78,7 +78,7 @@ struct Group {
 /// ([`Self::finish`]). Memory: three floats per row at most.
 #[derive(Default)]
 pub(crate) struct Summariser {
-    index: HashMap<GroupKey, usize>,
+    index: HashMap<GroupKey, usize, foldhash::fast::FixedState>,
     groups: Vec<Group>,
 }
 
@@ -125,7 +125,10 @@ impl Summariser {
     /// The summary rows of the groups, sorted by [`SummaryRow::key_cmp`]; their prediction
     /// columns are not part of a [`SummaryRow`].
     pub fn finish(self) -> Vec<SummaryRow> {
-        let mut rows: Vec<SummaryRow> = self.groups.into_iter().map(summary_row).collect();
+        use rayon::prelude::*;
+        // Each group's values are sorted on their own: on every core (the end of a run waits
+        // for it); the rows come out in the groups' order whatever the threads.
+        let mut rows: Vec<SummaryRow> = self.groups.into_par_iter().map(summary_row).collect();
         rows.sort_by(SummaryRow::key_cmp);
         rows
     }
