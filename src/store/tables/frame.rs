@@ -384,9 +384,9 @@ pub(crate) fn named_column<R, T: Named>(
 }
 
 /// A Float64 column of every row's value, `None` a null: the values and their validity bits
-/// are gathered here, where polars' own builder of options would take them one call at a time
-/// (through code built at a low optimisation level: several times the cost). The array is the
-/// builder's: no validity when nothing is null, a null's slot zero.
+/// are gathered here, in fogcal's optimised code, where polars' own builder of options takes
+/// them one call per value through code built at a low optimisation level. The array is the
+/// builder's: no validity when nothing is null, a null's slot zero (tested).
 pub(crate) fn optional_float_column<R>(
     name: &str,
     rows: &[R],
