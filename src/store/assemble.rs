@@ -47,7 +47,8 @@ pub struct SummaryStatistics(Vec<SummaryRow>);
 /// `tables::Summariser`).
 pub fn write_unit_tables(dir: &RunDir, batches: &[Batch]) -> Result<SummaryStatistics, TableError> {
     let sources = Sources::read(batches)?;
-    let summariser = write_runs_and_estimates(dir, &sources, sources.rows()? <= SIDE_BY_SIDE_ROWS)?;
+    let together = sources.rows()? <= SIDE_BY_SIDE_ROWS && more_than_one_thread();
+    let summariser = write_runs_and_estimates(dir, &sources, together)?;
     tables::finished_summary(&dir.estimates(), summariser).map(SummaryStatistics)
 }
 
@@ -83,6 +84,12 @@ fn write_runs_and_estimates(
         Ok(summariser)
     };
     side_by_side(together, runs, estimates)
+}
+
+/// Whether the process may run two tables at once: not when its threads are capped at one
+/// (`fogcal run --threads 1` sizes rayon's global pool so).
+fn more_than_one_thread() -> bool {
+    rayon::current_num_threads() > 1
 }
 
 /// Runs `runs` and `estimates`, on two threads if `together`, else one after the other; the
@@ -262,7 +269,7 @@ pub fn write_tables(
 ) -> Result<(), TableError> {
     let rows = tables::parquet_rows(runs_in)? + tables::parquet_rows(est_in)?;
     side_by_side(
-        rows <= SIDE_BY_SIDE_ROWS,
+        rows <= SIDE_BY_SIDE_ROWS && more_than_one_thread(),
         || merge_in_stages(runs_in, &out.runs(), scratch, "runs"),
         || merge_in_stages(est_in, &out.estimates(), scratch, "estimates"),
     )?;

@@ -132,6 +132,7 @@ pub fn run(args: RunArgs, given: &Invocation) -> Result<ExitCode, Error> {
     let mut opts = options(&args, &cfg, given, shard, lanes(args.lanes)?);
     opts.checkpoints = checkpoint_limits()?;
     warn_oversubscription(args.threads);
+    cap_pools(args.threads);
     let hints = Hints::new(given, &opts.out, shard);
     // First Ctrl-C (or SIGTERM): stop cleanly and keep the checkpoints; a second one: now.
     let _ = ctrlc::set_handler(|| {
@@ -167,6 +168,30 @@ fn warn_oversubscription(threads: usize) {
             "fogcal: warning: --threads {threads} is more than the {cores} cores this process may use: the extra threads only take turns on them and slow the run down; --threads {cores} (or 0, all cores) is faster"
         );
     }
+}
+
+/// `--threads N` (N > 0) caps every pool of the process at N threads, not only the sweep's:
+/// rayon's global pool (the summary's statistics, the checksums of large tables, the
+/// predictions computed after the units) and polars' (the tables; `POLARS_MAX_THREADS`, unless
+/// the environment sets it already). A run asked for one thread then keeps one core busy, and a
+/// job given N CPUs (Slurm's `--cpus-per-task`) never runs more than N threads at once.
+///
+/// Called before the process starts any thread (the Ctrl-C handler's is the first): polars
+/// reads the variable when it first runs, and setting a variable is sound only while no other
+/// thread may read the environment.
+fn cap_pools(threads: usize) {
+    if threads == 0 {
+        return;
+    }
+    if env::var("POLARS_MAX_THREADS").is_none() {
+        // SAFETY: the process has a single thread here (doc above), so no thread reads the
+        // environment while it changes.
+        unsafe { std::env::set_var("POLARS_MAX_THREADS", threads.to_string()) };
+    }
+    // Fails only if the global pool already exists, which nothing before this point builds.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global();
 }
 
 /// The commands that the messages of a run print: the command line as given (every flag kept,
@@ -360,4 +385,39 @@ fn print_results(
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--threads N` caps rayon's global pool and polars' at N. Checked in a process of its
+    /// own (this test binary run again on this test alone): the pools are the process's, made
+    /// once, and the variable may only change while no other thread runs.
+    #[test]
+    fn threads_cap_every_pool_of_the_process() {
+        const CHILD: &str = "FOGCAL_TEST_CAP_POOLS";
+        if std::env::var_os(CHILD).is_some() {
+            cap_pools(1);
+            assert_eq!(rayon::current_num_threads(), 1, "rayon's global pool");
+            assert_eq!(
+                polars_core::runtime::THREAD_POOL.current_num_threads(),
+                1,
+                "polars' pool"
+            );
+            return;
+        }
+        let name = "app::commands::run::tests::threads_cap_every_pool_of_the_process";
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([name, "--exact", "--nocapture", "--test-threads", "1"])
+            .env(CHILD, "1")
+            .env_remove("POLARS_MAX_THREADS")
+            .env_remove("RAYON_NUM_THREADS")
+            .status()
+            .unwrap();
+        assert!(
+            status.success(),
+            "the pools of a process capped at one thread"
+        );
+    }
 }
