@@ -74,6 +74,56 @@ fn chebyshev(tau: f64, out: &mut [f64]) {
     }
 }
 
+/// Calls `f(m, T_m(tau))` for `m = 0..cols` in order, every column from the two before by the
+/// recurrence of [`chebyshev`] (the same operations on each sample, so the same numbers).
+fn for_each_chebyshev_column(tau: &[f64], cols: usize, mut f: impl FnMut(usize, &[f64])) {
+    let (mut older, mut old) = (vec![1.0; tau.len()], tau.to_vec());
+    f(0, &older);
+    if cols > 1 {
+        f(1, &old);
+    }
+    let mut new = vec![0.0; tau.len()];
+    for m in 2..cols {
+        for (((x, &t), &a), &b) in new.iter_mut().zip(tau).zip(&old).zip(&older) {
+            *x = 2.0 * t * a - b;
+        }
+        f(m, &new);
+        // older <- T_{m-1}, old <- T_m; the oldest column becomes the next one's buffer.
+        std::mem::swap(&mut older, &mut old);
+        std::mem::swap(&mut old, &mut new);
+    }
+}
+
+/// `sum_i d/dtau T_m(tau_i)` for every column `m` of the design `phi` (`T_m(tau_i)` in row `i`),
+/// by the recurrence `T_m' = 2 m T_{m-1} + (m/(m-2)) T_{m-2}'` (`T_0' = 0`, `T_1' = 1`,
+/// `T_2' = 4 tau`), each column's sum taken over the samples in order.
+fn mean_derivatives(phi: &DMatrix<f64>, tau: &[f64]) -> Vec<f64> {
+    let cols = phi.ncols();
+    let mut sums = vec![0.0; cols];
+    let (mut older, mut old) = (vec![0.0; tau.len()], vec![0.0; tau.len()]);
+    for (m, sum) in sums.iter_mut().enumerate().skip(1) {
+        let mut dt = std::mem::take(&mut older);
+        if m == 1 {
+            dt.fill(1.0);
+        } else if m == 2 {
+            for (d, &t) in dt.iter_mut().zip(tau) {
+                *d = 4.0 * t;
+            }
+        } else {
+            let (two_m, ratio) = (2.0 * m as f64, m as f64 / (m as f64 - 2.0));
+            // dt still holds T_{m-2}': `older` before the take.
+            for (d, &t) in dt.iter_mut().zip(phi.column(m - 1).iter()) {
+                *d = two_m * t + ratio * *d;
+            }
+        }
+        for &d in &dt {
+            *sum += d;
+        }
+        older = std::mem::replace(&mut old, dt);
+    }
+    sums
+}
+
 /// The fits already set up, by their time grid (samples, degree, duration): the experiments of
 /// a sweep's grid points that share their timing share their fits (setting up a fit of 60 001
 /// samples is a QR factorisation of milliseconds; a sweep over sigma has many points of one
@@ -113,21 +163,28 @@ impl Fits {
 
 impl ChebyshevFit {
     /// The fit of degree `degree` over `samples` equally spaced samples spanning `duration_s`.
+    ///
+    /// The design, the derivatives of its columns and the per-sample weights are computed a
+    /// column at a time ([`for_each_chebyshev_column`]): the matrix's own (column-major) order,
+    /// each column from the two before by the recurrence of [`chebyshev`], so that every number
+    /// is the one the row-by-row formulation gives (tested) at a fraction of its cost (the
+    /// set-up of a fit of 60 001 samples runs before any unit can start).
     pub fn new(samples: usize, degree: usize, duration_s: f64) -> Result<Self, FitError> {
         if samples < degree + 1 || samples < 2 {
             return Err(FitError::TooFewSamples { degree, samples });
         }
         let cols = degree + 1;
+        let tau: Vec<f64> = (0..samples).map(|i| Self::tau(i, samples)).collect();
         let mut phi = DMatrix::zeros(samples, cols);
-        let mut row = vec![0.0; cols];
-        for i in 0..samples {
-            chebyshev(Self::tau(i, samples), &mut row);
-            for m in 0..cols {
-                phi[(i, m)] = row[m];
-            }
-        }
+        for_each_chebyshev_column(&tau, cols, |m, t| {
+            phi.column_mut(m).copy_from_slice(t);
+        });
         let n = samples as f64;
         let mean_value: Vec<f64> = (0..cols).map(|m| phi.column(m).sum() / n).collect();
+        let mut mean_derivative = mean_derivatives(&phi, &tau);
+        for x in &mut mean_derivative {
+            *x *= 2.0 / duration_s / n;
+        }
         // The design is factorised in place: only R is kept.
         let r = phi.qr().r();
         let diag_min = r
@@ -138,41 +195,22 @@ impl ChebyshevFit {
         if diag_min.is_nan() || diag_min <= 1e-10 * diag_max {
             return Err(FitError::Singular { degree });
         }
-        // T_m' by the recurrence T_m' = 2 T_{m-1} + (m/(m-2)) T_{m-2}', in tau; then d tau/dt = 2/T.
-        let mut mean_derivative = vec![0.0; cols];
-        let mut dt = vec![0.0; cols];
-        for i in 0..samples {
-            let tau = Self::tau(i, samples);
-            chebyshev(tau, &mut row);
-            for m in 1..cols {
-                dt[m] = if m == 1 {
-                    1.0
-                } else if m == 2 {
-                    4.0 * tau
-                } else {
-                    2.0 * m as f64 * row[m - 1] + (m as f64 / (m as f64 - 2.0)) * dt[m - 2]
-                };
-            }
-            for m in 1..cols {
-                mean_derivative[m] += dt[m];
-            }
-        }
-        for x in &mut mean_derivative {
-            *x *= 2.0 / duration_s / n;
-        }
         // mu^T c = mu^T (R^T R)^-1 Phi^T y = sum_i (Phi_i . g) y_i with R^T R g = mu.
-        let mut weights = |mu: &[f64]| -> Vec<f64> {
+        let solve = |mu: &[f64]| -> Vec<f64> {
             let b: Vec<[f64; 1]> = mu.iter().map(|&x| [x]).collect();
-            let g: Vec<f64> = seminormal_solve(&r, b).into_iter().map(|[x]| x).collect();
-            (0..samples)
-                .map(|i| {
-                    chebyshev(Self::tau(i, samples), &mut row);
-                    row.iter().zip(&g).map(|(t, g)| t * g).sum()
-                })
-                .collect()
+            seminormal_solve(&r, b).into_iter().map(|[x]| x).collect()
         };
-        let value_weights = weights(&mean_value);
-        let derivative_weights = weights(&mean_derivative);
+        let (g_value, g_derivative) = (solve(&mean_value), solve(&mean_derivative));
+        // Phi_i . g summed over m in order from -0.0, as `Iterator::sum` of the products does.
+        let mut value_weights = vec![-0.0; samples];
+        let mut derivative_weights = vec![-0.0; samples];
+        for_each_chebyshev_column(&tau, cols, |m, t| {
+            let (gv, gd) = (g_value[m], g_derivative[m]);
+            for ((wv, wd), &t) in value_weights.iter_mut().zip(&mut derivative_weights).zip(t) {
+                *wv += t * gv;
+                *wd += t * gd;
+            }
+        });
         Ok(Self {
             samples,
             degree,
@@ -431,6 +469,96 @@ pub fn least_squares_qr(a: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f6
 mod tests {
     use super::*;
     use crate::model::lanes::{Kernel, dispatch, dispatch_portable};
+
+    /// The set-up of a fit written row by row, as fogcal computed it before its columns were
+    /// computed a column at a time (what the committed baseline tables were made with):
+    /// `(mean_value, mean_derivative, value_weights, derivative_weights)`.
+    fn row_by_row(samples: usize, degree: usize, duration_s: f64) -> [Vec<f64>; 4] {
+        let cols = degree + 1;
+        let tau = |i: usize| ChebyshevFit::tau(i, samples);
+        let mut phi = DMatrix::zeros(samples, cols);
+        let mut row = vec![0.0; cols];
+        for i in 0..samples {
+            chebyshev(tau(i), &mut row);
+            for m in 0..cols {
+                phi[(i, m)] = row[m];
+            }
+        }
+        let n = samples as f64;
+        let mean_value: Vec<f64> = (0..cols).map(|m| phi.column(m).sum() / n).collect();
+        let r = phi.qr().r();
+        let mut mean_derivative = vec![0.0; cols];
+        let mut dt = vec![0.0; cols];
+        for i in 0..samples {
+            chebyshev(tau(i), &mut row);
+            for m in 1..cols {
+                dt[m] = if m == 1 {
+                    1.0
+                } else if m == 2 {
+                    4.0 * tau(i)
+                } else {
+                    2.0 * m as f64 * row[m - 1] + (m as f64 / (m as f64 - 2.0)) * dt[m - 2]
+                };
+            }
+            for m in 1..cols {
+                mean_derivative[m] += dt[m];
+            }
+        }
+        for x in &mut mean_derivative {
+            *x *= 2.0 / duration_s / n;
+        }
+        let mut weights = |mu: &[f64]| -> Vec<f64> {
+            let b: Vec<[f64; 1]> = mu.iter().map(|&x| [x]).collect();
+            let g: Vec<f64> = seminormal_solve(&r, b).into_iter().map(|[x]| x).collect();
+            (0..samples)
+                .map(|i| {
+                    chebyshev(tau(i), &mut row);
+                    row.iter().zip(&g).map(|(t, g)| t * g).sum()
+                })
+                .collect()
+        };
+        let value_weights = weights(&mean_value);
+        let derivative_weights = weights(&mean_derivative);
+        [
+            mean_value,
+            mean_derivative,
+            value_weights,
+            derivative_weights,
+        ]
+    }
+
+    #[test]
+    fn a_fit_set_up_by_columns_has_the_numbers_of_the_row_by_row_formulation() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (samples, degree, duration_s) in [
+            (60_001, 12, 600.0),
+            (601, 12, 60.0),
+            (13, 12, 1.2),
+            (1001, 0, 10.0),
+            (1001, 1, 10.0),
+            (1001, 2, 10.0),
+            (1001, 3, 10.0),
+            (4000, 7, 123.4),
+        ] {
+            let fit = ChebyshevFit::new(samples, degree, duration_s).unwrap();
+            let expected = row_by_row(samples, degree, duration_s);
+            let got = [
+                fit.mean_value_weights(),
+                fit.mean_derivative_weights(),
+                fit.sample_value_weights(),
+                fit.sample_derivative_weights(),
+            ];
+            for (what, (e, g)) in ["mean value", "mean derivative", "value", "derivative"]
+                .iter()
+                .zip(expected.iter().zip(got))
+            {
+                assert!(
+                    bits(e) == bits(g),
+                    "{what} weights of {samples} samples, degree {degree}"
+                );
+            }
+        }
+    }
 
     /// The residual RMS of sixteen records, `V::N` at a time in lanes, as bits.
     struct Rms<'a> {
