@@ -181,6 +181,7 @@ impl ChebyshevFit {
         });
         let n = samples as f64;
         let mean_value: Vec<f64> = (0..cols).map(|m| phi.column(m).sum() / n).collect();
+        // Derivatives in tau, then d tau/dt = 2/T; and the mean over the samples.
         let mut mean_derivative = mean_derivatives(&phi, &tau);
         for x in &mut mean_derivative {
             *x *= 2.0 / duration_s / n;
