@@ -165,8 +165,8 @@ impl ChebyshevFit {
     /// The fit of degree `degree` over `samples` equally spaced samples spanning `duration_s`.
     ///
     /// The design, the derivatives of its columns and the per-sample weights are computed a
-    /// column at a time ([`for_each_chebyshev_column`]): the matrix's own (column-major) order,
-    /// each column from the two before by the recurrence of [`chebyshev`], so that every number
+    /// column at a time (`for_each_chebyshev_column`): the matrix's own (column-major) order,
+    /// each column from the two before by the recurrence of `chebyshev`, so that every number
     /// is the one the row-by-row formulation gives (tested) at a fraction of its cost (the
     /// set-up of a fit of 60 001 samples runs before any unit can start).
     pub fn new(samples: usize, degree: usize, duration_s: f64) -> Result<Self, FitError> {
